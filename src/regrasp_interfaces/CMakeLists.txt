@@ -1,0 +1,34 @@
+cmake_minimum_required(VERSION 3.8)
+project(regrasp_interfaces)
+
+find_package(ament_cmake REQUIRED)
+find_package(rosidl_default_generators REQUIRED)
+find_package(std_msgs REQUIRED)
+find_package(geometry_msgs REQUIRED)
+find_package(sensor_msgs REQUIRED)
+find_package(trajectory_msgs REQUIRED)
+
+rosidl_generate_interfaces(${PROJECT_NAME}
+  "msg/Grasp.msg"
+  "msg/HandoverPlan.msg"
+  "msg/ModelingResult.msg"
+  "msg/ModelingStatus.msg"
+  "msg/ObservationGraph.msg"
+  "msg/ViewPoint.msg"
+  "srv/AddView.srv"
+  "srv/Capture.srv"
+  "srv/CheckFinish.srv"
+  "srv/CommitGrasp.srv"
+  "srv/Gripper.srv"
+  "srv/PlanNextGrasp.srv"
+  "srv/PlanViews.srv"
+  "srv/ResetModel.srv"
+  "srv/ResetSim.srv"
+  "srv/SaveModel.srv"
+  "srv/StartModeling.srv"
+  "action/ExecuteTrajectory.action"
+  DEPENDENCIES std_msgs geometry_msgs sensor_msgs trajectory_msgs
+)
+
+ament_export_dependencies(rosidl_default_runtime)
+ament_package()

@@ -1,0 +1,105 @@
+"""Pinocchio model of the robot, built from the URDF string on /robot_description.
+
+Mimic finger joints are locked (their motion does not matter for hand poses), so
+the reduced model's configuration holds the 14 arm joints, the head and the two
+gripper joints only.  Planner and perception share this module.
+"""
+from __future__ import annotations
+
+import re
+from typing import Mapping, Sequence
+
+import numpy as np
+import pinocchio as pin
+
+ARMS = ("left", "right")
+ARM_JOINTS = {arm: tuple(f"arm_{arm}_{i}_joint" for i in range(1, 8)) for arm in ARMS}
+GRIPPER_JOINT = {arm: f"gripper_{arm}_joint" for arm in ARMS}
+HEAD_JOINTS = ("head_1_joint", "head_2_joint")
+CAMERA_FRAME = "rgbd_optical_frame"
+HAND_FRAME = {arm: f"gripper_{arm}_base_link" for arm in ARMS}
+
+
+def _mimic_joint_names(urdf: str) -> list[str]:
+    return [m.group(1) for m in re.finditer(r'<joint name="([^"]+)"[^>]*>(?:(?!</joint>).)*<mimic ', urdf, re.S)]
+
+
+class RobotModel:
+    """Forward kinematics by joint name; the configuration vector is hidden."""
+
+    def __init__(self, urdf: str):
+        if not urdf or "<robot" not in urdf:
+            raise ValueError("robot description is empty or not a URDF")
+        full = pin.buildModelFromXML(urdf)
+        lock = [n for n in _mimic_joint_names(urdf) if full.existJointName(n)]
+        lock_ids = [full.getJointId(n) for n in lock]
+        self.model = pin.buildReducedModel(full, lock_ids, pin.neutral(full)) if lock_ids else full
+        self.data = self.model.createData()
+        self.urdf = urdf
+        self.joint_names = [n for n in self.model.names[1:]]
+        self._q_index = {n: self.model.joints[self.model.getJointId(n)].idx_q for n in self.joint_names}
+        self.lower = self.model.lowerPositionLimit.copy()
+        self.upper = self.model.upperPositionLimit.copy()
+
+    # -- configurations -------------------------------------------------------------
+    def neutral(self) -> np.ndarray:
+        return pin.neutral(self.model)
+
+    def q_index(self, joint: str) -> int:
+        try:
+            return self._q_index[joint]
+        except KeyError:
+            raise KeyError(f"unknown joint '{joint}'") from None
+
+    def configuration(self, names: Sequence[str], positions: Sequence[float],
+                      base: np.ndarray | None = None, strict: bool = False) -> np.ndarray:
+        """q from a JointState-like (names, positions); unknown names are skipped
+        unless strict."""
+        q = self.neutral() if base is None else np.array(base, dtype=float)
+        if len(names) != len(positions):
+            raise ValueError(f"{len(names)} joint names but {len(positions)} positions")
+        for n, p in zip(names, positions):
+            i = self._q_index.get(n)
+            if i is None:
+                if strict:
+                    raise KeyError(f"unknown joint '{n}'")
+                continue
+            q[i] = float(p)
+        return q
+
+    def positions(self, q: np.ndarray, names: Sequence[str]) -> list[float]:
+        return [float(q[self.q_index(n)]) for n in names]
+
+    # -- kinematics -----------------------------------------------------------------
+    def frame_id(self, frame: str) -> int:
+        fid = self.model.getFrameId(frame)
+        if fid >= self.model.nframes:
+            raise KeyError(f"unknown frame '{frame}'")
+        return fid
+
+    def frame_pose(self, q: np.ndarray, frame: str) -> np.ndarray:
+        """4x4 pose of a frame in the model's root (base_link) frame."""
+        pin.framesForwardKinematics(self.model, self.data, q)
+        return self.data.oMf[self.frame_id(frame)].homogeneous.copy()
+
+    def frame_poses(self, q: np.ndarray, frames: Sequence[str]) -> dict[str, np.ndarray]:
+        pin.framesForwardKinematics(self.model, self.data, q)
+        return {f: self.data.oMf[self.frame_id(f)].homogeneous.copy() for f in frames}
+
+    def hand_pose(self, q: np.ndarray, arm: str) -> np.ndarray:
+        return self.frame_pose(q, HAND_FRAME[arm])
+
+    def camera_pose(self, q: np.ndarray) -> np.ndarray:
+        return self.frame_pose(q, CAMERA_FRAME)
+
+    def within_limits(self, q: np.ndarray, tol: float = 1e-9) -> bool:
+        return bool(np.all(q >= self.lower - tol) and np.all(q <= self.upper + tol))
+
+
+def pose_from_joint_state(model: RobotModel, names: Sequence[str], positions: Sequence[float],
+                          frame: str) -> np.ndarray:
+    return model.frame_pose(model.configuration(names, positions), frame)
+
+
+def as_mapping(names: Sequence[str], positions: Sequence[float]) -> Mapping[str, float]:
+    return dict(zip(names, map(float, positions)))
