@@ -24,6 +24,17 @@ def _mimic_joint_names(urdf: str) -> list[str]:
     return [m.group(1) for m in re.finditer(r'<joint name="([^"]+)"[^>]*>(?:(?!</joint>).)*<mimic ', urdf, re.S)]
 
 
+def _mimic_table(urdf: str) -> dict[str, tuple[str, float, float]]:
+    """joint -> (mimicked joint, multiplier, offset) from the URDF's mimic tags."""
+    import xml.etree.ElementTree as ET
+    out = {}
+    for j in ET.fromstring(urdf).findall("joint"):
+        m = j.find("mimic")
+        if m is not None:
+            out[j.get("name")] = (m.get("joint"), float(m.get("multiplier", 1.0)), float(m.get("offset", 0.0)))
+    return out
+
+
 class RobotModel:
     """Forward kinematics by joint name; the configuration vector is hidden."""
 
@@ -40,6 +51,35 @@ class RobotModel:
         self._q_index = {n: self.model.joints[self.model.getJointId(n)].idx_q for n in self.joint_names}
         self.lower = self.model.lowerPositionLimit.copy()
         self.upper = self.model.upperPositionLimit.copy()
+        # The full model keeps the mimic finger joints: collision geometry and the
+        # gripper model need the real finger placement for a gripper position.
+        self.full_model = full
+        self.full_data = full.createData()
+        self.mimic = _mimic_table(urdf)
+        self._full_index = self._build_full_index()
+
+    def _build_full_index(self):
+        """(full idx_q, reduced idx_q, multiplier, offset) for every full-model joint."""
+        rows = []
+        for jid in range(1, self.full_model.njoints):
+            name = self.full_model.names[jid]
+            iq = self.full_model.joints[jid].idx_q
+            if self.full_model.joints[jid].nq != 1:
+                continue
+            if name in self._q_index:
+                rows.append((iq, self._q_index[name], 1.0, 0.0))
+            elif name in self.mimic and self.mimic[name][0] in self._q_index:
+                src, mul, off = self.mimic[name]
+                rows.append((iq, self._q_index[src], mul, off))
+        arr = np.array(rows, dtype=float).reshape(-1, 4)
+        return arr[:, 0].astype(int), arr[:, 1].astype(int), arr[:, 2], arr[:, 3]
+
+    def full_configuration(self, q: np.ndarray) -> np.ndarray:
+        """Full-model q (mimic joints follow their source joint) from a reduced q."""
+        fi, ri, mul, off = self._full_index
+        qf = pin.neutral(self.full_model)
+        qf[fi] = mul * np.asarray(q)[ri] + off
+        return qf
 
     # -- configurations -------------------------------------------------------------
     def neutral(self) -> np.ndarray:

@@ -1,0 +1,121 @@
+"""Collision geometry of the robot links, read from the URDF string.
+
+Everything geometric the planner knows about the robot (collision layer, gripper
+model, gripper occlusion when predicting views) comes from here, so nothing
+hard-codes a link length.  Meshes are replaced by their convex hulls: GJK on
+convex shapes is what makes thousands of checks per second possible, and the
+TALOS collision meshes are already coarse convex-ish shells.
+"""
+from __future__ import annotations
+
+import dataclasses
+import functools
+import xml.etree.ElementTree as ET
+
+import numpy as np
+
+
+@dataclasses.dataclass
+class LinkShape:
+    """One collision element of one link: convex point set in the link frame."""
+
+    link: str
+    kind: str                 # "mesh" | "box" | "cylinder" | "sphere"
+    origin: np.ndarray        # 4x4 pose of the element in the link frame
+    params: tuple             # box size / (radius, length) / (radius,) / ()
+    vertices: np.ndarray      # (N, 3) convex-hull vertices in the LINK frame (origin applied)
+    faces: np.ndarray         # (M, 3) hull triangles (indices into vertices)
+
+
+def rpy_matrix(r: float, p: float, y: float) -> np.ndarray:
+    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                     [-sp, cp * sr, cp * cr]])
+
+
+def _origin(el) -> np.ndarray:
+    T = np.eye(4)
+    o = el.find("origin") if el is not None else None
+    if o is not None:
+        T[:3, :3] = rpy_matrix(*[float(v) for v in o.get("rpy", "0 0 0").split()])
+        T[:3, 3] = [float(v) for v in o.get("xyz", "0 0 0").split()]
+    return T
+
+
+@functools.lru_cache(maxsize=64)
+def _mesh_hull(filename: str, scale: tuple) -> tuple[np.ndarray, np.ndarray]:
+    import trimesh
+    m = trimesh.load(filename, force="mesh")
+    v = np.asarray(m.vertices, float) * np.asarray(scale)
+    h = trimesh.convex.convex_hull(v)
+    return np.asarray(h.vertices, float), np.asarray(h.faces, np.int64)
+
+
+def _primitive_hull(kind: str, params: tuple) -> tuple[np.ndarray, np.ndarray]:
+    import trimesh
+    if kind == "box":
+        m = trimesh.creation.box(extents=params)
+    elif kind == "cylinder":
+        m = trimesh.creation.cylinder(radius=params[0], height=params[1], sections=16)
+    else:
+        m = trimesh.creation.icosphere(subdivisions=1, radius=params[0])
+    return np.asarray(m.vertices, float), np.asarray(m.faces, np.int64)
+
+
+def link_shapes(urdf: str) -> list[LinkShape]:
+    """Every collision element of every link (links without one are skipped)."""
+    root = ET.fromstring(urdf)
+    out = []
+    for link in root.findall("link"):
+        for col in link.findall("collision"):
+            geom = col.find("geometry")
+            if geom is None or len(geom) == 0:
+                continue
+            g = geom[0]
+            T = _origin(col)
+            if g.tag == "mesh":
+                scale = tuple(float(s) for s in g.get("scale", "1 1 1").split())
+                try:
+                    v, f = _mesh_hull(g.get("filename"), scale)
+                except Exception:  # unreadable mesh: the link keeps its other elements
+                    continue
+                kind, params = "mesh", ()
+            elif g.tag == "box":
+                kind, params = "box", tuple(float(s) for s in g.get("size").split())
+                v, f = _primitive_hull(kind, params)
+            elif g.tag == "cylinder":
+                kind, params = "cylinder", (float(g.get("radius")), float(g.get("length")))
+                v, f = _primitive_hull(kind, params)
+            elif g.tag == "sphere":
+                kind, params = "sphere", (float(g.get("radius")),)
+                v, f = _primitive_hull(kind, params)
+            else:
+                continue
+            vl = v @ T[:3, :3].T + T[:3, 3]
+            out.append(LinkShape(link.get("name"), kind, T, params, vl, f))
+    return out
+
+
+def link_tree(urdf: str) -> tuple[dict[str, str], dict[str, list[str]]]:
+    """parent_of[child_link] and children_of[link] from the URDF joints."""
+    parent, children = {}, {}
+    for j in ET.fromstring(urdf).findall("joint"):
+        p, c = j.find("parent").get("link"), j.find("child").get("link")
+        parent[c] = p
+        children.setdefault(p, []).append(c)
+    return parent, children
+
+
+def subtree(children: dict[str, list[str]], root: str) -> list[str]:
+    out, stack = [], [root]
+    while stack:
+        n = stack.pop()
+        out.append(n)
+        stack.extend(children.get(n, []))
+    return out
+
+
+def joint_types(urdf: str) -> dict[str, tuple[str, str]]:
+    """child link -> (joint name, joint type)."""
+    return {j.find("child").get("link"): (j.get("name"), j.get("type")) for j in ET.fromstring(urdf).findall("joint")}
