@@ -1,0 +1,308 @@
+"""The in-hand object model: views in, colored voxel model out (paper Algorithm 1, steps 1-3).
+
+`ModelBuilder` is the one code path shared by the online node and the offline rebuild:
+reset (fix the object frame), add_view (filter, place by kinematics, register, merge into
+P_i), commit_grasp (P <- P + P_i, hand the object frame to the new hand), check_finish
+(update ratio of Algorithm 3). Every refusal leaves the model exactly as it was.
+"""
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import numpy as np
+import open3d as o3d
+
+from regrasp_planner.core.robot_model import ARM_JOINTS, ARMS, CAMERA_FRAME, RobotModel
+
+from . import meshing
+from .object_frame import FrameError, ObjectFrame, check_arm
+from .registration import Registrar, RegistrationParams, make_cloud
+from .self_filter import DEFAULT_LINKS, RobotBody, SelfFilter
+from .transforms import invert, rotate_vectors, rotation_angle, transform_points
+from .voxel_map import VoxelMap, update_ratio, voxel_downsample
+
+
+@dataclass
+class PerceptionConfig:
+    """Everything that changes the model; recorded with each session so a rebuild matches."""
+
+    voxel_size: float = 0.003                 # voxel map resolution (m)
+    min_range: float = 0.1                    # drop points nearer to the sensor (m)
+    max_range: float = 2.0                    # drop points farther from the sensor (m)
+    crop_radius: float = 0.2                  # keep points within this of the expected object (m)
+    self_filter_padding: float = 0.008        # robot geometry inflation for the self filter (m)
+    self_filter_links: str = DEFAULT_LINKS    # regex of links whose collision geometry is removed
+    outlier_neighbors: int = 3                # remove points with fewer neighbours (0 = off)...
+    outlier_radius_factor: float = 2.5        # ...within this many voxels
+    min_view_points: int = 50                 # fewer surviving points: the view is rejected
+    novelty_radius_voxels: int = 1            # update ratio: P voxels this near count as seen
+    camera_pose_tolerance: float = 0.01       # warn when the given camera pose differs more (m)
+    update_hand_from_registration: bool = True
+    mesh_method: str = "poisson"
+    poisson_depth: int = 8
+    registration: RegistrationParams = field(default_factory=RegistrationParams)
+
+    def to_flat(self) -> dict:
+        out = {k: v for k, v in dataclasses.asdict(self).items() if k != "registration"}
+        for k, v in dataclasses.asdict(self.registration).items():
+            out["registration." + k] = v
+        return {k: (list(v) if isinstance(v, tuple) else v) for k, v in out.items()}
+
+    @classmethod
+    def from_flat(cls, flat: dict) -> "PerceptionConfig":
+        """From a flat dict (ROS parameters, recorded sessions); unknown keys are errors."""
+        base = {f.name: f for f in dataclasses.fields(cls)}
+        regf = {f.name: f for f in dataclasses.fields(RegistrationParams)}
+        kw, rkw = {}, {}
+        for k, v in flat.items():
+            if k.startswith("registration."):
+                name = k[len("registration."):]
+                if name not in regf:
+                    raise KeyError(f"unknown registration parameter '{name}'")
+                rkw[name] = _coerce(RegistrationParams().__getattribute__(name), v)
+            elif k in base and k != "registration":
+                kw[k] = _coerce(getattr(cls(), k), v)
+            else:
+                raise KeyError(f"unknown perception parameter '{k}'")
+        return cls(registration=RegistrationParams(**rkw), **kw)
+
+
+def _coerce(default, value):
+    if isinstance(default, tuple):
+        if isinstance(default[0], tuple):
+            flat = list(value)
+            n = len(default[0])
+            return tuple(tuple(float(x) for x in flat[i:i + n]) for i in range(0, len(flat), n)) \
+                if flat and not isinstance(flat[0], (list, tuple)) else tuple(tuple(map(float, x)) for x in flat)
+        return tuple(type(default[0])(x) for x in value)
+    if isinstance(default, bool):
+        return bool(value)
+    return type(default)(value)
+
+
+@dataclass
+class ViewResult:
+    accepted: bool
+    message: str
+    points_in_view: int = 0
+    points_in_grasp: int = 0
+    points_in_model: int = 0
+    registration: str = ""
+    fitness: float = 0.0
+    rmse: float = 0.0
+    correction: np.ndarray = field(default_factory=lambda: np.eye(4))
+    camera_in_object: np.ndarray | None = None
+    timings: dict = field(default_factory=dict)
+
+
+@dataclass
+class FinishResult:
+    finished: bool
+    update_ratio: float
+    new_voxels: int
+    model_voxels: int
+    message: str
+
+
+class ModelBuilder:
+    """P (earlier grasps), P_i (current grasp) and the object frame that places views."""
+
+    def __init__(self, urdf: str, config: PerceptionConfig | None = None):
+        self.config = config or PerceptionConfig()
+        self.robot = RobotModel(urdf)
+        self.body = RobotBody(urdf, links=self.config.self_filter_links)
+        self.self_filter = SelfFilter(self.body, self.config.self_filter_padding)
+        self.registrar = Registrar(self.config.registration)
+        self.frame = ObjectFrame(self.robot)
+        v = self.config.voxel_size
+        self.P, self.P_i, self.model = VoxelMap(v), VoxelMap(v), VoxelMap(v)
+        self.crop_center = np.zeros(3)   # expected object center, object frame
+        self.views_accepted = 0
+        self.views_rejected = 0
+        self.grasp_index = 0
+
+    # -- session --------------------------------------------------------------------
+    def reset(self, holding_arm: str, hand_in_object: np.ndarray | None = None) -> str:
+        """Clear the model; the object frame becomes the holding hand's frame composed with
+        hand_in_object. Raises FrameError on a bad arm or pose (model then unchanged)."""
+        arm = check_arm(holding_arm)
+        H = np.eye(4) if hand_in_object is None else np.asarray(hand_in_object, dtype=float)
+        self.frame.reset(arm, H)
+        for m in (self.P, self.P_i, self.model):
+            m.clear()
+        # The object sits between the fingertips: crop around that point, fixed in the object frame.
+        self.crop_center = transform_points(H, self.body.grasp_center_in_hand(arm)[None])[0]
+        self.views_accepted = self.views_rejected = self.grasp_index = 0
+        return f"model cleared; object frame fixed at the {arm} hand"
+
+    @property
+    def is_set(self) -> bool:
+        return self.frame.is_set
+
+    def add_view(self, points: np.ndarray, colors: np.ndarray | None, frame_id: str,
+                 joint_names: Sequence[str], positions: Sequence[float],
+                 camera_pose_base: np.ndarray | None = None) -> ViewResult:
+        """Filter one captured cloud, place it in the object frame, register, merge into P_i."""
+        t0 = time.perf_counter()
+        try:
+            res = self._add_view(points, colors, frame_id, joint_names, positions, camera_pose_base, t0)
+        except FrameError as exc:
+            res = ViewResult(False, f"view rejected: {exc}")
+        if not res.accepted:
+            self.views_rejected += 1
+        res.points_in_grasp, res.points_in_model = len(self.P_i), len(self.model)
+        res.timings["total"] = time.perf_counter() - t0
+        return res
+
+    def _add_view(self, points, colors, frame_id, names, positions, camera_pose_base, t0) -> ViewResult:
+        cfg = self.config
+        if not self.is_set:
+            return ViewResult(False, "view rejected: the model is not reset (call reset with the holding arm)")
+        pts = np.asarray(points, dtype=float).reshape(-1, 3) if points is not None else np.empty((0, 3))
+        if len(pts) == 0:
+            return ViewResult(False, "view rejected: the cloud is empty")
+        if colors is None:
+            return ViewResult(False, "view rejected: the cloud has no color (rgb field); color ICP needs it")
+        cols = np.asarray(colors, dtype=float).reshape(-1, 3)
+        if len(cols) != len(pts):
+            return ViewResult(False, f"view rejected: {len(pts)} points but {len(cols)} colors")
+        finite = np.all(np.isfinite(pts), axis=1) & np.all(np.isfinite(cols), axis=1)
+        if not finite.any():
+            return ViewResult(False, "view rejected: every point is NaN/inf")
+        pts, cols = pts[finite], cols[finite]
+        if not np.any(cols > 0):
+            return ViewResult(False, "view rejected: the cloud is colorless (every rgb is 0)")
+        if not frame_id:
+            return ViewResult(False, "view rejected: the cloud has no frame_id")
+        q = self.frame.configuration(names, positions, required_arms=(self.frame.holding_arm,))
+        try:
+            T_base_sensor = self.robot.frame_pose(q, frame_id)
+        except KeyError:
+            return ViewResult(False, f"view rejected: unknown frame '{frame_id}' (not a frame of the robot)")
+        notes = []
+        if camera_pose_base is not None:
+            T_cam = self.robot.frame_pose(q, CAMERA_FRAME)
+            d = np.linalg.norm(T_cam[:3, 3] - np.asarray(camera_pose_base)[:3, 3])
+            if d > cfg.camera_pose_tolerance:
+                notes.append(f"warning: given camera pose is {d * 1000:.1f} mm from the kinematic one "
+                             f"(using kinematics)")
+        timings = {}
+        # Range gate in the sensor frame.
+        r2 = np.einsum("ij,ij->i", pts, pts)
+        keep = (r2 >= cfg.min_range ** 2) & (r2 <= cfg.max_range ** 2)
+        pts, cols = pts[keep], cols[keep]
+        # Crop: sphere around the expected object (base frame).
+        T_base_obj = self.frame.object_in_base(q)
+        pts_b = transform_points(T_base_sensor, pts)
+        center_b = transform_points(T_base_obj, self.crop_center[None])[0]
+        keep = SelfFilter.sphere_mask(pts_b, center_b, cfg.crop_radius)
+        pts_b, cols = pts_b[keep], cols[keep]
+        # Constant density first: everything after this costs per voxel, not per pixel.
+        pts_b, cols, _ = voxel_downsample(pts_b, cols, cfg.voxel_size)
+        timings["crop"] = time.perf_counter() - t0
+        t1 = time.perf_counter()
+        robot = self.self_filter.robot_mask(pts_b, names, positions) if len(pts_b) else np.zeros(0, bool)
+        pts_b, cols = pts_b[~robot], cols[~robot]
+        timings["self_filter"] = time.perf_counter() - t1
+        t1 = time.perf_counter()
+        pcd = make_cloud(pts_b, cols)
+        if cfg.outlier_neighbors > 0 and len(pts_b):
+            pcd, _ = pcd.remove_radius_outlier(cfg.outlier_neighbors, cfg.outlier_radius_factor * cfg.voxel_size)
+        n_view = len(pcd.points)
+        if n_view < cfg.min_view_points:
+            return ViewResult(False, f"view rejected: only {n_view} object points left after the crop and "
+                                     f"self filter (< {cfg.min_view_points}); is the object in view?",
+                              points_in_view=n_view, timings=timings)
+        pcd.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=2.5 * cfg.voxel_size, max_nn=30))
+        pcd.orient_normals_towards_camera_location(T_base_sensor[:3, 3])
+        T_obj_base = invert(T_base_obj)
+        vp = transform_points(T_obj_base, np.asarray(pcd.points))
+        vn = rotate_vectors(T_obj_base, np.asarray(pcd.normals))
+        vc = np.asarray(pcd.colors)
+        timings["prepare"] = time.perf_counter() - t1
+        t1 = time.perf_counter()
+        # Register against everything modeled so far (P and P_i).
+        method, fit, rmse, delta = "kinematic", 0.0, 0.0, np.eye(4)
+        if len(self.model):
+            reg = self.registrar.register(vp, vc, vn, self.model.points(), self.model.colors(), self.model.normals())
+            timings["registration"] = time.perf_counter() - t1
+            if not reg.accepted:
+                return ViewResult(False, "view rejected: " + reg.message, points_in_view=n_view,
+                                  registration=reg.method, fitness=reg.fitness, rmse=reg.rmse, timings=timings)
+            method, fit, rmse, delta = reg.method, reg.fitness, reg.rmse, reg.transformation
+            vp, vn = transform_points(delta, vp), rotate_vectors(delta, vn)
+        else:
+            timings["registration"] = 0.0
+        t1 = time.perf_counter()
+        self.P_i.insert(vp, vc, vn)
+        self.model.insert(vp, vc, vn)
+        camera_in_object = delta @ T_obj_base @ T_base_sensor
+        if cfg.update_hand_from_registration and method != "kinematic":
+            self.frame.correct(delta)
+        self.views_accepted += 1
+        timings["merge"] = time.perf_counter() - t1
+        msg = (f"view accepted ({method}, correction {np.linalg.norm(delta[:3, 3]) * 1000:.1f} mm / "
+               f"{np.degrees(rotation_angle(delta)):.2f} deg)")
+        if notes:
+            msg += "; " + "; ".join(notes)
+        return ViewResult(True, msg, points_in_view=n_view, registration=method, fitness=fit, rmse=rmse,
+                          correction=delta, camera_in_object=camera_in_object, timings=timings)
+
+    def commit_grasp(self, joint_names: Sequence[str], positions: Sequence[float], new_arm: str) -> str:
+        """End grasp i: P <- P + P_i; the new hand's pose in the object frame from both
+        hands' kinematics at the handover posture. Raises FrameError (model unchanged)."""
+        if not self.is_set:
+            raise FrameError("the model is not reset (call reset with the holding arm)")
+        arm = check_arm(new_arm)
+        if arm == self.frame.holding_arm:
+            raise FrameError(f"the {arm} hand already holds the object; a handover goes to the other arm")
+        q = self.frame.configuration(joint_names, positions, required_arms=ARMS)
+        self.frame.handover(q, arm)
+        self.P.merge(self.P_i)
+        self.P_i.clear()
+        self.grasp_index += 1
+        return f"grasp {self.grasp_index - 1} committed ({len(self.P)} voxels); the {arm} hand holds the object"
+
+    def check_finish(self, threshold: float) -> FinishResult:
+        """Algorithm 3: finished when u = |P_i \\ P| / (|P| + |P_i \\ P|) < r."""
+        if not 0.0 <= threshold <= 1.0:
+            raise ValueError(f"threshold {threshold} is outside 0..1")
+        u, added = update_ratio(self.P, self.P_i, self.config.novelty_radius_voxels)
+        finished = bool(u < threshold)
+        msg = (f"u = {u:.4f} ({added} new voxels in grasp {self.grasp_index}, {len(self.P)} before) "
+               f"{'<' if finished else '>='} r = {threshold:.4f}")
+        return FinishResult(finished, u, added, len(self.model), msg)
+
+    # -- outputs --------------------------------------------------------------------
+    def model_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(points, colors, normals) of P + P_i in the object frame, one per voxel."""
+        return self.model.points(), self.model.colors(), self.model.normals()
+
+    def save(self, path: str, with_mesh: bool = False, mesh_path: str = "") -> tuple[str, str, int]:
+        """Write the cloud (and a mesh beside it). Raises meshing.SaveError / ValueError."""
+        p, c, n = self.model_arrays()
+        if len(p) == 0:
+            raise ValueError("the model is empty: nothing to save")
+        cloud = meshing.check_writable(path)
+        mpath = None
+        if with_mesh:
+            mpath = meshing.check_writable(mesh_path or meshing.default_mesh_path(cloud))
+        meshing.write_cloud(cloud, p, c, n)
+        if with_mesh:
+            mesh = meshing.reconstruct_mesh(p, c, n, self.config.voxel_size, self.config.mesh_method,
+                                            self.config.poisson_depth)
+            meshing.write_mesh(mpath, mesh)
+        return str(cloud), (str(mpath) if mpath else ""), len(p)
+
+    @property
+    def holding_arm(self) -> str | None:
+        return self.frame.holding_arm
+
+    def hand_in_object(self) -> np.ndarray:
+        return self.frame.hand_in_object.copy()
+
+
+__all__ = ["ModelBuilder", "PerceptionConfig", "ViewResult", "FinishResult", "FrameError", "ARM_JOINTS"]

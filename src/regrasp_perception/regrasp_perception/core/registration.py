@@ -1,0 +1,234 @@
+"""Registration of a view against the accumulated model (paper §VI-A, "color ICP").
+
+Joint encoders and the depth sensor have errors and the object can slip in the hand,
+so each view, already placed in the object frame by kinematics, is refined against the
+model. Two methods, selectable for comparison:
+
+* ``colored_icp`` -- Open3D's colored ICP (Park et al. 2017), multi-scale, warm-started
+  at the kinematic pose (the identity correction);
+* ``paper_icp`` -- the paper's own: 6-D distance sqrt(dx²+dy²+dz²+α(dr²+dg²+db²)), the
+  sum of nearest-neighbour distances under a threshold, minimized by downhill simplex
+  (scipy Nelder-Mead) over a rotation vector and a translation.
+
+A result is accepted only if it is plausible (fitness, inlier RMSE, and a bounded
+correction); otherwise point-to-plane ICP is tried, then the kinematic pose itself, and
+if even that disagrees with the model the view is rejected -- so a bad frame can never
+wreck the model.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import open3d as o3d
+from scipy.optimize import minimize
+from scipy.spatial import cKDTree
+
+from .transforms import from_rotvec_translation, rotation_angle, transform_points, translation_norm
+
+METHODS = ("colored_icp", "paper_icp", "point_to_plane", "kinematic")
+
+
+@dataclass
+class RegistrationParams:
+    """Tuning of the registration; defaults suit 3 mm voxels and ~5 mm kinematic error."""
+
+    method: str = "colored_icp"                  # first choice: colored_icp or paper_icp
+    voxel_sizes: tuple = (0.009, 0.005, 0.003)   # coarse to fine (m)
+    max_correspondence: tuple = (0.02, 0.01, 0.006)
+    iterations: tuple = (25, 15, 10)
+    lambda_geometric: float = 0.968               # Open3D colored ICP weight of geometry vs color
+    normal_radius_factor: float = 2.5             # normal estimation radius = factor * voxel
+    # Acceptance (evaluated at eval_distance for every method, kinematic included).
+    eval_distance: float = 0.006
+    min_fitness: float = 0.3
+    max_rmse: float = 0.0035
+    max_translation: float = 0.02                 # largest plausible correction (m)
+    max_rotation_deg: float = 8.0
+    fallbacks: bool = True                        # point-to-plane, then kinematic
+    target_margin: float = 0.03                   # target crop around the source (m)
+    # Paper variant.
+    paper_color_weight: float = 1e-3              # α (m² per unit RGB²); colors in 0..1
+    paper_thresholds: tuple = (0.012, 0.005)      # threshold of each simplex stage (m)
+    paper_simplex: tuple = ((0.006, 0.05), (0.002, 0.015))  # (translation m, rotation rad) steps
+    paper_max_points: int = 600
+    paper_max_evaluations: int = 600
+
+
+@dataclass
+class Attempt:
+    method: str
+    transformation: np.ndarray
+    fitness: float
+    rmse: float
+    accepted: bool
+    reason: str = ""
+
+
+@dataclass
+class RegistrationResult:
+    """Correction to apply to the (kinematically placed) view, and how it was found."""
+
+    accepted: bool
+    method: str
+    transformation: np.ndarray = field(default_factory=lambda: np.eye(4))
+    fitness: float = 0.0
+    rmse: float = 0.0
+    message: str = ""
+    attempts: list = field(default_factory=list)
+
+
+def make_cloud(points, colors=None, normals=None) -> o3d.geometry.PointCloud:
+    pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.asarray(points, dtype=float)))
+    if colors is not None:
+        pcd.colors = o3d.utility.Vector3dVector(np.asarray(colors, dtype=float))
+    if normals is not None:
+        pcd.normals = o3d.utility.Vector3dVector(np.asarray(normals, dtype=float))
+    return pcd
+
+
+def ensure_normals(pcd: o3d.geometry.PointCloud, radius: float) -> o3d.geometry.PointCloud:
+    """Normals where missing or degenerate (voxel-averaged normals can cancel)."""
+    if not pcd.has_normals() or np.any(np.linalg.norm(np.asarray(pcd.normals), axis=1) < 0.5):
+        pcd.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=radius, max_nn=30))
+    return pcd
+
+
+def evaluate(source: o3d.geometry.PointCloud, target: o3d.geometry.PointCloud, T: np.ndarray,
+             distance: float) -> tuple[float, float]:
+    """(fitness, inlier RMSE) of source moved by T against target, within distance."""
+    r = o3d.pipelines.registration.evaluate_registration(source, target, distance, T)
+    return float(r.fitness), float(r.inlier_rmse)
+
+
+class Registrar:
+    """Register views to the model with acceptance checks and fallbacks."""
+
+    def __init__(self, params: RegistrationParams | None = None):
+        self.params = params or RegistrationParams()
+        if self.params.method not in ("colored_icp", "paper_icp"):
+            raise ValueError(f"unknown registration method '{self.params.method}' "
+                             "(use 'colored_icp' or 'paper_icp')")
+
+    # -- public ---------------------------------------------------------------------
+    def register(self, src_points, src_colors, src_normals, tgt_points, tgt_colors, tgt_normals) -> RegistrationResult:
+        p = self.params
+        src = make_cloud(src_points, src_colors, src_normals)
+        tgt = make_cloud(tgt_points, tgt_colors, tgt_normals)
+        # Only the part of the model the view can overlap matters; cropping keeps the
+        # cost per view independent of how much has been modeled.
+        lo = np.asarray(src_points).min(axis=0) - p.target_margin
+        hi = np.asarray(src_points).max(axis=0) + p.target_margin
+        tgt = tgt.crop(o3d.geometry.AxisAlignedBoundingBox(lo, hi))
+        if len(tgt.points) < 10:
+            return RegistrationResult(False, "none", message="the model has no points near this view")
+        ensure_normals(tgt, p.normal_radius_factor * p.voxel_sizes[-1])
+        order = [p.method] + (["point_to_plane", "kinematic"] if p.fallbacks else [])
+        attempts = []
+        for method in order:
+            try:
+                T = self._run(method, src, tgt)
+            except RuntimeError as exc:  # Open3D raises on degenerate input
+                attempts.append(Attempt(method, np.eye(4), 0.0, 0.0, False, f"failed: {exc}"))
+                continue
+            a = self._check(method, src, tgt, T)
+            attempts.append(a)
+            if a.accepted:
+                return RegistrationResult(True, method, T, a.fitness, a.rmse,
+                                          self._summary(attempts), attempts)
+        best = max(attempts, key=lambda a: a.fitness)
+        return RegistrationResult(False, best.method, best.transformation, best.fitness, best.rmse,
+                                  "view disagrees with the model: " + self._summary(attempts), attempts)
+
+    # -- methods --------------------------------------------------------------------
+    def _run(self, method: str, src, tgt) -> np.ndarray:
+        if method == "kinematic":
+            return np.eye(4)
+        if method == "paper_icp":
+            return self.paper_icp(src, tgt)
+        return self.multiscale_icp(src, tgt, colored=(method == "colored_icp"))
+
+    def multiscale_icp(self, src, tgt, colored: bool, init: np.ndarray | None = None) -> np.ndarray:
+        reg = o3d.pipelines.registration
+        p = self.params
+        T = np.eye(4) if init is None else init.copy()
+        for voxel, dmax, iters in zip(p.voxel_sizes, p.max_correspondence, p.iterations):
+            s = src.voxel_down_sample(voxel) if voxel > p.voxel_sizes[-1] else src
+            t = tgt.voxel_down_sample(voxel) if voxel > p.voxel_sizes[-1] else tgt
+            ensure_normals(t, p.normal_radius_factor * voxel)
+            crit = reg.ICPConvergenceCriteria(relative_fitness=1e-6, relative_rmse=1e-6, max_iteration=int(iters))
+            if len(s.points) < 6 or len(t.points) < 6:
+                continue
+            if colored:
+                est = reg.TransformationEstimationForColoredICP(lambda_geometric=p.lambda_geometric)
+                r = reg.registration_colored_icp(s, t, dmax, T, est, crit)
+            else:
+                r = reg.registration_icp(s, t, dmax, T, reg.TransformationEstimationPointToPlane(), crit)
+            T = np.asarray(r.transformation).copy()
+        return T
+
+    def paper_icp(self, src, tgt, init: np.ndarray | None = None) -> np.ndarray:
+        """Downhill simplex on the thresholded sum of 6-D nearest-neighbour distances."""
+        p = self.params
+        w = np.sqrt(p.paper_color_weight)
+        tp, tc = np.asarray(tgt.points), np.asarray(tgt.colors)
+        tree = cKDTree(np.hstack([tp, w * tc]))
+        sp, sc = np.asarray(src.points), np.asarray(src.colors)
+        if len(sp) > p.paper_max_points:  # a fixed subsample: deterministic, and cost bounded
+            idx = np.random.default_rng(0).choice(len(sp), p.paper_max_points, replace=False)
+            sp, sc = sp[idx], sc[idx]
+        wc = w * sc
+        T0 = np.eye(4) if init is None else init.copy()
+        centroid = transform_points(T0, sp).mean(axis=0)
+
+        def pose(x):
+            # Rotation about the source centroid keeps rotation and translation decoupled.
+            R = from_rotvec_translation(x[:3], np.zeros(3))
+            C, Ci = np.eye(4), np.eye(4)
+            C[:3, 3], Ci[:3, 3] = centroid, -centroid
+            return from_rotvec_translation(np.zeros(3), x[3:]) @ C @ R @ Ci @ T0
+
+        x = np.zeros(6)
+        for thr, (dt, dr) in zip(p.paper_thresholds, p.paper_simplex):
+            def cost(x, thr=thr):
+                q = transform_points(pose(x), sp)
+                d, _ = tree.query(np.hstack([q, wc]), distance_upper_bound=thr)
+                # Points without a neighbour under the threshold count as the threshold:
+                # a plain "sum of distances under the threshold" is minimized by matching nothing.
+                return float(np.minimum(d, thr).sum())
+            simplex = np.tile(x, (7, 1))
+            for k in range(6):
+                simplex[k + 1, k] += dr if k < 3 else dt
+            r = minimize(cost, x, method="Nelder-Mead",
+                         options=dict(initial_simplex=simplex, maxfev=p.paper_max_evaluations,
+                                      xatol=1e-5, fatol=1e-6 * len(sp)))
+            x = r.x
+        return pose(x)
+
+    # -- acceptance -----------------------------------------------------------------
+    def _check(self, method: str, src, tgt, T: np.ndarray) -> Attempt:
+        p = self.params
+        fit, rmse = evaluate(src, tgt, T, p.eval_distance)
+        if not np.all(np.isfinite(T)):
+            return Attempt(method, T, fit, rmse, False, "non-finite transformation")
+        dt, dr = translation_norm(T), np.degrees(rotation_angle(T))
+        reasons = []
+        if dt > p.max_translation:
+            reasons.append(f"correction {dt * 1000:.1f} mm > {p.max_translation * 1000:.1f} mm")
+        if dr > p.max_rotation_deg:
+            reasons.append(f"rotation {dr:.1f} deg > {p.max_rotation_deg:.1f} deg")
+        if fit < p.min_fitness:
+            reasons.append(f"fitness {fit:.2f} < {p.min_fitness:.2f}")
+        if fit > 0 and rmse > p.max_rmse:
+            reasons.append(f"rmse {rmse * 1000:.2f} mm > {p.max_rmse * 1000:.2f} mm")
+        return Attempt(method, T, fit, rmse, not reasons, "; ".join(reasons))
+
+    @staticmethod
+    def _summary(attempts) -> str:
+        parts = []
+        for a in attempts:
+            s = f"{a.method}: fitness {a.fitness:.2f} rmse {a.rmse * 1000:.2f} mm"
+            if not a.accepted:
+                s += f" rejected ({a.reason})"
+            parts.append(s)
+        return "; ".join(parts)

@@ -1,0 +1,231 @@
+"""Self-filter and crop: keep only the points that can belong to the held object.
+
+"The hand's own points must not enter the model" (DESIGN.md §1). The robot's collision
+geometry (URDF <collision> meshes and primitives) is placed by forward kinematics at the
+capture configuration, and every point closer than `padding` to it -- or inside it --
+is removed; the signed distance comes from an Open3D RaycastingScene. The crop keeps a
+sphere around the expected object and drops the background beyond it.
+
+A full Pinocchio model (with the mimic finger joints driven from the gripper joint) is
+built here, because the shared RobotModel locks the fingers and the fingertips are
+exactly the part of the robot that touches the object.
+"""
+from __future__ import annotations
+
+import re
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+import open3d as o3d
+import pinocchio as pin
+from scipy.spatial.transform import Rotation
+
+from .transforms import invert, transform_points
+
+DEFAULT_LINKS = r".*"   # every link with collision geometry: grippers, forearms, torso, head
+
+
+@dataclass
+class _LinkGeometry:
+    link: str
+    vertices: np.ndarray     # (V, 3) in the link frame
+    triangles: np.ndarray    # (T, 3) uint32
+
+    def __post_init__(self):
+        # Bounding sphere in the link frame: cheap culling of links far from the object.
+        self.center = 0.5 * (self.vertices.min(axis=0) + self.vertices.max(axis=0))
+        self.radius = float(np.linalg.norm(self.vertices - self.center, axis=1).max())
+
+
+def _origin(elem) -> np.ndarray:
+    T = np.eye(4)
+    o = elem.find("origin") if elem is not None else None
+    if o is not None:
+        xyz = [float(v) for v in o.get("xyz", "0 0 0").split()]
+        rpy = [float(v) for v in o.get("rpy", "0 0 0").split()]
+        T[:3, :3] = Rotation.from_euler("xyz", rpy).as_matrix()
+        T[:3, 3] = xyz
+    return T
+
+
+def _primitive(geom) -> o3d.geometry.TriangleMesh | None:
+    box, cyl, sph = geom.find("box"), geom.find("cylinder"), geom.find("sphere")
+    if box is not None:
+        sx, sy, sz = (float(v) for v in box.get("size").split())
+        return o3d.geometry.TriangleMesh.create_box(sx, sy, sz).translate((-sx / 2, -sy / 2, -sz / 2))
+    if cyl is not None:
+        return o3d.geometry.TriangleMesh.create_cylinder(float(cyl.get("radius")), float(cyl.get("length")), 24)
+    if sph is not None:
+        return o3d.geometry.TriangleMesh.create_sphere(float(sph.get("radius")), 12)
+    return None
+
+
+def _mesh_file(filename: str, package_dirs: Sequence[str]) -> Path | None:
+    if filename.startswith("file://"):
+        filename = filename[len("file://"):]
+    if filename.startswith("package://"):
+        rel = filename[len("package://"):].lstrip("/")
+        for d in package_dirs:
+            for cand in (Path(d) / rel, Path(d) / rel.split("/", 1)[-1]):
+                if cand.is_file():
+                    return cand
+        return None
+    p = Path(filename)
+    return p if p.is_file() else None
+
+
+def _clean(mesh: o3d.geometry.TriangleMesh) -> o3d.geometry.TriangleMesh:
+    mesh.remove_duplicated_vertices()
+    mesh.remove_degenerate_triangles()
+    return mesh
+
+
+class RobotBody:
+    """Collision geometry of the robot, posed by forward kinematics from a joint state."""
+
+    def __init__(self, urdf: str, links: str = DEFAULT_LINKS, package_dirs: Sequence[str] = ()):
+        self.model = pin.buildModelFromXML(urdf)
+        self.data = self.model.createData()
+        root = ET.fromstring(urdf)
+        self.mimic: dict[str, tuple[str, float, float]] = {}
+        for j in root.iter("joint"):
+            m = j.find("mimic")
+            if m is not None:
+                self.mimic[j.get("name")] = (m.get("joint"), float(m.get("multiplier", 1.0)),
+                                             float(m.get("offset", 0.0)))
+        pattern = re.compile(links)
+        self.geometry: list[_LinkGeometry] = []
+        self.skipped: list[str] = []
+        for link in root.iter("link"):
+            name = link.get("name")
+            if not pattern.fullmatch(name) or not self.model.existFrame(name):
+                continue
+            for col in link.findall("collision"):
+                geom = col.find("geometry")
+                if geom is None:
+                    continue
+                mesh, scale = None, np.ones(3)
+                m = geom.find("mesh")
+                if m is not None:
+                    path = _mesh_file(m.get("filename", ""), package_dirs)
+                    if path is None:
+                        self.skipped.append(f"{name}: mesh '{m.get('filename')}' not found")
+                        continue
+                    mesh = o3d.io.read_triangle_mesh(str(path))
+                    scale = np.array([float(v) for v in m.get("scale", "1 1 1").split()])
+                else:
+                    mesh = _primitive(geom)
+                if mesh is None or len(mesh.triangles) == 0:
+                    continue
+                mesh = _clean(mesh)
+                v = np.asarray(mesh.vertices) * scale
+                tri = np.asarray(mesh.triangles, dtype=np.uint32)
+                if np.prod(np.sign(scale)) < 0:          # a mirrored mesh flips its winding
+                    tri = tri[:, ::-1].copy()
+                v = transform_points(_origin(col), v)
+                self.geometry.append(_LinkGeometry(name, v, tri))
+        if not self.geometry:
+            raise ValueError("no collision geometry found for links matching '%s'" % links)
+        self._frame_ids = {g.link: self.model.getFrameId(g.link) for g in self.geometry}
+        self._idx_q = {self.model.names[j]: self.model.joints[j].idx_q
+                       for j in range(1, self.model.njoints) if self.model.joints[j].nq == 1}
+
+    @property
+    def links(self) -> list[str]:
+        return sorted({g.link for g in self.geometry})
+
+    def configuration(self, names: Sequence[str], positions: Sequence[float]) -> np.ndarray:
+        """Full q (mimic finger joints follow their gripper joint)."""
+        q = pin.neutral(self.model)
+        given = dict(zip(names, map(float, positions)))
+        for n, i in self._idx_q.items():
+            if n in given:
+                q[i] = given[n]
+        for n, (src, mul, off) in self.mimic.items():
+            if n in self._idx_q and src in given:
+                q[self._idx_q[n]] = mul * given[src] + off
+        return q
+
+    def link_poses(self, names: Sequence[str], positions: Sequence[float]) -> dict[str, np.ndarray]:
+        pin.framesForwardKinematics(self.model, self.data, self.configuration(names, positions))
+        return {l: self.data.oMf[f].homogeneous.copy() for l, f in self._frame_ids.items()}
+
+    def posed_mesh(self, names: Sequence[str], positions: Sequence[float], links: str | None = None,
+                   near: tuple[np.ndarray, float] | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(vertices, triangles) of the selected links in the base frame; with near =
+        (center, radius) only the geometry whose bounding sphere reaches that sphere."""
+        poses = self.link_poses(names, positions)
+        pat = re.compile(links) if links else None
+        verts, tris, n = [], [], 0
+        for g in self.geometry:
+            if pat is not None and not pat.fullmatch(g.link):
+                continue
+            if near is not None:
+                c = transform_points(poses[g.link], g.center[None])[0]
+                if np.linalg.norm(c - near[0]) > near[1] + g.radius:
+                    continue
+            verts.append(transform_points(poses[g.link], g.vertices))
+            tris.append(g.triangles + n)
+            n += len(g.vertices)
+        if not verts:
+            return np.empty((0, 3)), np.empty((0, 3), np.uint32)
+        return np.vstack(verts), np.vstack(tris).astype(np.uint32)
+
+    def signed_distance(self, points_base: np.ndarray, names: Sequence[str], positions: Sequence[float],
+                        links: str | None = None, inside_depth: float = 0.03) -> np.ndarray:
+        """Signed distance (m, < 0 inside) of base-frame points to the posed collision geometry.
+
+        The inside test (ray parity, 3 rays vote) is run only on points within
+        inside_depth of the surface: observed points are surfaces, so a robot point can
+        only be 'inside' by the sensor noise or the collision mesh's inflation.
+        """
+        points_base = np.asarray(points_base, dtype=float).reshape(-1, 3)
+        if len(points_base) == 0:
+            return np.empty(0)
+        lo, hi = points_base.min(axis=0), points_base.max(axis=0)
+        near = (0.5 * (lo + hi), 0.5 * float(np.linalg.norm(hi - lo)) + inside_depth)
+        v, t = self.posed_mesh(names, positions, links, near=near)
+        if len(t) == 0:
+            return np.full(len(points_base), np.inf)
+        scene = o3d.t.geometry.RaycastingScene()
+        scene.add_triangles(o3d.core.Tensor(v.astype(np.float32)), o3d.core.Tensor(t))
+        q = points_base.astype(np.float32)
+        d = scene.compute_distance(o3d.core.Tensor(q)).numpy().astype(float)
+        test = d < inside_depth
+        if test.any():
+            inside = scene.compute_occupancy(o3d.core.Tensor(q[test]), nsamples=3).numpy() > 0.5
+            idx = np.flatnonzero(test)[inside]
+            d[idx] *= -1.0
+        return d
+
+    def grasp_center_in_hand(self, arm: str, gripper_position: float = 0.0) -> np.ndarray:
+        """Point between the fingertips, in the hand frame: where the held object is."""
+        hand = f"gripper_{arm}_base_link"
+        tips = [g for g in self.geometry if re.fullmatch(rf"gripper_{arm}_fingertip_\d_link", g.link)]
+        names = [f"gripper_{arm}_joint"]
+        if not tips or not self.model.existFrame(hand):
+            return np.zeros(3)
+        pin.framesForwardKinematics(self.model, self.data, self.configuration(names, [gripper_position]))
+        T_hand_inv = invert(self.data.oMf[self.model.getFrameId(hand)].homogeneous)
+        cents = [transform_points(T_hand_inv @ self.data.oMf[self._frame_ids[g.link]].homogeneous,
+                                  g.vertices).mean(axis=0) for g in tips]
+        return np.mean(cents, axis=0)
+
+
+class SelfFilter:
+    """Remove robot points (padded collision geometry) and crop to a sphere."""
+
+    def __init__(self, body: RobotBody, padding: float = 0.008):
+        self.body = body
+        self.padding = float(padding)
+
+    def robot_mask(self, points_base: np.ndarray, names: Sequence[str], positions: Sequence[float]) -> np.ndarray:
+        """True where a point lies on (within padding of, or inside) the robot."""
+        return self.body.signed_distance(points_base, names, positions) < self.padding
+
+    @staticmethod
+    def sphere_mask(points: np.ndarray, center: np.ndarray, radius: float) -> np.ndarray:
+        return np.sum((points - np.asarray(center)) ** 2, axis=1) <= radius * radius
