@@ -1,0 +1,26 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<!-- Fast DDS profile for regrasp: a 32 MiB shared-memory segment so that 300k-point
+     clouds cross processes in tens of ms even on a loaded machine (DESIGN.md §3). -->
+<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <transport_descriptors>
+    <transport_descriptor>
+      <transport_id>regrasp_shm</transport_id>
+      <type>SHM</type>
+      <segment_size>33554432</segment_size>
+      <maxMessageSize>33554432</maxMessageSize>
+    </transport_descriptor>
+    <transport_descriptor>
+      <transport_id>regrasp_udp</transport_id>
+      <type>UDPv4</type>
+    </transport_descriptor>
+  </transport_descriptors>
+  <participant profile_name="regrasp_participant" is_default_profile="true">
+    <rtps>
+      <userTransports>
+        <transport_id>regrasp_shm</transport_id>
+        <transport_id>regrasp_udp</transport_id>
+      </userTransports>
+      <useBuiltinTransports>false</useBuiltinTransports>
+    </rtps>
+  </participant>
+</profiles>

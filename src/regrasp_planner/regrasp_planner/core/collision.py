@@ -1,0 +1,237 @@
+"""The planner's one collision layer (python-fcl).
+
+- Robot links: convex hulls of the URDF collision elements, posed by the full
+  Pinocchio model (finger mimic joints follow the gripper joint), kept in a
+  broad-phase manager (dynamic AABB tree).
+- Allowed pairs: the SRDF's disabled pairs plus parent/child links.
+- A held object is its convex hull attached to the holding hand; it may touch
+  that hand's links (the fingertips hold it).
+- Placement checks in the object frame: gripper vs gripper (two grasps at once,
+  the handover) and gripper vs object hull with fingertip contact allowed.
+"""
+from __future__ import annotations
+
+import dataclasses
+import re
+from typing import Iterable, Sequence
+
+import fcl
+import numpy as np
+import pinocchio as pin
+
+from .robot_model import RobotModel
+from .urdf_geometry import LinkShape, link_shapes, link_tree
+
+
+def convex(vertices: np.ndarray, faces: np.ndarray | None = None) -> fcl.Convex:
+    """fcl convex shape from points (hull computed when faces are not given)."""
+    v = np.ascontiguousarray(vertices, dtype=np.float64)
+    if faces is None:
+        from scipy.spatial import ConvexHull
+        hull = ConvexHull(v)
+        keep = np.unique(hull.simplices)
+        remap = -np.ones(len(v), int)
+        remap[keep] = np.arange(len(keep))
+        v, faces = v[keep], remap[hull.simplices]
+    f = np.asarray(faces, np.int64)
+    flat = np.hstack([np.full((len(f), 1), 3), f]).ravel()
+    return fcl.Convex(v, len(f), flat)
+
+
+def transform(T: np.ndarray) -> fcl.Transform:
+    return fcl.Transform(np.ascontiguousarray(T[:3, :3]), np.ascontiguousarray(T[:3, 3]))
+
+
+def disabled_pairs(srdf: str | None) -> set[frozenset]:
+    if not srdf:
+        return set()
+    out = set()
+    for m in re.finditer(r'<disable_collisions\s+([^>]*)/?>', srdf):
+        a = re.search(r'link1="([^"]+)"', m.group(1))
+        b = re.search(r'link2="([^"]+)"', m.group(1))
+        if a and b:
+            out.add(frozenset((a.group(1), b.group(1))))
+    return out
+
+
+def _collide(o1, o2) -> bool:
+    req = fcl.CollisionRequest(num_max_contacts=1, enable_contact=False)
+    return fcl.collide(o1, o2, req, fcl.CollisionResult()) > 0
+
+
+@dataclasses.dataclass
+class Attached:
+    """A body rigidly attached to a robot link (e.g. the held object on the hand)."""
+
+    link: str
+    geometry: fcl.Convex
+    pose_in_link: np.ndarray         # 4x4
+    allowed_links: frozenset         # links it may touch
+
+
+class CollisionModel:
+    """Self collision and held-object collision of the robot at a configuration."""
+
+    def __init__(self, robot: RobotModel, srdf: str | None = None,
+                 shapes: list[LinkShape] | None = None):
+        self.robot = robot
+        shapes = link_shapes(robot.urdf) if shapes is None else shapes
+        full = robot.full_model
+        self.links: list[str] = []
+        self.objects: list[fcl.CollisionObject] = []
+        self.geoms: list[fcl.Convex] = []
+        self._frame_ids: list[int] = []
+        for s in shapes:
+            if not full.existFrame(s.link):
+                continue
+            g = convex(s.vertices, s.faces)
+            self.geoms.append(g)
+            self.objects.append(fcl.CollisionObject(g, fcl.Transform()))
+            self.links.append(s.link)
+            self._frame_ids.append(full.getFrameId(s.link))
+        self._link_of_geom = {id(g): l for g, l in zip(self.geoms, self.links)}
+        parent, _ = link_tree(robot.urdf)
+        self.allowed = disabled_pairs(srdf) | {frozenset((c, p)) for c, p in parent.items()}
+        self.manager = fcl.DynamicAABBTreeCollisionManager()
+        self.manager.registerObjects(self.objects)
+        self.manager.setup()
+        self._q = None
+
+    # -- configuration ---------------------------------------------------------------
+    def link_poses(self, q: np.ndarray) -> list[np.ndarray]:
+        full, data = self.robot.full_model, self.robot.full_data
+        pin.framesForwardKinematics(full, data, self.robot.full_configuration(q))
+        return [data.oMf[f].homogeneous for f in self._frame_ids]
+
+    def set_configuration(self, q: np.ndarray) -> None:
+        q = np.asarray(q, float)
+        if self._q is not None and np.array_equal(q, self._q):
+            return
+        full, data = self.robot.full_model, self.robot.full_data
+        pin.framesForwardKinematics(full, data, self.robot.full_configuration(q))
+        for o, f in zip(self.objects, self._frame_ids):
+            M = data.oMf[f]
+            o.setRotation(M.rotation)
+            o.setTranslation(M.translation)
+        self.manager.update()
+        self._q = q.copy()
+
+    def is_allowed(self, a: str, b: str) -> bool:
+        return a == b or frozenset((a, b)) in self.allowed
+
+    # -- queries -----------------------------------------------------------------------
+    def self_collisions(self, q: np.ndarray, first_only: bool = False) -> list[tuple[str, str]]:
+        """Colliding link pairs (not allowed by the SRDF) at q, via the broad phase."""
+        self.set_configuration(q)
+        found: list[tuple[str, str]] = []
+        req = fcl.CollisionRequest(num_max_contacts=1, enable_contact=False)
+
+        def cb(o1, o2, cdata):
+            res = fcl.CollisionResult()
+            if fcl.collide(o1, o2, req, res) > 0 and res.contacts:
+                c = res.contacts[0]
+                a, b = self._link_of_geom.get(id(c.o1)), self._link_of_geom.get(id(c.o2))
+                if a is not None and b is not None and not self.is_allowed(a, b):
+                    found.append(tuple(sorted((a, b))))
+                    return first_only
+            return False
+
+        self.manager.collide(fcl.CollisionData(), cb)
+        return sorted(set(found))
+
+    def self_collisions_brute_force(self, q: np.ndarray) -> list[tuple[str, str]]:
+        """Every pair tested directly (reference for the broad phase)."""
+        self.set_configuration(q)
+        found = set()
+        n = len(self.objects)
+        for i in range(n):
+            for j in range(i + 1, n):
+                a, b = self.links[i], self.links[j]
+                if not self.is_allowed(a, b) and _collide(self.objects[i], self.objects[j]):
+                    found.add(tuple(sorted((a, b))))
+        return sorted(found)
+
+    def attach(self, link: str, vertices_in_link: np.ndarray, allowed_links: Iterable[str]) -> Attached:
+        return Attached(link, convex(vertices_in_link), np.eye(4), frozenset(allowed_links) | {link})
+
+    def attached_collisions(self, q: np.ndarray, attached: Sequence[Attached]) -> list[tuple[str, str]]:
+        """Links hit by attached bodies (held object) at q."""
+        self.set_configuration(q)
+        full, data = self.robot.full_model, self.robot.full_data
+        found = []
+        for at in attached:
+            T = data.oMf[full.getFrameId(at.link)].homogeneous @ at.pose_in_link
+            obj = fcl.CollisionObject(at.geometry, transform(T))
+            hits = []
+            req = fcl.CollisionRequest(num_max_contacts=1, enable_contact=False)
+
+            def cb(o1, o2, cdata, at=at, hits=hits):
+                res = fcl.CollisionResult()
+                if fcl.collide(o1, o2, req, res) > 0 and res.contacts:
+                    c = res.contacts[0]
+                    name = self._link_of_geom.get(id(c.o1)) or self._link_of_geom.get(id(c.o2))
+                    if name is not None and name not in at.allowed_links:
+                        hits.append(name)
+                        return True
+                return False
+
+            self.manager.collide(obj, fcl.CollisionData(), cb)
+            found.extend(("attached:" + at.link, h) for h in hits)
+        return found
+
+    def in_collision(self, q: np.ndarray, attached: Sequence[Attached] = ()) -> bool:
+        if self.self_collisions(q, first_only=True):
+            return True
+        return bool(attached) and bool(self.attached_collisions(q, attached))
+
+
+class PlacementChecker:
+    """Gripper placements on the object (object frame), no robot configuration needed.
+
+    Pieces per (arm, grasp) are cached: the graph compares every pair of grasps.
+    """
+
+    def __init__(self, grippers: dict):
+        self.grippers = grippers
+        self._pieces: dict = {}
+
+    def hand_objects(self, arm: str, pose: np.ndarray, width: float, clearance: float = 0.0):
+        """fcl objects of the hand at a grasp pose (object frame), fingers at width+clearance."""
+        gm = self.grippers[arm]
+        key = (arm, round(width + clearance, 4))
+        if key not in self._pieces:
+            g = gm.position_for_width(min(width + clearance, gm.max_width))
+            self._pieces[key] = [(convex(p.vertices, p.faces), p.fingertip,
+                                  p.vertices.min(axis=0), p.vertices.max(axis=0)) for p in gm.pieces(g)]
+        out = []
+        for geom, tip, lo, hi in self._pieces[key]:
+            out.append((fcl.CollisionObject(geom, transform(pose)), tip))
+        return out
+
+    @staticmethod
+    def _pieces_collide(A, B, skip_fingertips_of_a: bool = False) -> bool:
+        for oa, tip_a in A:
+            if skip_fingertips_of_a and tip_a:
+                continue
+            for ob, _ in B:
+                if _collide(oa, ob):
+                    return True
+        return False
+
+    def grippers_collide(self, arm_a: str, pose_a: np.ndarray, width_a: float,
+                         arm_b: str, pose_b: np.ndarray, width_b: float) -> bool:
+        """Do two hands at their grasps on the object overlap in space? (Algorithm 2's
+        "collide", and the handover's placement compatibility.)"""
+        # Cheap reject: the hands are far apart.
+        if np.linalg.norm(pose_a[:3, 3] - pose_b[:3, 3]) > 0.6:
+            return False
+        A = self.hand_objects(arm_a, pose_a, width_a)
+        B = self.hand_objects(arm_b, pose_b, width_b)
+        return self._pieces_collide(A, B)
+
+    def gripper_hits_object(self, arm: str, pose: np.ndarray, width: float, hull: fcl.Convex,
+                            clearance: float = 0.0) -> bool:
+        """Does the hand (other than its fingertips, which hold the object) enter the hull?"""
+        obj = [(fcl.CollisionObject(hull, fcl.Transform()), False)]
+        A = self.hand_objects(arm, pose, width, clearance)
+        return self._pieces_collide(A, obj, skip_fingertips_of_a=True)

@@ -1,0 +1,100 @@
+"""Sensor models: what a real TALOS would measure, not what the simulator knows.
+
+Joint encoders get a fixed per-joint bias (calibration error) plus white noise, so
+kinematics alone misplaces a held object by a few millimeters (why the paper needs
+color ICP).  The depth camera gets axial noise growing with distance, disparity
+quantization and dropped pixels at grazing angles (structured-light sensors lose
+those); the color image gets pixel noise.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+
+@dataclasses.dataclass
+class SensorConfig:
+    seed: int = 0                        # seeds the per-joint bias (the robot's calibration)
+    joint_noise_std: float = 2e-4        # rad, white encoder noise per sample
+    joint_bias_std: float = 1.5e-3       # rad, per-joint constant bias
+    depth_noise: bool = True
+    depth_sigma_base: float = 0.0012     # m, axial noise at 0.4 m ...
+    depth_sigma_quad: float = 0.0019     # ... plus this * (z - 0.4)^2 (Nguyen et al. 2012)
+    depth_quantization: float = 0.0015   # m, disparity step at 1 m (grows with z^2); 0 = off
+    grazing_angle_deg: float = 78.0      # drop pixels whose surface is seen more obliquely
+    depth_dropout: float = 0.002         # fraction of random missing pixels
+    rgb_noise_std: float = 3.0           # color noise (0..255 scale); 0 = off
+    width: int = 320
+    height: int = 240
+    max_range: float = 1.5               # m, farther pixels are dropped
+
+
+class JointEncoders:
+    """Measured joint positions: truth + fixed bias + white noise."""
+
+    def __init__(self, names: list[str], config: SensorConfig):
+        self.names = list(names)
+        self.config = config
+        bias_rng = np.random.default_rng(config.seed + 7919)
+        self.bias = bias_rng.normal(0.0, config.joint_bias_std, len(self.names))
+        self.rng = np.random.default_rng(config.seed)
+
+    def reseed(self, seed: int) -> None:
+        self.rng = np.random.default_rng(seed)
+
+    def measure(self, true_positions: np.ndarray) -> np.ndarray:
+        noise = self.rng.normal(0.0, self.config.joint_noise_std, len(self.names)) \
+            if self.config.joint_noise_std > 0 else 0.0
+        return np.asarray(true_positions, float) + self.bias + noise
+
+
+def depth_normals_cos(depth: np.ndarray, fx: float, fy: float, cx: float, cy: float) -> np.ndarray:
+    """|cos| of the angle between each pixel's viewing ray and its surface normal (from depth)."""
+    h, w = depth.shape
+    u = (np.arange(w) - cx) / fx
+    v = (np.arange(h) - cy) / fy
+    x = depth * u[None, :]
+    y = depth * v[:, None]
+    pts = np.stack([x, y, depth], axis=-1)
+    du = np.zeros_like(pts)
+    dv = np.zeros_like(pts)
+    du[:, 1:-1] = pts[:, 2:] - pts[:, :-2]
+    dv[1:-1] = pts[2:] - pts[:-2]
+    n = np.cross(du, dv)
+    nn = np.linalg.norm(n, axis=-1)
+    rn = np.linalg.norm(pts, axis=-1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        c = np.abs(np.sum(n * pts, axis=-1)) / (nn * rn)
+    c[~np.isfinite(c)] = 0.0
+    return c
+
+
+def corrupt_depth(depth: np.ndarray, K: np.ndarray, config: SensorConfig, rng: np.random.Generator,
+                  valid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Noisy depth and the mask of pixels the sensor returns."""
+    z = depth.copy()
+    ok = valid.copy()
+    if not config.depth_noise:
+        return z, ok
+    fx, fy, cx, cy = K[0, 0], K[1, 1], K[0, 2], K[1, 2]
+    big = np.where(ok, z, 0.0)
+    # Depth discontinuities (object against the far background) count as grazing too.
+    cos = depth_normals_cos(np.where(ok, z, 10.0 * max(float(big.max()), 1.0)), fx, fy, cx, cy)
+    ok &= cos > np.cos(np.deg2rad(config.grazing_angle_deg))
+    if config.depth_dropout > 0:
+        ok &= rng.random(z.shape) >= config.depth_dropout
+    sigma = config.depth_sigma_base + config.depth_sigma_quad * (z - 0.4) ** 2
+    z = z + rng.normal(0.0, 1.0, z.shape) * sigma
+    if config.depth_quantization > 0:
+        step = config.depth_quantization * z ** 2
+        with np.errstate(invalid="ignore", divide="ignore"):
+            z = np.where(step > 0, np.round(z / step) * step, z)
+    return z, ok
+
+
+def corrupt_rgb(rgb: np.ndarray, config: SensorConfig, rng: np.random.Generator) -> np.ndarray:
+    if config.rgb_noise_std <= 0:
+        return rgb
+    noisy = rgb.astype(np.float32) + rng.normal(0.0, config.rgb_noise_std, rgb.shape).astype(np.float32)
+    return np.clip(noisy, 0, 255).astype(np.uint8)
