@@ -96,6 +96,7 @@ class CollisionModel:
         self.manager.registerObjects(self.objects)
         self.manager.setup()
         self._q = None
+        self._hull_cache: dict = {}
 
     # -- configuration ---------------------------------------------------------------
     def link_poses(self, q: np.ndarray) -> list[np.ndarray]:
@@ -151,8 +152,20 @@ class CollisionModel:
                     found.add(tuple(sorted((a, b))))
         return sorted(found)
 
-    def attach(self, link: str, vertices_in_link: np.ndarray, allowed_links: Iterable[str]) -> Attached:
-        return Attached(link, convex(vertices_in_link), np.eye(4), frozenset(allowed_links) | {link})
+    def attach(self, link: str, vertices: np.ndarray, allowed_links: Iterable[str],
+               pose_in_link: np.ndarray | None = None) -> Attached:
+        """Attach the convex hull of `vertices` (given in its own frame, placed at
+        `pose_in_link` in the link frame); hulls are cached, one per point set."""
+        v = np.ascontiguousarray(vertices, dtype=np.float64)
+        key = (v.shape, hash(v.tobytes()))
+        geom = self._hull_cache.get(key)
+        if geom is None:
+            geom = convex(v)
+            if len(self._hull_cache) > 64:
+                self._hull_cache.clear()
+            self._hull_cache[key] = geom
+        T = np.eye(4) if pose_in_link is None else np.asarray(pose_in_link, float)
+        return Attached(link, geom, T, frozenset(allowed_links) | {link})
 
     def attached_collisions(self, q: np.ndarray, attached: Sequence[Attached]) -> list[tuple[str, str]]:
         """Links hit by attached bodies (held object) at q."""

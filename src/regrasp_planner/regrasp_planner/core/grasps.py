@@ -1,0 +1,188 @@
+"""Grasp candidates on the convex hull of the observed cloud (paper Sec. III-C).
+
+The paper used OpenRAVE's grasp planner on the hull; we sample antipodal
+parallel-jaw grasps on it: a contact on a hull face, the opposite contact where
+the inward normal ray leaves the hull, both inside the friction cones, the width
+within the gripper's opening; then several approach directions around the
+closing axis, each checked against the hull with the hand's real geometry
+(fingertips may touch: they hold the object). Candidates are deduplicated and
+spread over the object, and the result is deterministic for a seed.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from scipy.spatial import ConvexHull, QhullError
+
+from .collision import PlacementChecker, convex
+
+
+@dataclasses.dataclass
+class GraspCandidate:
+    id: int
+    pose: np.ndarray          # 4x4 hand (gripper_<arm>_base_link) pose in the object frame
+    width: float              # contact distance (m)
+    score: float              # >= 0, higher is better
+    contacts: np.ndarray      # (2, 3) contact points (object frame)
+    approach: np.ndarray      # unit direction the fingers extend along (object frame)
+
+
+class GraspError(ValueError):
+    """The cloud cannot yield grasp candidates (message says why)."""
+
+
+@dataclasses.dataclass
+class Hull:
+    points: np.ndarray        # hull vertices
+    faces: np.ndarray
+    normals: np.ndarray       # outward face normals
+    offsets: np.ndarray       # n.x + off = 0 on the face plane
+    centroid: np.ndarray
+    areas: np.ndarray
+
+    @classmethod
+    def of(cls, cloud: np.ndarray, min_points: int = 10, min_extent: float = 0.005) -> "Hull":
+        cloud = np.asarray(cloud, float).reshape(-1, 3)
+        cloud = cloud[np.all(np.isfinite(cloud), axis=1)]
+        if len(cloud) < min_points:
+            raise GraspError(f"model cloud has {len(cloud)} points; need at least {min_points} for a hull")
+        ext = cloud.max(0) - cloud.min(0)
+        if np.sort(ext)[1] < min_extent:
+            raise GraspError(f"model cloud is degenerate (extents {np.round(ext * 1000, 1)} mm)")
+        try:
+            h = ConvexHull(cloud)
+        except QhullError as e:
+            raise GraspError(f"convex hull of the model failed: {str(e).splitlines()[0]}") from None
+        keep = np.unique(h.simplices)
+        remap = -np.ones(len(cloud), int)
+        remap[keep] = np.arange(len(keep))
+        pts = cloud[keep]
+        faces = remap[h.simplices]
+        eq = h.equations
+        # Orient faces outward (qhull's simplices have arbitrary winding).
+        tri = pts[faces]
+        n_w = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        flip = np.einsum("ij,ij->i", n_w, eq[:, :3]) < 0
+        faces[flip] = faces[flip][:, ::-1]
+        areas = 0.5 * np.linalg.norm(n_w, axis=1)
+        return cls(pts, faces, eq[:, :3], eq[:, 3], pts.mean(0), areas)
+
+    def exit_point(self, p: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, int]:
+        """Where the ray p + t d (p inside/on the hull) leaves it, and the face index."""
+        nd = self.normals @ d
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = -(self.normals @ p + self.offsets) / nd
+        t[nd <= 1e-9] = np.inf
+        t[t < 1e-6] = np.inf
+        k = int(np.argmin(t))
+        return p + t[k] * d, k
+
+
+def _rotation_angle(Ra: np.ndarray, Rb: np.ndarray) -> float:
+    c = (np.trace(Ra.T @ Rb) - 1) / 2
+    return float(np.arccos(np.clip(c, -1, 1)))
+
+
+def grasp_candidates(cloud: np.ndarray, grippers: dict, placement: PlacementChecker | None = None,
+                     max_candidates: int = 40, seed: int = 0, samples: int = 400,
+                     approaches: int = 8, friction: float = 0.4, min_width: float = 0.01,
+                     width_margin: float = 0.008, clearance: float = 0.01,
+                     dedup_distance: float = 0.012, dedup_angle: float = 0.35,
+                     hull: Hull | None = None) -> list[GraspCandidate]:
+    """Antipodal grasps on the cloud's convex hull, best first, spread over the object."""
+    hull = Hull.of(cloud) if hull is None else hull
+    gm = grippers["left"]                      # both hands share one geometry
+    placement = placement or PlacementChecker(grippers)
+    max_w = gm.max_width - width_margin
+    rng = np.random.default_rng(seed)
+    hull_geom = convex(hull.points, hull.faces)
+    cone = np.arctan(friction)
+    # Contacts: area-weighted samples on hull faces.
+    idx = rng.choice(len(hull.faces), size=samples, p=hull.areas / hull.areas.sum())
+    u, v = rng.random((2, samples))
+    flip = u + v > 1
+    u[flip], v[flip] = 1 - u[flip], 1 - v[flip]
+    tri = hull.points[hull.faces[idx]]
+    p1s = tri[:, 0] + u[:, None] * (tri[:, 1] - tri[:, 0]) + v[:, None] * (tri[:, 2] - tri[:, 0])
+    raw = []
+    widest = 0.0
+    for p1, f1 in zip(p1s, idx):
+        n1 = hull.normals[f1]
+        p2, f2 = hull.exit_point(p1 - 1e-5 * n1, -n1)
+        w = float(np.linalg.norm(p2 - p1))
+        widest = max(widest, 0.0) if w > max_w else max(widest, w)
+        if not (min_width <= w <= max_w):
+            continue
+        axis = (p1 - p2) / w
+        a1 = np.arccos(np.clip(axis @ n1, -1, 1))
+        a2 = np.arccos(np.clip(-axis @ hull.normals[f2], -1, 1))
+        if a1 > cone or a2 > cone:
+            continue
+        quality = np.cos(a1) * np.cos(a2)
+        # Approach directions: around the closing axis, phase drawn per contact.
+        e1 = np.cross(axis, [1.0, 0, 0])
+        if np.linalg.norm(e1) < 0.1:
+            e1 = np.cross(axis, [0, 1.0, 0])
+        e1 /= np.linalg.norm(e1)
+        e2 = np.cross(axis, e1)
+        phase = rng.uniform(0, 2 * np.pi)
+        for k in range(approaches):
+            th = phase + 2 * np.pi * k / approaches
+            a = np.cos(th) * e1 + np.sin(th) * e2
+            # Fingers extend along a, towards the object: the palm stays on the -a side.
+            T, _ = gm.hand_pose_for_contacts(p1, p2, a, clearance=0.0)
+            mid = 0.5 * (p1 + p2)
+            # Prefer grasps whose palm is far from the hull center (fingers on an edge
+            # of the object, not buried): depth of the contact line into the object.
+            depth = float(np.max(hull.points @ (-a)) - (-a) @ mid)
+            raw.append((quality, w, T, np.array([p1, p2]), a, depth, mid))
+    if not raw:
+        if widest == 0.0:
+            raise GraspError(f"no antipodal grasp within the gripper opening ({gm.max_width * 1000:.0f} mm, "
+                             f"usable {max_w * 1000:.0f} mm): the object is too big for the gripper")
+        raise GraspError("no antipodal grasp found on the model's hull")
+    # Score: antipodality, a comfortable width, and a shallow palm.
+    extent = float(np.linalg.norm(hull.points.max(0) - hull.points.min(0)))
+    scored = []
+    for quality, w, T, cts, a, depth, mid in raw:
+        s = quality * (1.0 - 0.5 * w / gm.max_width) * (1.0 - 0.5 * min(depth / max(extent, 1e-6), 1.0))
+        scored.append((s, w, T, cts, a, mid))
+    order = np.argsort([-s[0] for s in scored], kind="stable")
+    kept: list[GraspCandidate] = []
+    for i in order:
+        s, w, T, cts, a, mid = scored[i]
+        dup = False
+        for g in kept:
+            if (np.linalg.norm(g.pose[:3, 3] - T[:3, 3]) < dedup_distance
+                    and _rotation_angle(g.pose[:3, :3], T[:3, :3]) < dedup_angle):
+                dup = True
+                break
+        if dup:
+            continue
+        if placement.gripper_hits_object("left", T, w, hull_geom, clearance=clearance):
+            continue
+        kept.append(GraspCandidate(len(kept), T, w, float(max(s, 0.0)), cts, a))
+        if len(kept) >= 4 * max_candidates:
+            break
+    if not kept:
+        raise GraspError("every antipodal grasp on the hull collides with the hull (hand too big for "
+                         "the object's graspable parts)")
+    return spread(kept, max_candidates)
+
+
+def spread(cands: list[GraspCandidate], n: int) -> list[GraspCandidate]:
+    """Farthest-point selection over grasp center + approach: candidates cover the object
+    instead of clustering on its best face (the graph needs diverse placements)."""
+    if len(cands) <= n:
+        out = cands
+    else:
+        feats = np.array([np.r_[c.contacts.mean(0) / 0.05, c.approach] for c in cands])
+        chosen = [0]
+        dist = np.linalg.norm(feats - feats[0], axis=1)
+        while len(chosen) < n:
+            j = int(np.argmax(dist * (0.5 + np.array([c.score for c in cands]))))
+            chosen.append(j)
+            dist = np.minimum(dist, np.linalg.norm(feats - feats[j], axis=1))
+        out = [cands[i] for i in sorted(chosen)]
+    return [dataclasses.replace(c, id=i) for i, c in enumerate(out)]
