@@ -110,7 +110,8 @@ class SyntheticScene:
         ov = transform_points(invert(T_bc) @ T_bo, self.vertices).astype(np.float32)
         oid = scene.add_triangles(o3d.core.Tensor(ov), o3d.core.Tensor(self.faces.astype(np.uint32)))
         if with_robot:
-            rv, rt = self.body.posed_mesh(names, positions)
+            # The camera sits inside the head's collision shell: leave the head out.
+            rv, rt = self.body.posed_mesh(names, positions, links=r"(?!head_|rgbd_).*")
             scene.add_triangles(o3d.core.Tensor(transform_points(invert(T_bc), rv).astype(np.float32)),
                                 o3d.core.Tensor(rt))
         u, v = np.meshgrid(np.arange(self.width) + 0.5, np.arange(self.height) + 0.5)

@@ -41,7 +41,8 @@ class Metrics:
         return asdict(self)
 
 
-def sample_surface(vertices: np.ndarray, faces: np.ndarray, spacing: float = 0.002, seed: int = 0) -> np.ndarray:
+def sample_surface(vertices: np.ndarray, faces: np.ndarray, spacing: float = 0.002, seed: int = 0,
+                   return_faces: bool = False):
     """Points on a mesh at roughly constant density (one per spacing² of area), seeded."""
     v = np.asarray(vertices, float)
     tri = v[np.asarray(faces, np.int64)]
@@ -53,7 +54,8 @@ def sample_surface(vertices: np.ndarray, faces: np.ndarray, spacing: float = 0.0
     flip = a + b > 1
     a[flip], b[flip] = 1 - a[flip], 1 - b[flip]
     t = tri[idx]
-    return t[:, 0] + a[:, None] * (t[:, 1] - t[:, 0]) + b[:, None] * (t[:, 2] - t[:, 0])
+    pts = t[:, 0] + a[:, None] * (t[:, 1] - t[:, 0]) + b[:, None] * (t[:, 2] - t[:, 0])
+    return (pts, idx) if return_faces else pts
 
 
 def point_to_mesh_distance(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
@@ -146,10 +148,13 @@ def align_to_mesh(observed: np.ndarray, vertices: np.ndarray, faces: np.ndarray,
     Evaluation only: separates the model's internal quality from where the first view
     (which defines the object frame) happened to put it.
     """
-    mesh = o3d.geometry.TriangleMesh(o3d.utility.Vector3dVector(np.asarray(vertices, float)),
-                                     o3d.utility.Vector3iVector(np.asarray(faces, np.int32)))
-    mesh.compute_vertex_normals()
-    target = mesh.sample_points_uniformly(max(20000, 4 * len(observed)), use_triangle_normal=True)
+    v, f = np.asarray(vertices, float), np.asarray(faces, np.int64)
+    pts, idx = sample_surface(v, f, spacing=0.0015, seed=0, return_faces=True)
+    tri = v[f[idx]]
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
+    target = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts))
+    target.normals = o3d.utility.Vector3dVector(n)
     src = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.asarray(observed, float)))
     reg = o3d.pipelines.registration
     r = reg.registration_icp(src, target, max_distance, np.eye(4), reg.TransformationEstimationPointToPlane(),

@@ -1,0 +1,72 @@
+"""Parameters of perception_node: descriptions and the ROS form of the core's config.
+
+Kept apart from the node (no rclpy) so tests can check config/perception.yaml against
+the defaults of PerceptionConfig without a ROS graph.
+"""
+from __future__ import annotations
+
+from .core.model_builder import PerceptionConfig
+
+NODE_NAME = "regrasp_perception"
+NODE_ONLY = {"publish_recording": True, "publish_model": True}
+
+DESCRIPTIONS = {
+    "voxel_size": "Voxel map resolution (m): constant density of P and P_i.",
+    "min_range": "Points nearer than this to the sensor are dropped (m).",
+    "max_range": "Points farther than this from the sensor are dropped (m).",
+    "crop_radius": "Keep only points within this distance of the expected object center (m).",
+    "self_filter_padding": "Points closer than this to the robot's collision geometry are removed (m).",
+    "self_filter_links": "Regex of the links whose collision geometry the self filter removes.",
+    "outlier_neighbors": "Radius outlier removal: minimum neighbours (0 disables).",
+    "outlier_radius_factor": "Radius outlier removal: radius in voxels.",
+    "min_view_points": "A view with fewer object points after filtering is rejected.",
+    "novelty_radius_voxels": "Update ratio: a P_i voxel with a P voxel this near (voxels) is not new.",
+    "camera_pose_tolerance": "Warn when AddView's camera_pose differs more from kinematics (m).",
+    "update_hand_from_registration": "Apply each accepted registration correction to the hand-in-object pose.",
+    "mesh_method": "Surface reconstruction for SaveModel: poisson or ball_pivoting.",
+    "poisson_depth": "Octree depth of the Poisson reconstruction.",
+    "registration.method": "Registration: colored_icp (Open3D) or paper_icp (6-D distance + downhill simplex).",
+    "registration.voxel_sizes": "Multi-scale ICP voxel sizes, coarse to fine (m).",
+    "registration.max_correspondence": "Multi-scale ICP correspondence distances (m).",
+    "registration.iterations": "Multi-scale ICP iterations per scale.",
+    "registration.lambda_geometric": "Colored ICP weight of the geometric term (0..1).",
+    "registration.normal_radius_factor": "Normal estimation radius in voxels.",
+    "registration.eval_distance": "Distance for the fitness/RMSE acceptance check (m).",
+    "registration.min_fitness": "Accept a registration only above this fitness (0..1).",
+    "registration.max_rmse": "Accept a registration only below this inlier RMSE (m).",
+    "registration.max_translation": "Largest plausible correction of the kinematic pose (m).",
+    "registration.max_rotation_deg": "Largest plausible rotation correction (deg).",
+    "registration.fallbacks": "On failure try point-to-plane ICP, then the kinematic pose.",
+    "registration.target_margin": "Model crop around the view for registration (m).",
+    "registration.paper_color_weight": "Paper ICP: alpha, weight of RGB in the 6-D distance (m^2).",
+    "registration.paper_thresholds": "Paper ICP: distance threshold of each simplex stage (m).",
+    "registration.paper_simplex": "Paper ICP: initial simplex steps, (translation m, rotation rad) per stage, flattened.",
+    "registration.paper_max_points": "Paper ICP: view points used (fixed subsample).",
+    "registration.paper_max_evaluations": "Paper ICP: cost evaluations per simplex stage.",
+    "publish_recording": "Publish every model-changing request on the recording topics (for bags).",
+    "publish_model": "Publish the model cloud after each change.",
+}
+
+
+def ros_value(v):
+    """A config value as a ROS parameter value: nested sequences flattened, ints kept int."""
+    if not isinstance(v, (list, tuple)):
+        return v
+    flat = []
+    stack = list(v)
+    while stack:
+        x = stack.pop(0)
+        if isinstance(x, (list, tuple)):
+            stack = list(x) + stack
+        else:
+            flat.append(x)
+    if all(isinstance(x, int) and not isinstance(x, bool) for x in flat):
+        return [int(x) for x in flat]
+    return [float(x) for x in flat]
+
+
+def defaults() -> dict:
+    """Every parameter with its default, in ROS form (flat names, flat lists)."""
+    out = {k: ros_value(v) for k, v in PerceptionConfig().to_flat().items()}
+    out.update(NODE_ONLY)
+    return out

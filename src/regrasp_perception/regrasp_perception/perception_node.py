@@ -1,0 +1,231 @@
+"""regrasp_perception node: serves the model-building services of CONVENTIONS.md.
+
+Thin on purpose: declares parameters, converts messages (conversions.py) and calls the
+ROS-free ModelBuilder. Every request that changes the model is also published on the
+recording topics of recording.py, so a bag of a session can be rebuilt offline.
+"""
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState, PointCloud2
+from std_msgs.msg import String
+from visualization_msgs.msg import MarkerArray
+
+from regrasp_interfaces.srv import AddView, CheckFinish, CommitGrasp, ResetModel, SaveModel
+
+from . import conversions as conv
+from . import recording
+from .core.meshing import SaveError
+from .core.model_builder import FrameError, ModelBuilder, PerceptionConfig
+from .parameters import DESCRIPTIONS, ros_value
+
+OBJECT_FRAME = "object"
+BASE_FRAME = "base_link"
+
+class PerceptionNode(Node):
+    def __init__(self):
+        super().__init__("regrasp_perception")
+        defaults = PerceptionConfig().to_flat()
+        for name, value in defaults.items():
+            self.declare_parameter(name, ros_value(value), ParameterDescriptor(description=DESCRIPTIONS[name]))
+        self.declare_parameter("publish_recording", True, ParameterDescriptor(description=DESCRIPTIONS["publish_recording"]))
+        self.declare_parameter("publish_model", True, ParameterDescriptor(description=DESCRIPTIONS["publish_model"]))
+        self.config = PerceptionConfig.from_flat({n: self.get_parameter(n).value for n in defaults})
+        self.builder: ModelBuilder | None = None
+        self._lock = threading.Lock()
+        self._seq = 0
+        self._views = 0
+
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST)
+        reliable = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+        self.create_subscription(String, "/robot_description", self._on_robot_description, latched)
+        self.model_pub = self.create_publisher(PointCloud2, "/regrasp/perception/model", latched)
+        self.marker_pub = self.create_publisher(MarkerArray, "/regrasp/perception/markers", latched)
+        self.view_cloud_pub = self.create_publisher(PointCloud2, recording.VIEW_CLOUD_TOPIC, reliable)
+        self.view_js_pub = self.create_publisher(JointState, recording.VIEW_JOINT_STATE_TOPIC, reliable)
+        self.events_pub = self.create_publisher(String, recording.EVENTS_TOPIC, reliable)
+        self.create_service(AddView, "/regrasp/perception/add_view", self._add_view)
+        self.create_service(CommitGrasp, "/regrasp/perception/commit_grasp", self._commit_grasp)
+        self.create_service(CheckFinish, "/regrasp/perception/check_finish", self._check_finish)
+        self.create_service(ResetModel, "/regrasp/perception/reset", self._reset)
+        self.create_service(SaveModel, "/regrasp/perception/save_model", self._save_model)
+        self.get_logger().info(f"waiting for /robot_description (registration: {self.config.registration.method}, "
+                               f"voxel {self.config.voxel_size * 1000:.1f} mm)")
+
+    # -- robot ----------------------------------------------------------------------
+    def _on_robot_description(self, msg: String) -> None:
+        try:
+            builder = ModelBuilder(msg.data, self.config)
+        except Exception as exc:  # a bad URDF must not kill the node
+            self.get_logger().error(f"cannot build the robot model from /robot_description: {exc}")
+            return
+        with self._lock:
+            self.builder = builder
+        self.get_logger().info(f"robot model ready ({len(builder.body.links)} links with collision geometry)")
+
+    def _no_robot(self) -> str:
+        return "no robot model yet: /robot_description (transient local) has not been received"
+
+    # -- services -------------------------------------------------------------------
+    def _reset(self, req: ResetModel.Request, resp: ResetModel.Response):
+        with self._lock:
+            if self.builder is None:
+                resp.success, resp.message = False, self._no_robot()
+                return self._log(resp, False)
+            try:
+                H = conv.pose_msg_to_matrix(req.hand_in_object)
+                resp.message = self.builder.reset(req.holding_arm, H)
+                resp.success = True
+            except (conv.ConversionError, FrameError) as exc:
+                resp.success, resp.message = False, f"reset refused: {exc}"
+                return self._log(resp, False)
+            self._views = 0
+            self._publish_event(recording.reset_event(self._next_seq(), self.builder.holding_arm, H,
+                                                      self.config.to_flat()))
+            self._publish_model()
+        return self._log(resp, True)
+
+    def _add_view(self, req: AddView.Request, resp: AddView.Response):
+        with self._lock:
+            if self.builder is None:
+                resp.accepted, resp.message = False, self._no_robot()
+                return self._log(resp, False)
+            try:
+                pts, cols = conv.cloud_to_arrays(req.cloud)
+                names, pos = conv.joint_state_arrays(req.joint_state)
+            except conv.ConversionError as exc:
+                resp.accepted, resp.message = False, f"view rejected: {exc}"
+                resp.points_in_grasp, resp.points_in_model = len(self.builder.P_i), len(self.builder.model)
+                return self._log(resp, False)
+            cam = self._camera_pose(req)
+            r = self.builder.add_view(pts, cols, req.cloud.header.frame_id, names, pos, cam)
+            resp.accepted, resp.message = r.accepted, r.message
+            resp.points_in_view, resp.points_in_grasp, resp.points_in_model = (
+                r.points_in_view, r.points_in_grasp, r.points_in_model)
+            resp.registration, resp.fitness, resp.rmse = r.registration, float(r.fitness), float(r.rmse)
+            self._record_view(req, cam, r.accepted, r.points_in_model)
+            if r.accepted:
+                self._publish_model()
+            self._views += 1
+        if r.accepted:
+            t = r.timings
+            resp.message += f" [{t.get('total', 0) * 1000:.0f} ms]"
+        return self._log(resp, r.accepted)
+
+    def _commit_grasp(self, req: CommitGrasp.Request, resp: CommitGrasp.Response):
+        with self._lock:
+            if self.builder is None:
+                resp.success, resp.message = False, self._no_robot()
+                return self._log(resp, False)
+            try:
+                names, pos = conv.joint_state_arrays(req.handover_joint_state)
+                resp.message = self.builder.commit_grasp(names, pos, req.new_arm)
+                resp.success = True
+            except (conv.ConversionError, FrameError) as exc:
+                resp.success, resp.message = False, f"commit refused: {exc}"
+            resp.points_in_model = len(self.builder.model)
+            if resp.success:
+                self._publish_event(recording.commit_event(self._next_seq(), names, pos, req.new_arm, True))
+                self._publish_model()
+        return self._log(resp, resp.success)
+
+    def _check_finish(self, req: CheckFinish.Request, resp: CheckFinish.Response):
+        with self._lock:
+            if self.builder is None or not self.builder.is_set:
+                resp.finished, resp.update_ratio = False, -1.0
+                resp.message = self._no_robot() if self.builder is None else "the model is not reset"
+                return self._log(resp, False)
+            try:
+                f = self.builder.check_finish(float(req.threshold))
+            except ValueError as exc:
+                resp.finished, resp.update_ratio, resp.message = False, -1.0, str(exc)
+                return self._log(resp, False)
+            resp.finished, resp.update_ratio = f.finished, float(f.update_ratio)
+            resp.new_voxels, resp.model_voxels, resp.message = f.new_voxels, f.model_voxels, f.message
+        return self._log(resp, True)
+
+    def _save_model(self, req: SaveModel.Request, resp: SaveModel.Response):
+        with self._lock:
+            if self.builder is None:
+                resp.success, resp.message = False, self._no_robot()
+                return self._log(resp, False)
+            try:
+                cloud, mesh, n = self.builder.save(req.path, req.with_mesh, req.mesh_path)
+            except (SaveError, OSError, ValueError) as exc:
+                resp.success, resp.message = False, f"save failed: {exc}"
+                return self._log(resp, False)
+            resp.success, resp.cloud_path, resp.mesh_path, resp.points = True, cloud, mesh, n
+            resp.message = f"saved {n} points to {cloud}" + (f" and a mesh to {mesh}" if mesh else "")
+        return self._log(resp, True)
+
+    # -- helpers --------------------------------------------------------------------
+    def _camera_pose(self, req) -> np.ndarray | None:
+        """The request's camera pose for the cross-check, when it is a real base-frame pose."""
+        if req.camera_pose.header.frame_id not in (BASE_FRAME,):
+            return None
+        try:
+            return conv.pose_msg_to_matrix(req.camera_pose.pose)
+        except conv.ConversionError:
+            return None
+
+    def _next_seq(self) -> int:
+        self._seq += 1
+        return self._seq
+
+    def _publish_event(self, event: dict) -> None:
+        if self.get_parameter("publish_recording").value:
+            self.events_pub.publish(String(data=recording.dumps(event)))
+
+    def _record_view(self, req, cam, accepted: bool, points_in_model: int) -> None:
+        if not self.get_parameter("publish_recording").value:
+            return
+        stamp = req.cloud.header.stamp
+        self.view_cloud_pub.publish(req.cloud)
+        js = JointState()
+        js.header.stamp, js.header.frame_id = stamp, req.joint_state.header.frame_id
+        js.name, js.position = list(req.joint_state.name), list(req.joint_state.position)
+        js.velocity, js.effort = list(req.joint_state.velocity), list(req.joint_state.effort)
+        self.view_js_pub.publish(js)
+        self._publish_event(recording.add_view_event(self._next_seq(), self._views, conv.stamp_to_ns(stamp),
+                                                     req.cloud.header.frame_id, cam, accepted, points_in_model))
+
+    def _publish_model(self) -> None:
+        b = self.builder
+        if not self.get_parameter("publish_model").value or b is None:
+            return
+        p, c, _ = b.model_arrays()
+        stamp = self.get_clock().now().to_msg()
+        self.model_pub.publish(conv.arrays_to_cloud(p, c, OBJECT_FRAME, stamp))
+        text = (f"grasp {b.grasp_index} ({b.holding_arm or '-'}): {len(b.P_i)} voxels in P_i, "
+                f"{len(b.model)} in model")
+        self.marker_pub.publish(conv.model_markers(OBJECT_FRAME, stamp, b.crop_center, b.config.crop_radius,
+                                                   b.hand_in_object() if b.is_set else None, text))
+
+    def _log(self, resp, ok: bool):
+        (self.get_logger().info if ok else self.get_logger().warning)(resp.message)
+        return resp
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = PerceptionNode()
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,135 @@
+"""The recorded contract of a perception session, and its replay (ROS-free).
+
+The node publishes, for every request it serves that changes the model:
+
+* ``/regrasp/perception/view_cloud`` (sensor_msgs/PointCloud2): each AddView cloud exactly
+  as received (its own frame and stamp);
+* ``/regrasp/perception/view_joint_state`` (sensor_msgs/JointState): that request's joint
+  state, with header.stamp set to the cloud's stamp;
+* ``/regrasp/perception/events`` (std_msgs/String, JSON): one object per operation, in
+  the order served, numbered by "seq": reset (arm, hand_in_object, the full perception
+  config), add_view (cloud stamp, frame, camera pose, and the online verdict) and
+  commit_grasp (handover joint state, new arm).
+
+A bag holding these three topics (and /robot_description) is enough to rebuild the model
+offline through the same ModelBuilder calls, in the same order.
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from typing import Callable, Iterable
+
+import numpy as np
+
+VIEW_CLOUD_TOPIC = "/regrasp/perception/view_cloud"
+VIEW_JOINT_STATE_TOPIC = "/regrasp/perception/view_joint_state"
+EVENTS_TOPIC = "/regrasp/perception/events"
+ROBOT_DESCRIPTION_TOPIC = "/robot_description"
+RECORDED_TOPICS = (VIEW_CLOUD_TOPIC, VIEW_JOINT_STATE_TOPIC, EVENTS_TOPIC, ROBOT_DESCRIPTION_TOPIC)
+FORMAT_VERSION = 1
+
+
+def reset_event(seq: int, holding_arm: str, hand_in_object: np.ndarray, config_flat: dict) -> dict:
+    return {"event": "reset", "version": FORMAT_VERSION, "seq": seq, "holding_arm": holding_arm,
+            "hand_in_object": np.asarray(hand_in_object, float).tolist(), "config": config_flat}
+
+
+def add_view_event(seq: int, view: int, stamp_ns: int, frame_id: str, camera_pose: np.ndarray | None,
+                   accepted: bool, points_in_model: int) -> dict:
+    return {"event": "add_view", "seq": seq, "view": view, "stamp_ns": int(stamp_ns), "frame_id": frame_id,
+            "camera_pose": None if camera_pose is None else np.asarray(camera_pose, float).tolist(),
+            "accepted": bool(accepted), "points_in_model": int(points_in_model)}
+
+
+def commit_event(seq: int, joint_names, positions, new_arm: str, success: bool) -> dict:
+    return {"event": "commit_grasp", "seq": seq, "joint_names": list(joint_names),
+            "positions": [float(p) for p in positions], "new_arm": new_arm, "success": bool(success)}
+
+
+def dumps(event: dict) -> str:
+    return json.dumps(event, separators=(",", ":"))
+
+
+def loads(text: str) -> dict:
+    ev = json.loads(text)
+    if not isinstance(ev, dict) or "event" not in ev or "seq" not in ev:
+        raise ValueError("not a perception event (needs 'event' and 'seq')")
+    return ev
+
+
+@dataclass
+class RecordedView:
+    stamp_ns: int
+    frame_id: str
+    points: np.ndarray
+    colors: np.ndarray | None
+
+
+@dataclass
+class RecordedJointState:
+    stamp_ns: int
+    names: list
+    positions: np.ndarray
+
+
+@dataclass
+class ReplayReport:
+    views: int = 0
+    accepted: int = 0
+    commits: int = 0
+    resets: int = 0
+    mismatches: list = field(default_factory=list)   # online vs offline verdicts that differ
+    messages: list = field(default_factory=list)
+
+
+def replay(events: Iterable[dict], views: list[RecordedView], joint_states: list[RecordedJointState],
+           make_builder: Callable[[dict], object]) -> tuple[object, ReplayReport]:
+    """Re-run a session: events in seq order; the k-th add_view takes the next recorded
+    cloud and joint state with its stamp. make_builder(config_flat) returns a ModelBuilder
+    (called at each reset, so the recorded configuration is the one replayed)."""
+    report = ReplayReport()
+    builder = None
+    vi = ji = 0
+    for ev in sorted(events, key=lambda e: e["seq"]):
+        kind = ev["event"]
+        if kind == "reset":
+            builder = make_builder(ev.get("config", {}))
+            builder.reset(ev["holding_arm"], np.asarray(ev["hand_in_object"], float))
+            report.resets += 1
+        elif kind == "add_view":
+            stamp = int(ev["stamp_ns"])
+            k = _next_with_stamp(views, vi, stamp)
+            m = _next_with_stamp(joint_states, ji, stamp)
+            if k is None or m is None:
+                report.messages.append(f"event {ev['seq']}: no recorded cloud/joint state with stamp {stamp}")
+                continue
+            v, j = views[k], joint_states[m]
+            vi, ji = k + 1, m + 1
+            if builder is None:
+                report.messages.append(f"event {ev['seq']}: add_view before any reset (skipped)")
+                continue
+            cam = None if ev.get("camera_pose") is None else np.asarray(ev["camera_pose"], float)
+            r = builder.add_view(v.points, v.colors, v.frame_id, j.names, j.positions, cam)
+            report.views += 1
+            report.accepted += int(r.accepted)
+            if "accepted" in ev and bool(ev["accepted"]) != r.accepted:
+                report.mismatches.append(f"view {ev.get('view')}: online accepted={ev['accepted']}, "
+                                         f"offline accepted={r.accepted} ({r.message})")
+        elif kind == "commit_grasp":
+            if builder is None or not ev.get("success", True):
+                continue
+            builder.commit_grasp(ev["joint_names"], ev["positions"], ev["new_arm"])
+            report.commits += 1
+    return builder, report
+
+
+def _next_with_stamp(items, start: int, stamp: int):
+    """Index of the first item at or after start with this stamp (recording order)."""
+    for k in range(start, len(items)):
+        if items[k].stamp_ns == stamp:
+            return k
+    for k in range(0, start):  # tolerate reordering across topics
+        if items[k].stamp_ns == stamp:
+            return k
+    return None
