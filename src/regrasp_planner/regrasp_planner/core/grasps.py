@@ -106,18 +106,21 @@ def grasp_candidates(cloud: np.ndarray, grippers: dict, placement: PlacementChec
     tri = hull.points[hull.faces[idx]]
     p1s = tri[:, 0] + u[:, None] * (tri[:, 1] - tri[:, 0]) + v[:, None] * (tri[:, 2] - tri[:, 0])
     raw = []
-    widest = 0.0
+    too_wide, narrowest = 0, np.inf
     for p1, f1 in zip(p1s, idx):
         n1 = hull.normals[f1]
         p2, f2 = hull.exit_point(p1 - 1e-5 * n1, -n1)
         w = float(np.linalg.norm(p2 - p1))
-        widest = max(widest, 0.0) if w > max_w else max(widest, w)
-        if not (min_width <= w <= max_w):
+        if w < min_width:
             continue
         axis = (p1 - p2) / w
         a1 = np.arccos(np.clip(axis @ n1, -1, 1))
         a2 = np.arccos(np.clip(-axis @ hull.normals[f2], -1, 1))
         if a1 > cone or a2 > cone:
+            continue
+        if w > max_w:
+            too_wide += 1
+            narrowest = min(narrowest, w)
             continue
         quality = np.cos(a1) * np.cos(a2)
         # Approach directions: around the closing axis, phase drawn per contact.
@@ -138,9 +141,10 @@ def grasp_candidates(cloud: np.ndarray, grippers: dict, placement: PlacementChec
             depth = float(np.max(hull.points @ (-a)) - (-a) @ mid)
             raw.append((quality, w, T, np.array([p1, p2]), a, depth, mid))
     if not raw:
-        if widest == 0.0:
-            raise GraspError(f"no antipodal grasp within the gripper opening ({gm.max_width * 1000:.0f} mm, "
-                             f"usable {max_w * 1000:.0f} mm): the object is too big for the gripper")
+        if too_wide:
+            raise GraspError(f"the object is too big for the gripper: the narrowest antipodal width found is "
+                             f"{narrowest * 1000:.0f} mm, the gripper opens {gm.max_width * 1000:.0f} mm "
+                             f"(usable {max_w * 1000:.0f} mm)")
         raise GraspError("no antipodal grasp found on the model's hull")
     # Score: antipodality, a comfortable width, and a shallow palm.
     extent = float(np.linalg.norm(hull.points.max(0) - hull.points.min(0)))

@@ -1,0 +1,251 @@
+"""The planner's two services as plain Python: plan the views of the current
+grasp, and plan the next grasp (candidates -> observation graph -> selector ->
+handover plans). The ROS node and the Table I benchmark both call this.
+"""
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import numpy as np
+
+from .collision import CollisionModel, PlacementChecker
+from .grasps import GraspError, Hull, grasp_candidates
+from .graph import ARMS, GraphBuilder, Node, ObservationGraph, other_arm
+from .gripper import gripper_models
+from .kinematics import Kinematics
+from .robot_model import ARM_JOINTS, HEAD_JOINTS, RobotModel
+from .selectors import HeldGrasp, SelectionContext, UnknownSelector, make_selector
+from .urdf_geometry import link_shapes
+from .view_sphere import NodeViews, ViewPlanner
+
+# Default posture of an idle arm: elbow bent, upper arm away from the hips (joint
+# angles, not lengths; the hanging neutral posture touches the thighs).
+DEFAULT_REST = {"arm_left_2_joint": 0.35, "arm_left_4_joint": -1.3,
+                "arm_right_2_joint": -0.35, "arm_right_4_joint": -1.3}
+
+
+@dataclasses.dataclass
+class PlannerConfig:
+    view_min_distance: float = 0.5
+    view_max_distance: float = 0.9
+    view_restarts: int = 2
+    view_max_iterations: int = 60
+    max_candidates: int = 40
+    grasp_samples: int = 400
+    approaches: int = 8
+    friction: float = 0.4
+    approach_distance: float = 0.08
+    handover_restarts: int = 2
+    handover_center_tolerance: float = 0.08
+    min_model_points: int = 30
+    full_graph: bool = False
+    default_selector: str = "paper"
+
+
+@dataclasses.dataclass
+class HandoverPlanData:
+    node: Node
+    joint_names: list[str]
+    handover: np.ndarray        # positions for joint_names
+    approach: np.ndarray
+    retreat: np.ndarray
+    expected_gripper_position: float
+    q_handover: np.ndarray      # full reduced q (internal)
+
+
+@dataclasses.dataclass
+class NextGraspResult:
+    success: bool
+    message: str
+    plans: list[HandoverPlanData]
+    graph: ObservationGraph | None
+    current_index: int = 0
+    seconds: float = 0.0
+
+
+class PlannerInputError(ValueError):
+    """A request the planner cannot serve (message says why)."""
+
+
+def valid_pose(T: np.ndarray) -> bool:
+    T = np.asarray(T, float)
+    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+        return False
+    R = T[:3, :3]
+    return bool(np.allclose(R.T @ R, np.eye(3), atol=1e-3) and np.linalg.det(R) > 0)
+
+
+class Planner:
+    """Everything the planner knows about the robot, built once from the URDF."""
+
+    FIRST_ID = 1000
+
+    def __init__(self, urdf: str, srdf: str | None = None, config: PlannerConfig | None = None):
+        self.config = config or PlannerConfig()
+        c = self.config
+        self.robot = RobotModel(urdf)
+        shapes = link_shapes(urdf)
+        self.grippers = gripper_models(self.robot)
+        self.kin = Kinematics(self.robot)
+        self.collision = CollisionModel(self.robot, srdf, shapes=shapes)
+        self.placement = PlacementChecker(self.grippers)
+        self.views = ViewPlanner(self.kin, self.collision, self.grippers, c.view_min_distance,
+                                 c.view_max_distance, c.view_restarts, c.view_max_iterations)
+        self.q_rest = self.robot.configuration(list(DEFAULT_REST), list(DEFAULT_REST.values()))
+        self.builder = GraphBuilder(self.kin, self.collision, self.grippers, self.placement, self.q_rest,
+                                    restarts=c.handover_restarts,
+                                    center_tolerance=c.handover_center_tolerance)
+        self.view_joint_names = self.views.joint_names
+        self.handover_joint_names = list(ARM_JOINTS["left"]) + list(ARM_JOINTS["right"]) + list(HEAD_JOINTS)
+        # Grasp ids this planner issued (candidate id -> pose): ids from FIRST_ID on are ours.
+        self._issued: dict[int, np.ndarray] = {}
+        self._next_id = self.FIRST_ID
+
+    # -- helpers --------------------------------------------------------------------------
+    def rest_configuration(self) -> np.ndarray:
+        return self.q_rest.copy()
+
+    def grasp_width(self, g: HeldGrasp) -> float:
+        gm = self.grippers[g.arm]
+        return float(g.width) if g.width and g.width > 0 else gm.max_width
+
+    def object_center(self, model_points: np.ndarray | None, grasp: HeldGrasp) -> np.ndarray:
+        """Bounding-box center of the model; the grasp center when nothing is known yet."""
+        if model_points is not None and len(model_points) >= self.config.min_model_points:
+            return 0.5 * (model_points.min(0) + model_points.max(0))
+        gm = self.grippers[grasp.arm]
+        return grasp.pose[:3, :3] @ gm.grasp_center_for_width(self.grasp_width(grasp)) + grasp.pose[:3, 3]
+
+    def _check_grasp(self, g: HeldGrasp, what: str) -> None:
+        if g.arm not in ARMS:
+            raise PlannerInputError(f"{what}: unknown arm '{g.arm}' (use 'left' or 'right')")
+        if not valid_pose(g.pose):
+            raise PlannerInputError(f"{what}: pose is not a valid rigid transform")
+        if g.id >= self.FIRST_ID:
+            known = self._issued.get(g.id)
+            if known is None or not np.allclose(known, g.pose, atol=1e-4):
+                raise PlannerInputError(f"{what}: unknown node (grasp id {g.id} was not issued by this "
+                                        f"planner with that pose)")
+
+    # -- service 1: views ---------------------------------------------------------------------
+    def plan_views(self, grasp: HeldGrasp, q: np.ndarray | None = None,
+                   model_points: np.ndarray | None = None, seed: int = 0) -> NodeViews:
+        self._check_grasp(grasp, "grasp")
+        q = self.q_rest if q is None else np.asarray(q, float)
+        pts = None if model_points is None or len(model_points) < self.config.min_model_points else model_points
+        hull = None
+        if pts is not None:
+            try:
+                hull = Hull.of(pts).points
+            except GraspError:
+                hull = None
+        center = self.object_center(pts, grasp)
+        return self.views.plan(grasp.arm, grasp.pose, self.grasp_width(grasp), center, q, hull, pts, seed=seed)
+
+    # -- service 2: next grasp ------------------------------------------------------------------
+    def candidates(self, model_points: np.ndarray, seed: int = 0):
+        c = self.config
+        return grasp_candidates(model_points, self.grippers, self.placement, c.max_candidates, seed,
+                                c.grasp_samples, c.approaches, c.friction)
+
+    def plan_next_grasp(self, model_points: np.ndarray, current: HeldGrasp, history: list[HeldGrasp],
+                        selector: str = "", seed: int = 0, q: np.ndarray | None = None,
+                        max_plans: int = 5) -> NextGraspResult:
+        t0 = time.perf_counter()
+        name = selector or self.config.default_selector
+        try:
+            sel = make_selector(name)
+        except UnknownSelector as e:
+            return NextGraspResult(False, str(e.args[0]), [], None)
+        try:
+            self._check_grasp(current, "current")
+            for i, h in enumerate(history):
+                self._check_grasp(h, f"history[{i}]")
+        except PlannerInputError as e:
+            return NextGraspResult(False, str(e), [], None)
+        pts = np.asarray(model_points, float).reshape(-1, 3)
+        pts = pts[np.all(np.isfinite(pts), axis=1)]
+        if len(pts) < self.config.min_model_points:
+            return NextGraspResult(False, f"no candidate: model cloud has {len(pts)} points "
+                                          f"(need >= {self.config.min_model_points})", [], None)
+        try:
+            hull = Hull.of(pts)
+            cands = self.candidates(pts, seed)
+        except GraspError as e:
+            return NextGraspResult(False, f"no candidate: {e}", [], None)
+        q = self.q_rest if q is None else np.asarray(q, float)
+        hist = list(history)
+        if not any(np.allclose(h.pose, current.pose, atol=1e-6) and h.arm == current.arm for h in hist):
+            hist.append(current)
+        cur = Node(0, -1, current.arm, np.asarray(current.pose, float), self.grasp_width(current))
+        nodes = [cur]
+        for cnd in cands:
+            gid = self._next_id
+            self._next_id += 1
+            self._issued[gid] = np.asarray(cnd.pose, float)
+            for arm in (other_arm(current.arm), current.arm):
+                nodes.append(Node(len(nodes), gid, arm, cnd.pose, cnd.width, cnd.score))
+        only = None if self.config.full_graph else [0]
+        graph = self.builder.build(nodes, hull.points, hull.centroid, only_from=only, seed=seed)
+        rng = np.random.default_rng(seed)
+        ctx = SelectionContext(graph, 0, hist, rng, self.placement,
+                               node_views=lambda i: self._node_views(graph.nodes[i], q, pts, hull),
+                               model_points=pts)
+        ranked = sel.rank(ctx)
+        if not ranked:
+            return NextGraspResult(False, f"no candidate: none of {len(cands)} grasp candidates has a "
+                                          f"collision-free handover from the current grasp", [], graph,
+                                   seconds=time.perf_counter() - t0)
+        plans = []
+        for i in ranked:
+            p = self._handover_plan(graph, cur, graph.nodes[i], hull.points)
+            if p is not None:
+                plans.append(p)
+            if len(plans) >= max_plans:
+                break
+        if not plans:
+            return NextGraspResult(False, "no candidate: no handover has collision-free approach and "
+                                          "retreat motions", [], graph, seconds=time.perf_counter() - t0)
+        return NextGraspResult(True, f"{len(ranked)} candidates, selector '{name}'", plans, graph,
+                               seconds=time.perf_counter() - t0)
+
+    def _node_views(self, node: Node, q, pts, hull) -> NodeViews:
+        return self.views.plan(node.arm, node.pose, node.width, 0.5 * (pts.min(0) + pts.max(0)), q,
+                               hull.points, pts)
+
+    def _handover_plan(self, graph: ObservationGraph, giver: Node, receiver: Node,
+                       hull_points: np.ndarray) -> HandoverPlanData | None:
+        e = graph.edge(giver.index, receiver.index)
+        if e is None:
+            return None
+        qh = e.q
+        d = self.config.approach_distance
+        names = self.handover_joint_names
+
+        def backed_off(arm: str, q: np.ndarray, attached_arm: str, attached_pose: np.ndarray):
+            gm = self.grippers[arm]
+            T = self.robot.hand_pose(q, arm)
+            off = np.eye(4)
+            off[:3, 3] = -gm.approach_axis * d
+            res = self.kin.hand_ik(arm, T @ off, q, restarts=3)
+            if not res.success:
+                return None
+            holder = self.grippers[attached_arm]
+            att = [self.collision.attach(holder.hand_frame, hull_points, holder.hand_links,
+                                         np.linalg.inv(attached_pose))]
+            if self.collision.in_collision(res.q, att):
+                return None
+            return res.q
+
+        qa = backed_off(receiver.arm, qh, giver.arm, giver.pose)
+        if qa is None:
+            return None
+        qr = backed_off(giver.arm, qh, receiver.arm, receiver.pose)
+        if qr is None:
+            return None
+        gm = self.grippers[receiver.arm]
+        return HandoverPlanData(receiver, names, np.array(self.robot.positions(qh, names)),
+                                np.array(self.robot.positions(qa, names)),
+                                np.array(self.robot.positions(qr, names)),
+                                gm.position_for_width(receiver.width), qh)
