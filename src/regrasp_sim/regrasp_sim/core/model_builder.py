@@ -42,6 +42,9 @@ class PhysicsConfig:
     gripper_damping: float = 0.2
     gripper_armature: float = 0.005
     gripper_effort: float = 1.0       # N*m, the URDF effort limit
+    cone: str = "elliptic"            # elliptic + impratio 10: no creeping slip in the pinch
+    impratio: float = 10.0
+    noslip_iterations: int = 0
     camera_fovy_deg: float = 45.0      # vertical field of view of the head RGB-D camera
     max_render_size: tuple[int, int] = (1280, 960)
 
@@ -67,6 +70,10 @@ def build_spec(urdf: str, obj: ObjectModel | None, physics: PhysicsConfig,
     spec.modelname = "talos_regrasp"
     spec.option.timestep = physics.timestep
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.option.cone = (mujoco.mjtCone.mjCONE_ELLIPTIC if physics.cone == "elliptic"
+                        else mujoco.mjtCone.mjCONE_PYRAMIDAL)
+    spec.option.impratio = physics.impratio
+    spec.option.noslip_iterations = physics.noslip_iterations
     spec.visual.global_.offwidth, spec.visual.global_.offheight = physics.max_render_size
     spec.visual.quality.shadowsize = 0
     spec.visual.headlight.ambient = [0.35, 0.35, 0.35]

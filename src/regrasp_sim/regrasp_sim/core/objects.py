@@ -138,7 +138,16 @@ def _lathe(profile: Sequence[tuple[float, float]], n_seg: int, color: Callable) 
     One convex piece per profile band (a convex solid of revolution per band)."""
     prof = np.asarray(profile, float)
     coarse, crings = _revolve(prof, n_seg)
-    pieces = [coarse[sorted(set(a) | set(b))] for a, b in zip(crings[:-1], crings[1:])]
+    pieces, carry = [], []
+    for a, b in zip(crings[:-1], crings[1:]):
+        idx = sorted(set(a) | set(b) | set(carry))
+        if np.ptp(coarse[idx][:, 2]) < 1e-6:   # a flat band (a cap): merge it into the next one
+            carry = idx
+            continue
+        pieces.append(coarse[idx])
+        carry = []
+    if carry:
+        pieces[-1] = np.vstack([pieces[-1], coarse[carry]])
     verts, rings = _revolve(_resample(prof), n_seg)
     return _Part(verts, _ring_faces(rings, n_seg), color(verts), pieces)
 

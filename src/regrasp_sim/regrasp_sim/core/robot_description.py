@@ -25,9 +25,11 @@ BASE_FRAME = "base_link"
 HAND_FRAME = {arm: f"gripper_{arm}_base_link" for arm in ARMS}
 # Locked joints (fixed in the published URDF).
 LOCKED_JOINT_PATTERN = re.compile(r"^(leg_(left|right)_\d_joint|torso_[12]_joint)$")
-# Gripper joint range (rad): open .. closed.
-GRIPPER_OPEN = -0.959931088597
-GRIPPER_CLOSED = 0.0
+# Gripper joint range (rad).  Measured on the fingertip collision meshes: at 0 the pads
+# are 92 mm apart (open); toward -0.96 they close (the single finger passes between the
+# two double fingers, so closing on nothing ends near -0.96).
+GRIPPER_OPEN = 0.0
+GRIPPER_CLOSED = -0.959931088597
 
 
 class RobotDescriptionError(RuntimeError):

@@ -1,0 +1,641 @@
+"""The simulated world: TALOS holding one object in front of its head RGB-D camera.
+
+ROS-free.  `TalosWorld` owns the MuJoCo model and data and is NOT thread-safe by
+itself: the node serializes every call with one lock.  All bad input raises
+`SimError` (or `ObjectError`) before any state changes, so the simulation keeps
+its previous state.
+"""
+from __future__ import annotations
+
+import concurrent.futures
+import dataclasses
+import math
+import os
+import threading
+from typing import Callable, Sequence
+
+import mujoco
+import numpy as np
+
+from regrasp_sim.core import kinematics as kin
+from regrasp_sim.core import robot_description as rd
+from regrasp_sim.core.model_builder import (CAMERA_NAME, OBJECT_BODY, RENDER_GROUPS, PhysicsConfig,
+                                            build_spec)
+from regrasp_sim.core.objects import MAX_GRASP_WIDTH, ObjectError, ObjectModel, load_object
+from regrasp_sim.core.sensors import JointEncoders, SensorConfig, corrupt_depth, corrupt_rgb
+from regrasp_sim.core.trajectory import TrajectoryFollower, TrajectoryStatus
+
+# Joints published on /joint_states, in the planner's RobotModel order.
+JOINT_NAMES = (list(rd.ARM_JOINTS["left"]) + [rd.GRIPPER_JOINT["left"]] + list(rd.ARM_JOINTS["right"])
+               + [rd.GRIPPER_JOINT["right"]] + list(rd.HEAD_JOINTS))
+TRAJECTORY_JOINTS = tuple(rd.ARM_JOINTS["left"] + rd.ARM_JOINTS["right"] + rd.HEAD_JOINTS)
+# Hand-frame window in which the fingertip pads touch the object (from the fingertip
+# collision meshes: pads span |x| < 47.5 mm, z from -91 mm (open) to -161 mm (closed)).
+PAD_HALF_X = 0.045
+PAD_Z = (-0.158, -0.095)
+PALM_Z = -0.092           # the object may not reach above this in the hand frame
+PALM_HALF = 0.058
+MIN_GRASP_WIDTH = 0.012   # thinner than this the pads cannot squeeze it reliably
+# Where the hand presents the object: grasp center this far in front of the camera.
+PRESENT_DISTANCE = 0.55
+
+
+class SimError(ValueError):
+    """Request the sim cannot honour (message names the problem); state is unchanged."""
+
+
+@dataclasses.dataclass
+class HeldGrasp:
+    arm: str
+    hand_in_object: np.ndarray   # 4x4, pose of gripper_<arm>_base_link in the object frame
+    width: float                 # m, object width between the pads
+
+
+@dataclasses.dataclass
+class CaptureResult:
+    points: np.ndarray           # (N, 3) float32, camera optical frame
+    colors: np.ndarray           # (N, 3) uint8
+    camera_pose: np.ndarray      # 4x4 base_link <- rgbd_optical_frame, from measured joints
+    joint_names: list[str]
+    joint_positions: np.ndarray  # measured
+    stamp: float                 # sim time (s)
+    rgb: np.ndarray              # (H, W, 3) uint8 (noisy)
+    depth: np.ndarray            # (H, W) float32 m, NaN where the sensor returns nothing
+    K: np.ndarray                # 3x3 intrinsics
+
+
+@dataclasses.dataclass
+class GripperResult:
+    measured_position: float
+    stalled: bool
+    settled: bool
+    duration: float
+
+
+class _RenderThread:
+    """All OpenGL work on one thread: an EGL context is current in one thread only."""
+
+    def __init__(self):
+        os.environ.setdefault("MUJOCO_GL", "egl")
+        self._pool = concurrent.futures.ThreadPoolExecutor(max_workers=1, thread_name_prefix="mujoco_render")
+        self._renderers: dict[tuple[int, int], mujoco.Renderer] = {}
+        self._model = None
+
+    def run(self, fn: Callable, *args):
+        return self._pool.submit(fn, *args).result()
+
+    def _renderer(self, model: mujoco.MjModel, width: int, height: int) -> mujoco.Renderer:
+        if model is not self._model:
+            self._close_all()
+            self._model = model
+        r = self._renderers.get((width, height))
+        if r is None:
+            r = mujoco.Renderer(model, height=height, width=width)
+            self._renderers[(width, height)] = r
+        return r
+
+    def _close_all(self):
+        for r in self._renderers.values():
+            r.close()
+        self._renderers.clear()
+
+    def render(self, model, data, width: int, height: int) -> tuple[np.ndarray, np.ndarray]:
+        def work():
+            r = self._renderer(model, width, height)
+            opt = mujoco.MjvOption()
+            opt.geomgroup[:] = 0
+            for g in RENDER_GROUPS:
+                opt.geomgroup[g] = 1
+            r.update_scene(data, camera=CAMERA_NAME, scene_option=opt)
+            for flag in (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION,
+                         mujoco.mjtRndFlag.mjRND_SKYBOX):
+                r.scene.flags[flag] = 0
+            rgb = r.render().copy()
+            r.enable_depth_rendering()
+            depth = r.render().copy()
+            r.disable_depth_rendering()
+            return rgb, depth
+        return self.run(work)
+
+    def close(self):
+        try:
+            self.run(self._close_all)
+        finally:
+            self._pool.shutdown(wait=True)
+
+
+class TalosWorld:
+    """TALOS + head RGB-D camera + one free object; physics, sensors and actuation."""
+
+    def __init__(self, urdf: str | None = None, physics: PhysicsConfig | None = None,
+                 sensors: SensorConfig | None = None):
+        self.urdf = urdf or rd.talos_urdf()
+        self.srdf = rd.talos_srdf()
+        self.physics = physics or PhysicsConfig()
+        self.sensors = sensors or SensorConfig()
+        self.encoders = JointEncoders(JOINT_NAMES, self.sensors)
+        self.image_rng = np.random.default_rng(self.sensors.seed + 1)
+        self._render = _RenderThread()
+        self.obj: ObjectModel | None = None
+        self.grasp: HeldGrasp | None = None
+        self.follower: TrajectoryFollower | None = None
+        self._gripper_target = {arm: rd.GRIPPER_OPEN for arm in rd.ARMS}
+        self._install(build_spec(self.urdf, None, self.physics, self.srdf).compile())
+        self._postures = self._presentation_postures()
+        self._set_posture(self.data, self._rest_configuration(), open_grippers=True)
+        mujoco.mj_forward(self.model, self.data)
+
+    # -- model bookkeeping -------------------------------------------------------------
+    def _install(self, model: mujoco.MjModel, data: mujoco.MjData | None = None) -> None:
+        self.model = model
+        self.data = data or mujoco.MjData(model)
+        self.scratch = mujoco.MjData(model)   # kinematics from measured joints
+        name = lambda t, n: mujoco.mj_name2id(model, t, n)
+        self.jid = {n: name(mujoco.mjtObj.mjOBJ_JOINT, n) for n in JOINT_NAMES}
+        self.qadr = {n: int(model.jnt_qposadr[j]) for n, j in self.jid.items()}
+        self.dadr = {n: int(model.jnt_dofadr[j]) for n, j in self.jid.items()}
+        self.act = {n: name(mujoco.mjtObj.mjOBJ_ACTUATOR, n) for n in JOINT_NAMES}
+        self.q_index = np.array([self.qadr[n] for n in JOINT_NAMES])
+        self.d_index = np.array([self.dadr[n] for n in JOINT_NAMES])
+        self.lower = np.array([model.jnt_range[self.jid[n]][0] for n in JOINT_NAMES])
+        self.upper = np.array([model.jnt_range[self.jid[n]][1] for n in JOINT_NAMES])
+        self.body = {f: name(mujoco.mjtObj.mjOBJ_BODY, f) for f in
+                     [rd.CAMERA_FRAME, *rd.HAND_FRAME.values(), OBJECT_BODY]}
+        self.camera_id = name(mujoco.mjtObj.mjOBJ_CAMERA, CAMERA_NAME)
+        self.object_body = self.body[OBJECT_BODY]
+        # Mimic equalities: follower joint <- (leader, multiplier, offset), to place fingers kinematically.
+        self.mimic = []
+        for e in range(model.neq):
+            if model.eq_type[e] == mujoco.mjtEq.mjEQ_JOINT:
+                self.mimic.append((int(model.jnt_qposadr[model.eq_obj1id[e]]),
+                                   int(model.jnt_qposadr[model.eq_obj2id[e]]),
+                                   float(model.eq_data[e][1]), float(model.eq_data[e][0])))
+        self.robot_geom = model.geom_bodyid != (self.object_body if self.object_body >= 0 else -2)
+        self.pad_geoms = {arm: np.array([g for g in range(model.ngeom) if model.geom_group[g] == 0 and
+                                         mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, model.geom_bodyid[g])
+                                         .startswith(f"gripper_{arm}_fingertip")]) for arm in rd.ARMS}
+        self.object_qadr = (int(model.jnt_qposadr[model.body_jntadr[self.object_body]])
+                            if self.object_body >= 0 else None)
+        self.object_dadr = (int(model.jnt_dofadr[model.body_jntadr[self.object_body]])
+                            if self.object_body >= 0 else None)
+
+    def close(self) -> None:
+        self._render.close()
+
+    # -- state access ------------------------------------------------------------------
+    @property
+    def time(self) -> float:
+        return float(self.data.time)
+
+    def true_positions(self, data: mujoco.MjData | None = None) -> np.ndarray:
+        return (data or self.data).qpos[self.q_index].copy()
+
+    def true_velocities(self) -> np.ndarray:
+        return self.data.qvel[self.d_index].copy()
+
+    def joint_efforts(self) -> np.ndarray:
+        return np.array([self.data.actuator_force[self.act[n]] for n in JOINT_NAMES])
+
+    def measured_positions(self) -> np.ndarray:
+        return self.encoders.measure(self.true_positions())
+
+    def measured_joint_state(self) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarray]:
+        """(names, measured positions, velocities, efforts) as a real robot reports them."""
+        return list(JOINT_NAMES), self.measured_positions(), self.true_velocities(), self.joint_efforts()
+
+    def frame_pose(self, frame: str, positions: np.ndarray | None = None) -> np.ndarray:
+        """4x4 pose of a robot frame in base_link, for the true or the given joint positions."""
+        if positions is None:
+            mujoco.mj_kinematics(self.model, self.data)
+            return kin.body_pose(self.model, self.data, self.body[frame])
+        s = self.scratch
+        s.qpos[:] = self.data.qpos
+        s.qpos[self.q_index] = positions
+        self._apply_mimic(s)
+        mujoco.mj_kinematics(self.model, s)
+        return kin.body_pose(self.model, s, self.body[frame])
+
+    def object_pose(self) -> np.ndarray:
+        """Ground truth (evaluation only): object mesh frame in base_link."""
+        if self.obj is None:
+            raise SimError("no object loaded: call reset first")
+        a = self.object_qadr
+        return kin.pose_matrix(self.data.qpos[a:a + 3], kin.quat_to_matrix(self.data.qpos[a + 3:a + 7]))
+
+    def gripper_position(self, arm: str) -> float:
+        return float(self.data.qpos[self.qadr[rd.GRIPPER_JOINT[arm]]])
+
+    def camera_intrinsics(self, width: int, height: int) -> np.ndarray:
+        fy = 0.5 * height / math.tan(math.radians(self.model.cam_fovy[self.camera_id]) / 2)
+        return np.array([[fy, 0, (width - 1) / 2], [0, fy, (height - 1) / 2], [0, 0, 1.0]])
+
+    # -- posture helpers ---------------------------------------------------------------
+    def _apply_mimic(self, data: mujoco.MjData) -> None:
+        for follower, leader, mult, off in self.mimic:
+            data.qpos[follower] = off + mult * data.qpos[leader]
+
+    def _set_posture(self, data: mujoco.MjData, q: np.ndarray, open_grippers: bool = False) -> None:
+        q = np.array(q, float)
+        if open_grippers:
+            for arm in rd.ARMS:
+                q[JOINT_NAMES.index(rd.GRIPPER_JOINT[arm])] = rd.GRIPPER_OPEN
+        data.qpos[self.q_index] = q
+        data.qvel[:] = 0
+        self._apply_mimic(data)
+        for n, v in zip(JOINT_NAMES, q):
+            data.ctrl[self.act[n]] = v
+
+    def _rest_configuration(self) -> np.ndarray:
+        """Arms lowered and slightly out to the side: clear of the body and of the view."""
+        q = np.zeros(len(JOINT_NAMES))
+        for arm, s in (("left", 1.0), ("right", -1.0)):
+            j = rd.ARM_JOINTS[arm]
+            q[JOINT_NAMES.index(j[1])] = s * 0.45
+            q[JOINT_NAMES.index(j[3])] = -0.6
+        return np.clip(q, self.lower, self.upper)
+
+    def _presentation_postures(self) -> dict[str, np.ndarray]:
+        """Per arm: the other arm at rest, this hand's grasp center PRESENT_DISTANCE in front
+        of the camera with the head tilted down, fingers pointing toward the midline."""
+        out = {}
+        data = mujoco.MjData(self.model)
+        for arm, side in (("left", 1.0), ("right", -1.0)):
+            q = self._rest_configuration()
+            q[JOINT_NAMES.index("head_2_joint")] = 0.0
+            q[JOINT_NAMES.index("head_1_joint")] = 0.0
+            q[JOINT_NAMES.index(rd.HEAD_JOINTS[0])] = 0.45   # head_1 tilts (down > 0)
+            self._set_posture(data, q)
+            mujoco.mj_kinematics(self.model, data)
+            cam = kin.body_pose(self.model, data, self.body[rd.CAMERA_FRAME])
+            center = cam[:3, 3] + PRESENT_DISTANCE * cam[:3, 2] + np.array([0, side * 0.04, 0])
+            z_h = np.array([-1.0, side, 0.0]) / math.sqrt(2)   # fingers (-z) forward and toward the midline
+            y_h = np.array([0.0, 0.0, 1.0])                      # pads close vertically
+            R = np.column_stack([np.cross(y_h, z_h), y_h, z_h])
+            target = np.eye(4)
+            target[:3, :3] = R
+            target[:3, 3] = center
+            names = rd.ARM_JOINTS[arm]
+            qadr = np.array([self.qadr[n] for n in names])
+            dadr = np.array([self.dadr[n] for n in names])
+            idx = [JOINT_NAMES.index(n) for n in names]
+            best, best_q = np.inf, None
+            rng = np.random.default_rng(3)
+            for trial in range(8):   # restarts from fixed seeds: deterministic
+                data.qpos[qadr] = (rng.uniform(self.lower[idx], self.upper[idx]) if trial
+                                   else [side * -1.2, side * 2.0, -side * 1.0, -1.7, side * 0.9, side * 0.9, -0.3])
+                err = kin.solve_body_pose(self.model, data, self.body[rd.HAND_FRAME[arm]], target, qadr, dadr,
+                                          self.lower[idx], self.upper[idx], point=np.array([0, 0, -0.125]),
+                                          iters=300)
+                if err < best:
+                    best, best_q = err, data.qpos[qadr].copy()
+                if best < 1e-4:
+                    break
+            data.qpos[qadr] = best_q
+            err = best
+            q[idx] = data.qpos[qadr]
+            out[arm] = q
+            self.presentation_error = getattr(self, "presentation_error", {})
+            self.presentation_error[arm] = err
+        return out
+
+    def presentation_configuration(self, arm: str) -> np.ndarray:
+        return self._postures[arm].copy()
+
+    # -- grasps ------------------------------------------------------------------------
+    @staticmethod
+    def grasp_width(surface: np.ndarray, hand_in_object: np.ndarray) -> tuple[float, str]:
+        """Object width between the pads for a grasp, or (nan, why it is infeasible)."""
+        p = (surface - hand_in_object[:3, 3]) @ hand_in_object[:3, :3]   # object points in the hand frame
+        in_pads = (np.abs(p[:, 0]) < PAD_HALF_X) & (p[:, 2] > PAD_Z[0]) & (p[:, 2] < PAD_Z[1])
+        if in_pads.sum() < 20:
+            return math.nan, "the object is not between the fingertip pads"
+        palm = (p[:, 2] > PALM_Z) & (np.abs(p[:, 0]) < PALM_HALF) & (np.abs(p[:, 1]) < PALM_HALF)
+        if palm.any():
+            return math.nan, "the object intersects the palm"
+        y = p[in_pads, 1]
+        width = float(y.max() - y.min())
+        if width > MAX_GRASP_WIDTH:
+            return math.nan, f"object width {width * 1000:.0f} mm between the pads > {MAX_GRASP_WIDTH * 1000:.0f} mm"
+        if width < MIN_GRASP_WIDTH:
+            return math.nan, f"object width {width * 1000:.0f} mm between the pads < {MIN_GRASP_WIDTH * 1000:.0f} mm"
+        if abs(y.max() + y.min()) / 2 > 0.004:
+            return math.nan, "the object is not centered between the pads"
+        return width, ""
+
+    @staticmethod
+    def sample_grasp(obj: ObjectModel, surface: np.ndarray, rng: np.random.Generator,
+                     tries: int = 4000, max_lever: float = 0.07) -> tuple[np.ndarray, float]:
+        """A feasible grasp (hand pose in the object frame) drawn with rng."""
+        from scipy.spatial.transform import Rotation
+        for _ in range(tries):
+            R = Rotation.random(random_state=rng.integers(2**31)).as_matrix()   # hand axes in object frame
+            p = surface @ R                     # object points rotated into hand axes (origin = object center)
+            # Slide along the finger width (x) to a random place on the object, approach (z)
+            # so the object top sits just below the palm, and center between the pads (y).
+            x0 = rng.uniform(p[:, 0].min() + 0.01, max(p[:, 0].max() - 0.01, p[:, 0].min() + 0.011))
+            band = np.abs(p[:, 0] - x0) < PAD_HALF_X
+            if band.sum() < 20:
+                continue
+            top = p[band, 2].max()
+            z0 = top - (PALM_Z - 0.004 - rng.uniform(0.0, 0.02))
+            sel = band & (p[:, 2] - z0 > PAD_Z[0]) & (p[:, 2] - z0 < PAD_Z[1])
+            if sel.sum() < 20:
+                continue
+            y0 = 0.5 * (p[sel, 1].max() + p[sel, 1].min())
+            T = np.eye(4)
+            T[:3, :3] = R
+            T[:3, 3] = R @ np.array([x0, y0, z0])
+            width, _ = TalosWorld.grasp_width(surface, T)
+            # Object center (its center of mass) near the pads: small lever, steady hold.
+            lever = np.linalg.norm(-T[:3, :3].T @ T[:3, 3] - np.array([0.0, 0.0, -0.125]))
+            if np.isfinite(width) and lever < max_lever:
+                return T, width
+        raise SimError(f"no feasible grasp found on object '{obj.name}' in {tries} samples")
+
+    # -- reset -------------------------------------------------------------------------
+    def reset(self, obj: str | ObjectModel, arm: str = "left", hand_in_object: np.ndarray | None = None,
+              seed: int = 0, close_time: float = 0.5, settle_time: float = 0.4,
+              max_attempts: int = 10) -> HeldGrasp:
+        """Load an object, put it between the fingertips of `arm`, close and settle.
+
+        Deterministic for a given seed.  Raises SimError/ObjectError without touching state."""
+        if arm not in rd.ARMS:
+            raise SimError(f"unknown arm '{arm}': use 'left' or 'right'")
+        model_obj = load_object(obj) if isinstance(obj, str) else obj
+        model_obj.check_fits_robot()
+        rng = np.random.default_rng(seed)
+        surface = model_obj.sample_surface(0.003, seed=seed)
+        if hand_in_object is None:
+            G, width = self.sample_grasp(model_obj, surface, rng)
+        else:
+            G = np.asarray(hand_in_object, float)
+            if G.shape != (4, 4) or not np.all(np.isfinite(G)):
+                raise SimError("initial grasp pose is not a finite 4x4 transform")
+            if not np.allclose(G[:3, :3] @ G[:3, :3].T, np.eye(3), atol=1e-4):
+                raise SimError("initial grasp pose has a non-orthonormal rotation (check the quaternion)")
+            width, why = self.grasp_width(surface, G)
+            if not np.isfinite(width):
+                raise SimError(f"initial grasp is infeasible for object '{model_obj.name}': {why}")
+        try:
+            model = build_spec(self.urdf, model_obj, self.physics, self.srdf).compile()
+        except Exception as exc:  # MuJoCo reports mesh problems as generic errors
+            raise SimError(f"object '{model_obj.name}' cannot be simulated: {exc}") from None
+        old = (self.model, self.data, self.scratch, self.obj, self.grasp, self.follower,
+               dict(self._gripper_target))
+        try:
+            self._install(model)
+            self.follower = None
+            self.obj = model_obj
+            why = ""
+            for attempt in range(1 if hand_in_object is not None else max_attempts):
+                if attempt:   # the seeded sequence of candidates continues: still deterministic
+                    G, width = self.sample_grasp(model_obj, surface, rng)
+                self.data = mujoco.MjData(model)
+                ok, why = self._place_and_close(model_obj, arm, G, close_time, settle_time)
+                if ok:
+                    break
+            else:
+                raise SimError(f"object '{model_obj.name}' slipped out of the {arm} hand during reset "
+                               f"({why}); try another grasp or seed")
+            T_hand = kin.body_pose(self.model, self.data, self.body[rd.HAND_FRAME[arm]])
+            self.grasp = HeldGrasp(arm, kin.inv(self.object_pose()) @ T_hand, width)
+            self.encoders.reseed(seed)
+            self.image_rng = np.random.default_rng(seed + 1)
+        except Exception:
+            (self.model, self.data, self.scratch, self.obj, self.grasp, self.follower,
+             self._gripper_target) = old
+            self._install(self.model, self.data)
+            raise
+        return self.grasp
+
+    def _place_and_close(self, obj: ObjectModel, arm: str, G: np.ndarray, close_time: float,
+                         settle_time: float) -> tuple[bool, str]:
+        q = self._postures[arm].copy()
+        self._set_posture(self.data, q, open_grippers=True)
+        mujoco.mj_kinematics(self.model, self.data)
+        T_hand = kin.body_pose(self.model, self.data, self.body[rd.HAND_FRAME[arm]])
+        T_obj = T_hand @ kin.inv(G)
+        ih = [JOINT_NAMES.index(n) for n in rd.HEAD_JOINTS]
+        q[ih] = self._look_at(q, T_obj[:3, 3])
+        self._set_posture(self.data, q, open_grippers=True)
+        a = self.object_qadr
+        placed = np.concatenate([T_obj[:3, 3], kin.matrix_to_quat(T_obj[:3, :3])])
+        self.data.qpos[a:a + 7] = placed
+        mujoco.mj_forward(self.model, self.data)
+        self._gripper_target = {a_: rd.GRIPPER_OPEN for a_ in rd.ARMS}
+        for a_ in rd.ARMS:
+            self.command_gripper(a_, rd.GRIPPER_OPEN)
+        self.command_gripper(arm, rd.GRIPPER_CLOSED)
+        # The object floats where it was put while the fingers close on it ...
+        for _ in range(int(close_time / self.model.opt.timestep)):
+            self.data.qpos[a:a + 7] = placed
+            self.data.qvel[self.object_dadr:self.object_dadr + 6] = 0
+            mujoco.mj_step(self.model, self.data)
+        # ... then gravity takes over and the grasp must hold it.
+        self.step_for(settle_time)
+        moved = float(np.linalg.norm(self.object_pose()[:3, 3] - T_obj[:3, 3]))
+        if not self.object_in_hand(arm):
+            return False, f"no pad contact on both sides after settling, moved {moved * 1000:.0f} mm"
+        if moved > 0.015:
+            return False, f"moved {moved * 1000:.0f} mm while settling"
+        return True, ""
+
+    def _look_at(self, q: np.ndarray, point: np.ndarray) -> tuple[float, float]:
+        """Head pan/tilt so the optical axis passes through point (a few Newton steps)."""
+        data = self.scratch
+        iq = [JOINT_NAMES.index(n) for n in rd.HEAD_JOINTS]
+        h = q[iq].astype(float)
+        for _ in range(20):
+            qq = q.copy()
+            qq[iq] = h
+            data.qpos[self.q_index] = qq
+            mujoco.mj_kinematics(self.model, data)
+            T = kin.body_pose(self.model, data, self.body[rd.CAMERA_FRAME])
+            d = (point - T[:3, 3]) @ T[:3, :3]     # target in the optical frame
+            ex, ey = math.atan2(d[0], d[2]), math.atan2(d[1], d[2])
+            if abs(ex) < 1e-4 and abs(ey) < 1e-4:
+                break
+            h = h + np.array([ey, -ex])   # tilt (y-axis joint) fixes the vertical error, pan the horizontal
+            h = np.clip(h, self.lower[iq], self.upper[iq])
+        return float(h[0]), float(h[1])
+
+    # -- physics -----------------------------------------------------------------------
+    def step(self, n: int = 1) -> None:
+        """Advance the physics n steps, driving an active trajectory."""
+        for _ in range(n):
+            f = self.follower
+            if f is not None and f.status == TrajectoryStatus.RUNNING:
+                self._drive(f)
+            mujoco.mj_step(self.model, self.data)
+
+    def step_for(self, seconds: float) -> None:
+        self.step(max(int(round(seconds / self.model.opt.timestep)), 1))
+
+    @property
+    def busy(self) -> bool:
+        """True while something moves on command (the node then runs as fast as it can)."""
+        f = self.follower
+        return f is not None and f.status == TrajectoryStatus.RUNNING
+
+    def robot_collisions(self) -> list[tuple[str, str]]:
+        """Robot-robot contacts (the held object's contacts excluded)."""
+        out = []
+        ob = self.object_body
+        for c in self.data.contact[:self.data.ncon]:
+            b1, b2 = self.model.geom_bodyid[c.geom1], self.model.geom_bodyid[c.geom2]
+            if b1 != ob and b2 != ob and c.dist < 0:
+                out.append((mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_BODY, b1),
+                            mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_BODY, b2)))
+        return out
+
+    def object_in_hand(self, arm: str) -> bool:
+        """True when at least one fingertip pad on each side touches the object."""
+        if self.obj is None:
+            return False
+        pads = set(self.pad_geoms[arm].tolist())
+        sides = set()
+        for c in self.data.contact[:self.data.ncon]:
+            for g, other in ((c.geom1, c.geom2), (c.geom2, c.geom1)):
+                if g in pads and self.model.geom_bodyid[other] == self.object_body:
+                    name = mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_BODY, self.model.geom_bodyid[g])
+                    sides.add("single" if name.endswith("_3_link") else "double")
+        return len(sides) == 2
+
+    # -- trajectories ------------------------------------------------------------------
+    def start_trajectory(self, names: Sequence[str], times: Sequence[float],
+                         positions: Sequence[Sequence[float]], velocities=None, timeout: float = 1.0,
+                         abort_on_collision: bool = True) -> TrajectoryFollower:
+        """Validate and start following a trajectory (raises TrajectoryError, nothing changes)."""
+        from regrasp_sim.core.trajectory import make_spline
+        idx = [JOINT_NAMES.index(n) if n in JOINT_NAMES else 0 for n in names]
+        start = self.true_positions()[idx]
+        spline = make_spline(names, times, positions, velocities, start, TRAJECTORY_JOINTS,
+                             self.lower[idx], self.upper[idx])
+        if self.follower is not None and self.follower.status == TrajectoryStatus.RUNNING:
+            self.follower.finish(TrajectoryStatus.PREEMPTED, self.time, "preempted by a new trajectory")
+        f = TrajectoryFollower(list(names), spline, self.time, max(float(timeout), 0.0), bool(abort_on_collision))
+        f.index = np.array([JOINT_NAMES.index(n) for n in names])
+        f.act = np.array([self.act[n] for n in names])
+        f.kv_over_kp = np.array([self.model.actuator_biasprm[a][2] / -self.model.actuator_biasprm[a][1]
+                                 for a in f.act])
+        self.follower = f
+        return f
+
+    def _drive(self, f: TrajectoryFollower) -> None:
+        now = self.time
+        t = now - f.start_time
+        q_ref, qd_ref = f.spline(t)
+        # Position actuator force = kp (ctrl - q) - kv qd: shifting ctrl by (kv/kp) qd_ref
+        # gives kp (q_ref - q) + kv (qd_ref - qd), velocity feed-forward with implicit damping.
+        self.data.ctrl[f.act] = q_ref + f.kv_over_kp * qd_ref
+        q = self.data.qpos[self.q_index[f.index]]
+        f.tracking_error = float(np.max(np.abs(q_ref - q)))
+        f.max_tracking_error = max(f.max_tracking_error, f.tracking_error)
+        if f.abort_on_collision and self.data.ncon:
+            hits = self.robot_collisions()
+            if hits:
+                self.data.ctrl[f.act] = q          # stop where we are
+                f.finish(TrajectoryStatus.COLLISION, now, f"collision between {hits[0][0]} and {hits[0][1]}")
+                return
+        if t >= f.duration:
+            if f.tracking_error < f.goal_tolerance:
+                f.finish(TrajectoryStatus.SUCCESSFUL, now)
+            elif t > f.duration + f.timeout:
+                f.finish(TrajectoryStatus.TIMEOUT, now,
+                         f"goal not reached {f.timeout:.2f} s after the trajectory end "
+                         f"(tracking error {f.tracking_error:.3f} rad)")
+
+    def cancel_trajectory(self) -> None:
+        f = self.follower
+        if f is not None and f.status == TrajectoryStatus.RUNNING:
+            self.data.ctrl[f.act] = self.data.qpos[self.q_index[f.index]]
+            f.finish(TrajectoryStatus.PREEMPTED, self.time, "canceled")
+
+    def run_trajectory(self, names, times, positions, velocities=None, timeout: float = 1.0,
+                       abort_on_collision: bool = True,
+                       on_step: Callable[[TrajectoryFollower], None] | None = None) -> TrajectoryFollower:
+        """Blocking form for scripts and tests."""
+        f = self.start_trajectory(names, times, positions, velocities, timeout, abort_on_collision)
+        while f.status == TrajectoryStatus.RUNNING:
+            self.step(10)
+            if on_step:
+                on_step(f)
+        return f
+
+    # -- gripper -----------------------------------------------------------------------
+    def command_gripper(self, arm: str, target: float, effort: float | None = None) -> None:
+        if arm not in rd.ARMS:
+            raise SimError(f"unknown arm '{arm}': use 'left' or 'right'")
+        if not np.isfinite(target):
+            raise SimError("gripper target is not a finite number")
+        lo, hi = sorted((rd.GRIPPER_OPEN, rd.GRIPPER_CLOSED))
+        if target < lo - 1e-3 or target > hi + 1e-3:
+            raise SimError(f"gripper target {target:.3f} rad outside [{lo:.3f}, {hi:.3f}]")
+        effort = self.physics.gripper_effort if effort is None or effort <= 0 else float(effort)
+        if not np.isfinite(effort):
+            raise SimError("gripper effort is not a finite number")
+        a = self.act[rd.GRIPPER_JOINT[arm]]
+        self.model.actuator_forcerange[a] = [-effort, effort]
+        self.data.ctrl[a] = target
+        self._gripper_target[arm] = float(target)
+
+    def gripper_stalled(self, arm: str, tolerance: float = 0.05) -> bool:
+        return abs(self.gripper_position(arm) - self._gripper_target[arm]) > tolerance
+
+    def run_gripper(self, arm: str, target: float, effort: float | None = None, timeout: float = 2.0,
+                    step_hook: Callable[[], None] | None = None) -> GripperResult:
+        """Command the gripper and step until the fingers stop (or timeout, sim time)."""
+        self.command_gripper(arm, target, effort)
+        j = self.dadr[rd.GRIPPER_JOINT[arm]]
+        t0, still = self.time, 0.0
+        settled = False
+        while self.time - t0 < timeout:
+            self.step(10)
+            if step_hook:
+                step_hook()
+            moving = abs(self.data.qvel[j]) > 0.02
+            still = 0.0 if moving else still + 10 * self.model.opt.timestep
+            if still >= 0.1 and self.time - t0 > 0.1:
+                settled = True
+                break
+        measured = float(self.encoders.measure(self.true_positions())[JOINT_NAMES.index(rd.GRIPPER_JOINT[arm])])
+        return GripperResult(measured, self.gripper_stalled(arm), settled, self.time - t0)
+
+    # -- camera ------------------------------------------------------------------------
+    def render(self, width: int, height: int) -> tuple[np.ndarray, np.ndarray]:
+        """Noise-free RGB (uint8) and depth (m, inf = nothing) of the head camera."""
+        if width < 8 or height < 8 or width > self.model.vis.global_.offwidth \
+                or height > self.model.vis.global_.offheight:
+            raise SimError(f"render size {width}x{height} outside 8x8..{self.model.vis.global_.offwidth}x"
+                           f"{self.model.vis.global_.offheight}")
+        mujoco.mj_forward(self.model, self.data)   # cameras follow the joints only after mj_forward
+        rgb, depth = self._render.render(self.model, self.data, width, height)
+        far = self.model.vis.map.zfar * self.model.stat.extent
+        depth = depth.astype(np.float32)
+        depth[depth >= 0.99 * far] = np.inf
+        return rgb, depth
+
+    def capture(self, max_range: float | None = None, width: int | None = None,
+                height: int | None = None, noise: bool = True) -> CaptureResult:
+        """One synchronized RGB-D view: colored cloud in the optical frame, the camera pose from
+        the MEASURED joints, and those measured joints."""
+        width = width or self.sensors.width
+        height = height or self.sensors.height
+        max_range = self.sensors.max_range if max_range is None or max_range <= 0 else float(max_range)
+        rgb, depth = self.render(width, height)
+        K = self.camera_intrinsics(width, height)
+        valid = np.isfinite(depth) & (depth > 0)
+        if noise:
+            z, ok = corrupt_depth(np.where(valid, depth, 0.0), K, self.sensors, self.image_rng, valid)
+            rgb = corrupt_rgb(rgb, self.sensors, self.image_rng)
+        else:
+            z, ok = depth, valid
+        ok &= (z > 0) & (z <= max_range) & np.isfinite(z)
+        v, u = np.nonzero(ok)
+        zz = z[v, u]
+        pts = np.stack([(u - K[0, 2]) * zz / K[0, 0], (v - K[1, 2]) * zz / K[1, 1], zz], axis=1)
+        measured = self.measured_positions()
+        cam = self.frame_pose(rd.CAMERA_FRAME, measured)
+        depth_out = np.where(ok, z, np.nan).astype(np.float32)
+        return CaptureResult(pts.astype(np.float32), rgb[v, u], cam, list(JOINT_NAMES), measured, self.time,
+                             rgb, depth_out, K)
