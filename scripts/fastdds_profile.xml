@@ -16,6 +16,14 @@
   </transport_descriptors>
   <participant profile_name="regrasp_participant" is_default_profile="true">
     <rtps>
+      <!-- A participant killed without goodbye (kill -9) leaves the graph after
+           4 s instead of the default 20 s, so nodes notice a dead peer quickly. -->
+      <builtin>
+        <discovery_config>
+          <leaseDuration><sec>4</sec></leaseDuration>
+          <leaseAnnouncement><sec>1</sec></leaseAnnouncement>
+        </discovery_config>
+      </builtin>
       <userTransports>
         <transport_id>regrasp_shm</transport_id>
         <transport_id>regrasp_udp</transport_id>

@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# `make demo`: model the default object end to end and print a short summary.
+set -euo pipefail
+ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+OBJECT=${1:-mug}; OUT=${2:-results/demo}
+set +e
+"$ROOT/scripts/model_object.sh" "$OBJECT" "$OUT"
+rc=$?
+set -e
+if [ -f "$OUT/summary.json" ]; then
+  "$ROOT/.venv/bin/python" - "$OUT/summary.json" <<'PY'
+import json, sys
+s = json.load(open(sys.argv[1]))
+f = lambda v, fmt: "n/a" if v is None else format(v, fmt)
+print()
+print(f"object {s['object']}  status {s['status']}  selector {s['selector']}")
+print(f"re-grasps {s['regrasps']}  grasp failures {s['grasp_failures']}  views {s['views_captured']}  points {s['points']}")
+print(f"coverage {f(s['coverage'], '.3f')}  Chamfer-L1 {f(s['chamfer_l1_mm'], '.2f')} mm  F@5mm {f(s['f_score_5mm'], '.3f')}")
+print(f"wall time {s['wall_time_s']:.1f} s  sim time {s['sim_time_s']:.1f} s")
+print(f"outputs: {s.get('model_ply')}  {s.get('mesh_ply')}  {s.get('bag')}")
+PY
+fi
+exit $rc

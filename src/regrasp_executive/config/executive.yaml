@@ -1,0 +1,20 @@
+regrasp_executive:
+  ros__parameters:
+    default_selector: paper
+    update_ratio_threshold: 0.05
+    max_regrasps: 10
+    default_seed: 0
+    default_arm: left
+    results_root: results
+    service_timeout: 8.0
+    planning_timeout: 60.0
+    max_joint_speed: 0.8
+    min_motion_time: 0.6
+    motion_timeout_margin: 10.0
+    watchdog_period: 1.0
+    peer_missing_timeout: 3.0
+    joint_states_timeout: 5.0
+    status_period: 1.0
+    record_bag: true
+    gripper_effort: 0.0
+    grasp_failure_tolerance: 0.05

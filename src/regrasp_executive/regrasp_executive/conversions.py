@@ -1,0 +1,110 @@
+"""Messages <-> the executive core's plain types (the package's only conversion module)."""
+from __future__ import annotations
+
+import numpy as np
+from geometry_msgs.msg import Pose
+from regrasp_interfaces.msg import Grasp, HandoverPlan, ModelingResult, ModelingStatus, ViewPoint
+
+from regrasp_executive.core.session import GraspSpec, Handover, SessionStats, View
+
+
+def quaternion_to_matrix(x: float, y: float, z: float, w: float) -> np.ndarray:
+    n = np.sqrt(x * x + y * y + z * z + w * w)
+    if n < 1e-12:
+        raise ValueError("zero quaternion")
+    x, y, z, w = x / n, y / n, z / n, w / n
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+def matrix_to_quaternion(R: np.ndarray) -> tuple[float, float, float, float]:
+    """(x, y, z, w) of a rotation matrix (Shepperd's method, w >= 0)."""
+    m = np.asarray(R, dtype=float)
+    t = np.trace(m)
+    if t > 0:
+        s = np.sqrt(t + 1.0) * 2
+        w, x, y, z = 0.25 * s, (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s
+    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
+        s = np.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2]) * 2
+        w, x, y, z = (m[2, 1] - m[1, 2]) / s, 0.25 * s, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s
+    elif m[1, 1] > m[2, 2]:
+        s = np.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2]) * 2
+        w, x, y, z = (m[0, 2] - m[2, 0]) / s, (m[0, 1] + m[1, 0]) / s, 0.25 * s, (m[1, 2] + m[2, 1]) / s
+    else:
+        s = np.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1]) * 2
+        w, x, y, z = (m[1, 0] - m[0, 1]) / s, (m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s
+    if w < 0:
+        x, y, z, w = -x, -y, -z, -w
+    return float(x), float(y), float(z), float(w)
+
+
+def pose_to_matrix(p: Pose) -> np.ndarray:
+    T = np.eye(4)
+    q = p.orientation
+    T[:3, :3] = quaternion_to_matrix(q.x, q.y, q.z, q.w)
+    T[:3, 3] = (p.position.x, p.position.y, p.position.z)
+    return T
+
+
+def matrix_to_pose(T: np.ndarray) -> Pose:
+    p = Pose()
+    p.position.x, p.position.y, p.position.z = (float(v) for v in np.asarray(T)[:3, 3])
+    q = matrix_to_quaternion(np.asarray(T)[:3, :3])
+    p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = q
+    return p
+
+
+def grasp_from_msg(g: Grasp) -> GraspSpec:
+    return GraspSpec(arm=g.arm, pose=pose_to_matrix(g.pose), width=g.width, score=g.score, id=g.id)
+
+
+def grasp_to_msg(g: GraspSpec) -> Grasp:
+    return Grasp(id=int(g.id), arm=g.arm, pose=matrix_to_pose(g.pose), width=float(g.width),
+                 score=float(g.score))
+
+
+def view_from_msg(v: ViewPoint) -> View:
+    return View(index=int(v.view_index), joint_names=list(v.joint_names), positions=list(v.positions))
+
+
+def handover_from_msg(h: HandoverPlan) -> Handover:
+    return Handover(grasp=grasp_from_msg(h.grasp), joint_names=list(h.joint_names),
+                    approach=list(h.approach_positions), handover=list(h.handover_positions),
+                    retreat=list(h.retreat_positions),
+                    expected_gripper_position=float(h.expected_gripper_position))
+
+
+def status_to_msg(s: SessionStats, session_id: str, coverage: float, stamp) -> ModelingStatus:
+    m = ModelingStatus()
+    m.header.stamp = stamp
+    m.session_id = session_id
+    m.state = int(s.state)
+    m.state_name = s.state.name
+    m.regrasps = s.regrasps
+    m.grasp_failures = s.grasp_failures
+    m.views_captured = s.views_captured
+    m.points_in_model = int(s.points_in_model)
+    m.last_update_ratio = float(s.last_update_ratio)
+    m.coverage_estimate = float(coverage)
+    m.active_arm = s.active_arm
+    m.elapsed_time = float(s.elapsed()) if s.state != 0 else 0.0
+    m.detail = s.detail
+    return m
+
+
+def result_to_msg(summary: dict, session_id: str, stamp) -> ModelingResult:
+    r = ModelingResult()
+    r.header.stamp = stamp
+    r.session_id = session_id
+    for key in ("status", "object", "selector", "detail", "output_dir"):
+        setattr(r, key, str(summary.get(key, "")))
+    for key in ("regrasps", "grasp_failures", "views_captured", "points"):
+        setattr(r, key, int(summary.get(key) or 0))
+    for key in ("update_ratio_final", "coverage", "chamfer_l1_mm", "f_score_5mm", "sim_time_s", "wall_time_s"):
+        v = summary.get(key)
+        setattr(r, key, float(v) if v is not None else -1.0)
+    r.grasp_sequence = [grasp_to_msg(GraspSpec(arm=g["arm"], pose=np.array(g["pose"]), width=g["width"],
+                                               score=g["score"], id=g["id"]))
+                        for g in summary.get("grasp_sequence", [])]
+    return r

@@ -1,0 +1,320 @@
+"""Algorithm 1 of the paper as a state machine, free of ROS.
+
+The session talks to the rest of the system only through `Ports` (sim, perception,
+planner calls that the node implements over ROS with timeouts), so the loop's
+logic — observe, check finish, plan, hand over, detect grasp failure, retry — is
+one piece of plain Python that says what happens and in which order.
+"""
+from __future__ import annotations
+
+import enum
+import threading
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Optional, Protocol, Sequence
+
+import numpy as np
+
+
+class State(enum.IntEnum):
+    """Same numbering as regrasp_interfaces/msg/ModelingStatus STATE_*."""
+    IDLE = 0
+    RESETTING = 1
+    OBSERVE = 2
+    CHECK_FINISH = 3
+    PLAN_NEXT_GRASP = 4
+    HANDOVER = 5
+    DONE = 6
+    GAVE_UP = 7
+    ABORTED = 8
+
+
+TERMINAL = (State.DONE, State.GAVE_UP, State.ABORTED)
+OTHER_ARM = {"left": "right", "right": "left"}
+
+
+class Cancelled(Exception):
+    """The user cancelled the session."""
+
+
+class PortError(RuntimeError):
+    """A call to another node failed, timed out, or its node is gone."""
+
+
+@dataclass
+class GraspSpec:
+    """A grasp (hand pose in the object frame, arm) as the executive tracks it."""
+    arm: str
+    pose: np.ndarray  # 4x4, hand tool frame in the object frame
+    width: float = 0.0
+    score: float = 0.0
+    id: int = 0
+
+    def as_dict(self) -> dict:
+        return {"id": int(self.id), "arm": self.arm, "width": float(self.width), "score": float(self.score),
+                "pose": np.asarray(self.pose, dtype=float).round(6).tolist()}
+
+
+@dataclass
+class View:
+    index: int
+    joint_names: list[str]
+    positions: list[float]
+
+
+@dataclass
+class Handover:
+    grasp: GraspSpec
+    joint_names: list[str]
+    approach: list[float]
+    handover: list[float]
+    retreat: list[float]
+    expected_gripper_position: float
+
+
+@dataclass
+class Motion:
+    ok: bool
+    message: str = ""
+    collision: bool = False
+
+
+@dataclass
+class GripperResult:
+    ok: bool
+    measured_position: float
+    stalled: bool
+    message: str = ""
+
+
+@dataclass
+class FinishCheck:
+    finished: bool
+    update_ratio: float
+    new_voxels: int
+    model_voxels: int
+
+
+class Ports(Protocol):
+    """What the session needs from the other nodes. Every call raises PortError on
+    failure or timeout (never hangs)."""
+
+    def reset_sim(self, obj: str, arm: str, seed: int) -> GraspSpec: ...
+    def reset_model(self, arm: str) -> None: ...
+    def joint_state(self) -> tuple[list[str], list[float]]: ...
+    def plan_views(self, grasp: GraspSpec) -> list[View]: ...
+    def move(self, joint_names: Sequence[str], positions: Sequence[float]) -> Motion: ...
+    def capture_and_add(self) -> int: ...
+    def check_finish(self, threshold: float) -> FinishCheck: ...
+    def plan_next_grasp(self, current: GraspSpec, history: Sequence[GraspSpec], selector: str,
+                        seed: int) -> list[Handover]: ...
+    def gripper(self, arm: str, target: float) -> GripperResult: ...
+    def commit_grasp(self, new_arm: str) -> int: ...
+    def save_model(self, out_dir: str) -> tuple[str, str, int]: ...
+
+
+@dataclass
+class SessionConfig:
+    object: str
+    selector: str = "paper"
+    update_ratio_threshold: float = 0.05
+    seed: int = 0
+    initial_arm: str = "left"
+    output_dir: str = ""
+    max_regrasps: int = 10
+    gripper_open: float = -0.959931088597
+    gripper_closed: float = 0.0
+    # Fingers that end this close to the commanded closed position closed on nothing.
+    grasp_failure_tolerance: float = 0.05
+    min_views_per_grasp: int = 1
+
+
+@dataclass
+class SessionStats:
+    state: State = State.IDLE
+    regrasps: int = 0
+    grasp_failures: int = 0
+    views_captured: int = 0
+    points_in_model: int = 0
+    last_update_ratio: float = -1.0
+    active_arm: str = ""
+    detail: str = ""
+    started_wall: float = field(default_factory=time.monotonic)
+    grasp_sequence: list = field(default_factory=list)
+    transitions: list = field(default_factory=list)
+    failed_views: int = 0
+
+    def elapsed(self) -> float:
+        return time.monotonic() - self.started_wall
+
+
+class ModelingSession:
+    """One run of Algorithm 1. `run()` blocks; `cancel()` may come from any thread."""
+
+    def __init__(self, config: SessionConfig, ports: Ports,
+                 on_status: Callable[[SessionStats], None] = lambda s: None,
+                 log: Callable[[str], None] = print):
+        self.cfg = config
+        self.ports = ports
+        self.on_status = on_status
+        self.log = log
+        self.stats = SessionStats(active_arm=config.initial_arm)
+        self.cancel_event = threading.Event()
+        self.initial_grasp_truth: Optional[GraspSpec] = None
+        self.saved: dict = {}
+
+    # -- control ---------------------------------------------------------------------
+    def cancel(self) -> None:
+        self.cancel_event.set()
+
+    def _check_cancel(self) -> None:
+        if self.cancel_event.is_set():
+            raise Cancelled("cancelled by request")
+
+    def _enter(self, state: State, detail: str) -> None:
+        s = self.stats
+        if state != s.state:
+            s.transitions.append({"t": round(s.elapsed(), 3), "from": s.state.name, "to": state.name,
+                                  "detail": detail})
+            self.log(f"{s.state.name} -> {state.name}: {detail}")
+        s.state, s.detail = state, detail
+        self.on_status(s)
+
+    def _detail(self, detail: str) -> None:
+        self.stats.detail = detail
+        self.on_status(self.stats)
+
+    # -- the loop ----------------------------------------------------------------------
+    def run(self) -> SessionStats:
+        cfg, s = self.cfg, self.stats
+        try:
+            self._enter(State.RESETTING, f"loading '{cfg.object}' into the {cfg.initial_arm} hand")
+            self.initial_grasp_truth = self.ports.reset_sim(cfg.object, cfg.initial_arm, cfg.seed)
+            self._check_cancel()
+            self.ports.reset_model(cfg.initial_arm)
+            # The object frame is the holding hand's frame at the first grasp.
+            current = GraspSpec(arm=cfg.initial_arm, pose=np.eye(4),
+                                width=self.initial_grasp_truth.width, id=0)
+            history = [current]
+            s.grasp_sequence.append(current.as_dict())
+            while True:
+                self._observe(current)
+                self._enter(State.CHECK_FINISH, "computing the update ratio")
+                fc = self.ports.check_finish(cfg.update_ratio_threshold)
+                s.last_update_ratio, s.points_in_model = fc.update_ratio, fc.model_voxels
+                # The first grasp has no earlier model: u = 1 by definition, never finished.
+                if len(history) > 1 and fc.finished:
+                    self._enter(State.DONE, f"update ratio {fc.update_ratio:.4f} < r = "
+                                            f"{cfg.update_ratio_threshold:g} after {s.regrasps} re-grasps")
+                    break
+                if s.regrasps >= cfg.max_regrasps:
+                    self._enter(State.GAVE_UP, f"re-grasp limit {cfg.max_regrasps} reached "
+                                               f"(update ratio {fc.update_ratio:.4f})")
+                    break
+                self._check_cancel()
+                self._enter(State.PLAN_NEXT_GRASP, f"u = {fc.update_ratio:.4f}; selecting the next grasp "
+                                                   f"({cfg.selector})")
+                plans = self.ports.plan_next_grasp(current, history, cfg.selector,
+                                                   cfg.seed + 1000 * len(history))
+                if not plans:
+                    self._enter(State.GAVE_UP, "no grasp candidate left on the observation graph")
+                    break
+                new = self._handover(current, plans)
+                if new is None:
+                    self._enter(State.GAVE_UP, f"every handover candidate failed "
+                                               f"({s.grasp_failures} grasp failures)")
+                    break
+                current = new
+                history.append(new)
+                s.grasp_sequence.append(new.as_dict())
+        except Cancelled as e:
+            self._enter(State.ABORTED, str(e))
+        except PortError as e:
+            self._enter(State.ABORTED, f"fault: {e}")
+        except Exception as e:  # a bug must still end the session cleanly
+            self._enter(State.ABORTED, f"internal error: {type(e).__name__}: {e}")
+        finally:
+            self._save()
+        return s
+
+    def _observe(self, grasp: GraspSpec) -> None:
+        s = self.stats
+        self._enter(State.OBSERVE, f"planning views for the {grasp.arm} hand")
+        views = self.ports.plan_views(grasp)
+        if len(views) < self.cfg.min_views_per_grasp:
+            raise PortError(f"only {len(views)} reachable views for the {grasp.arm} hand")
+        captured = 0
+        for k, view in enumerate(views):
+            self._check_cancel()
+            self._detail(f"view {k + 1}/{len(views)} (sphere face {view.index})")
+            motion = self.ports.move(view.joint_names, view.positions)
+            if not motion.ok:
+                s.failed_views += 1
+                self.log(f"view {view.index} skipped: {motion.message}")
+                continue
+            self._check_cancel()
+            s.points_in_model = self.ports.capture_and_add()
+            s.views_captured += 1
+            captured += 1
+            self.on_status(s)
+        if captured == 0:
+            raise PortError(f"no view of the {grasp.arm} hand could be captured")
+
+    def _handover(self, current: GraspSpec, plans: Sequence[Handover]) -> Optional[GraspSpec]:
+        """Try the ranked handovers in order; a grasp failure moves on to the next."""
+        cfg, s = self.cfg, self.stats
+        giver = current.arm
+        for k, plan in enumerate(plans):
+            self._check_cancel()
+            taker = plan.grasp.arm
+            if taker == giver:
+                self.log(f"handover plan {k} skipped: receiving arm equals holding arm")
+                continue
+            self._enter(State.HANDOVER, f"candidate {k + 1}/{len(plans)}: {giver} -> {taker}")
+            self._must(self.ports.gripper(taker, cfg.gripper_open), f"opening the {taker} gripper")
+            m = self.ports.move(plan.joint_names, plan.approach)
+            if not m.ok:
+                self.log(f"approach of candidate {k} failed: {m.message}")
+                continue
+            m = self.ports.move(plan.joint_names, plan.handover)
+            if not m.ok:
+                self.log(f"handover posture of candidate {k} failed: {m.message}")
+                self.ports.move(plan.joint_names, plan.approach)
+                continue
+            # Paper Sec. V: command the fingers fully closed; ending near the command
+            # means nothing is between them.
+            g = self.ports.gripper(taker, cfg.gripper_closed)
+            closed_on_nothing = abs(g.measured_position - cfg.gripper_closed) < cfg.grasp_failure_tolerance
+            if closed_on_nothing or not g.ok:
+                s.grasp_failures += 1
+                self._detail(f"grasp failure with candidate {k + 1} (fingers at {g.measured_position:.3f} rad)")
+                self.log(f"grasp failure: {taker} fingers at {g.measured_position:.3f} rad")
+                self.ports.gripper(taker, cfg.gripper_open)
+                self.ports.move(plan.joint_names, plan.approach)
+                continue
+            self._must(self.ports.gripper(giver, cfg.gripper_open), f"opening the {giver} gripper")
+            self.stats.points_in_model = self.ports.commit_grasp(taker)
+            m = self.ports.move(plan.joint_names, plan.retreat)
+            if not m.ok:
+                self.log(f"retreat after handover failed: {m.message}")
+            s.regrasps += 1
+            s.active_arm = taker
+            self._detail(f"handover {s.regrasps} done: {taker} hand holds the object")
+            return plan.grasp
+        return None
+
+    @staticmethod
+    def _must(result: GripperResult, what: str) -> None:
+        if not result.ok:
+            raise PortError(f"{what}: {result.message}")
+
+    def _save(self) -> None:
+        """Save whatever the model holds, whatever the outcome."""
+        if not self.cfg.output_dir:
+            return
+        try:
+            cloud, mesh, points = self.ports.save_model(self.cfg.output_dir)
+            self.saved = {"model": cloud, "mesh": mesh, "points": points}
+        except Exception as e:  # the summary still gets written by the caller
+            self.saved = {"error": str(e)}
+            self.log(f"saving the model failed: {e}")

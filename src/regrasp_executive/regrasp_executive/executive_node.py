@@ -1,0 +1,526 @@
+"""regrasp_executive: runs Algorithm 1 when /regrasp/start_modeling is called.
+
+The node owns the ROS side only: parameters, service/action clients with timeouts,
+a watchdog on the other nodes, status/result publishing and the session recorder.
+The loop itself is regrasp_executive.core.session.ModelingSession.
+"""
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import subprocess
+import threading
+import time
+import uuid
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+import rclpy
+from action_msgs.msg import GoalStatus
+from rclpy.action import ActionClient
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState, PointCloud2
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
+from builtin_interfaces.msg import Duration
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from regrasp_interfaces.action import ExecuteTrajectory
+from regrasp_interfaces.msg import ModelingResult, ModelingStatus
+from regrasp_interfaces.srv import (AddView, Capture, CheckFinish, CommitGrasp, Gripper, PlanNextGrasp,
+                                    PlanViews, ResetModel, ResetSim, SaveModel, StartModeling)
+
+from regrasp_executive import conversions as conv
+from regrasp_executive.core import results
+from regrasp_executive.core.session import (Cancelled, FinishCheck, GripperResult, ModelingSession, Motion,
+                                            PortError, SessionConfig, SessionStats, State)
+
+PEERS = {"regrasp_sim": "sim", "regrasp_perception": "perception", "regrasp_planner": "planner"}
+RECORDED_TOPICS = [
+    "/robot_description", "/joint_states", "/regrasp/status", "/regrasp/result",
+    "/regrasp/perception/model", "/regrasp/perception/view_cloud", "/regrasp/perception/view_joint_state",
+    "/regrasp/perception/events", "/regrasp/planner/observation_graph",
+]
+
+PARAMS = {
+    # name: (default, description)
+    "default_selector": ("paper", "next-grasp selector when the request names none"),
+    "update_ratio_threshold": (0.05, "Algorithm 3 threshold r used when the request gives <= 0"),
+    "max_regrasps": (10, "give up after this many successful handovers"),
+    "default_seed": (0, "seed when the request gives < 0"),
+    "default_arm": ("left", "arm holding the object at the start when the request names none"),
+    "results_root": ("results", "sessions without output_dir go to <results_root>/<session_id>"),
+    "service_timeout": (8.0, "s; timeout of quick calls (capture, gripper, add_view, finish check)"),
+    "planning_timeout": (60.0, "s; timeout of view and next-grasp planning and of reset/save"),
+    "max_joint_speed": (0.8, "rad/s; trajectories are timed so no joint moves faster"),
+    "min_motion_time": (0.6, "s; shortest trajectory duration"),
+    "motion_timeout_margin": (10.0, "s (sim time) allowed beyond a trajectory's duration"),
+    "watchdog_period": (1.0, "s; how often the peers' liveness is checked"),
+    "peer_missing_timeout": (3.0, "s; a peer absent from the graph this long aborts the session"),
+    "joint_states_timeout": (5.0, "s; no /joint_states this long means the sim is gone"),
+    "status_period": (1.0, "s; status is also published on every transition"),
+    "record_bag": (True, "record the session to <output_dir>/bag (rosbag2, MCAP)"),
+    "gripper_effort": (0.0, "N*m for gripper commands; <= 0 uses the sim default"),
+    "grasp_failure_tolerance": (0.05, "rad; fingers this close to fully closed closed on nothing"),
+}
+
+
+class _Watchdog(Exception):
+    pass
+
+
+class RosPorts:
+    """ModelingSession's ports over ROS: every call has a timeout and fails fast when a
+    peer has died (the watchdog sets `fault`)."""
+
+    def __init__(self, node: "ExecutiveNode"):
+        self.n = node
+        self.cancel_event: Optional[threading.Event] = None
+
+    # -- plumbing ----------------------------------------------------------------------
+    def _wait(self, future, timeout: float, what: str):
+        deadline = time.monotonic() + timeout
+        while not future.done():
+            if self.n.fault:
+                raise PortError(f"{what}: {self.n.fault}")
+            if time.monotonic() > deadline:
+                future.cancel()
+                raise PortError(f"{what}: no answer within {timeout:.0f} s")
+            time.sleep(0.01)
+        if future.exception() is not None:
+            raise PortError(f"{what}: {future.exception()}")
+        return future.result()
+
+    def _call(self, client, request, timeout: float, what: str):
+        if not client.wait_for_service(timeout_sec=min(timeout, 5.0)):
+            raise PortError(f"{what}: service {client.srv_name} not available")
+        return self._wait(client.call_async(request), timeout, what)
+
+    @property
+    def quick(self) -> float:
+        return float(self.n.p("service_timeout"))
+
+    @property
+    def slow(self) -> float:
+        return float(self.n.p("planning_timeout"))
+
+    # -- Ports -------------------------------------------------------------------------
+    def reset_sim(self, obj, arm, seed):
+        r = self._call(self.n.cli_reset_sim, ResetSim.Request(object=obj, holding_arm=arm, seed=int(seed)),
+                       self.slow, "sim reset")
+        if not r.success:
+            raise PortError(f"sim reset: {r.message}")
+        return conv.grasp_from_msg(r.grasp)
+
+    def reset_model(self, arm):
+        req = ResetModel.Request(holding_arm=arm, hand_in_object=conv.matrix_to_pose(np.eye(4)))
+        r = self._call(self.n.cli_reset_model, req, self.quick, "perception reset")
+        if not r.success:
+            raise PortError(f"perception reset: {r.message}")
+
+    def joint_state(self):
+        js = self.n.latest_joint_state
+        if js is None:
+            raise PortError("no /joint_states received from the sim")
+        return list(js.name), list(js.position)
+
+    def plan_views(self, grasp):
+        req = PlanViews.Request(grasp=conv.grasp_to_msg(grasp), joint_state=self._js_msg(),
+                                model=self.n.latest_model or PointCloud2())
+        r = self._call(self.n.cli_plan_views, req, self.slow, "view planning")
+        if not r.success:
+            raise PortError(f"view planning: {r.message}")
+        return [conv.view_from_msg(v) for v in r.views]
+
+    def move(self, joint_names, positions):
+        names, current = self.joint_state()
+        pos = dict(zip(names, current))
+        missing = [j for j in joint_names if j not in pos]
+        if missing:
+            return Motion(False, f"joints {missing} not in /joint_states")
+        delta = max((abs(p - pos[j]) for j, p in zip(joint_names, positions)), default=0.0)
+        duration = max(float(self.n.p("min_motion_time")), delta / float(self.n.p("max_joint_speed")))
+        traj = JointTrajectory()
+        traj.joint_names = list(joint_names)
+        pt = JointTrajectoryPoint(positions=[float(p) for p in positions])
+        pt.time_from_start = Duration(sec=int(duration), nanosec=int((duration % 1) * 1e9))
+        traj.points = [pt]
+        goal = ExecuteTrajectory.Goal(trajectory=traj, timeout=float(self.n.p("motion_timeout_margin")),
+                                      abort_on_collision=True)
+        client = self.n.cli_trajectory
+        if not client.wait_for_server(timeout_sec=5.0):
+            raise PortError("trajectory action server not available")
+        handle = self._wait(client.send_goal_async(goal), self.quick, "sending a trajectory")
+        if not handle.accepted:
+            return Motion(False, "trajectory rejected by the sim")
+        # The sim runs at least at real time: duration + margin in wall time is generous.
+        wall = duration + float(self.n.p("motion_timeout_margin")) + self.quick
+        result_future = handle.get_result_async()
+        deadline = time.monotonic() + wall
+        while not result_future.done():
+            if (self.cancel_event is not None and self.cancel_event.is_set()) or self.n.fault:
+                # Stop the arm where it is rather than finishing the move.
+                handle.cancel_goal_async()
+                why = self.n.fault or "cancelled by request"
+                if not self.n.fault:
+                    raise Cancelled(why)
+                raise PortError(f"trajectory execution: {why}")
+            if time.monotonic() > deadline:
+                handle.cancel_goal_async()
+                raise PortError(f"trajectory execution: no result within {wall:.0f} s")
+            time.sleep(0.01)
+        res = result_future.result()
+        result = res.result
+        if res.status != GoalStatus.STATUS_SUCCEEDED or result.error_code != 0:
+            return Motion(False, f"trajectory ended with code {result.error_code}: {result.error_string}",
+                          collision=result.error_code == ExecuteTrajectory.Result.COLLISION)
+        return Motion(True)
+
+    def capture_and_add(self):
+        cap = self._call(self.n.cli_capture, Capture.Request(), self.quick, "capture")
+        if not cap.success:
+            raise PortError(f"capture: {cap.message}")
+        req = AddView.Request(cloud=cap.cloud, camera_pose=cap.camera_pose, joint_state=cap.joint_state)
+        r = self._call(self.n.cli_add_view, req, self.quick, "adding a view")
+        if not r.accepted:
+            self.n.get_logger().warning(f"perception rejected a view: {r.message}")
+        return int(r.points_in_model)
+
+    def check_finish(self, threshold):
+        r = self._call(self.n.cli_check_finish, CheckFinish.Request(threshold=float(threshold)), self.quick,
+                       "finish check")
+        return FinishCheck(bool(r.finished), float(r.update_ratio), int(r.new_voxels), int(r.model_voxels))
+
+    def plan_next_grasp(self, current, history, selector, seed):
+        req = PlanNextGrasp.Request(model=self.n.latest_model or PointCloud2(),
+                                    current=conv.grasp_to_msg(current),
+                                    history=[conv.grasp_to_msg(g) for g in history],
+                                    selector=selector, seed=int(seed), joint_state=self._js_msg())
+        r = self._call(self.n.cli_plan_next, req, self.slow, "next-grasp planning")
+        if not r.success:
+            self.n.get_logger().warning(f"no next grasp: {r.message}")
+            return []
+        return [conv.handover_from_msg(h) for h in r.plans]
+
+    def gripper(self, arm, target):
+        req = Gripper.Request(arm=arm, target=float(target), effort=float(self.n.p("gripper_effort")))
+        r = self._call(self.n.cli_gripper, req, self.quick, f"{arm} gripper")
+        return GripperResult(bool(r.success), float(r.measured_position), bool(r.stalled), r.message)
+
+    def commit_grasp(self, new_arm):
+        req = CommitGrasp.Request(handover_joint_state=self._js_msg(), new_arm=new_arm)
+        r = self._call(self.n.cli_commit, req, self.quick, "committing the grasp")
+        if not r.success:
+            raise PortError(f"commit grasp: {r.message}")
+        return int(r.points_in_model)
+
+    def save_model(self, out_dir):
+        out = Path(out_dir)
+        req = SaveModel.Request(path=str(out / "model.ply"), with_mesh=True, mesh_path=str(out / "mesh.ply"))
+        r = self._call(self.n.cli_save, req, self.slow, "saving the model")
+        if not r.success:
+            raise PortError(f"save model: {r.message}")
+        return r.cloud_path, r.mesh_path, int(r.points)
+
+    def _js_msg(self) -> JointState:
+        js = self.n.latest_joint_state
+        if js is None:
+            raise PortError("no /joint_states received from the sim")
+        return js
+
+
+class ExecutiveNode(Node):
+    def __init__(self):
+        super().__init__("regrasp_executive")
+        from rcl_interfaces.msg import ParameterDescriptor
+        for name, (default, desc) in PARAMS.items():
+            self.declare_parameter(name, default, ParameterDescriptor(description=desc))
+        cb = ReentrantCallbackGroup()
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.cli_reset_sim = self.create_client(ResetSim, "/regrasp/sim/reset", callback_group=cb)
+        self.cli_capture = self.create_client(Capture, "/regrasp/sim/capture", callback_group=cb)
+        self.cli_gripper = self.create_client(Gripper, "/regrasp/sim/gripper", callback_group=cb)
+        self.cli_trajectory = ActionClient(self, ExecuteTrajectory, "/regrasp/sim/execute_trajectory",
+                                           callback_group=cb)
+        self.cli_reset_model = self.create_client(ResetModel, "/regrasp/perception/reset", callback_group=cb)
+        self.cli_add_view = self.create_client(AddView, "/regrasp/perception/add_view", callback_group=cb)
+        self.cli_commit = self.create_client(CommitGrasp, "/regrasp/perception/commit_grasp", callback_group=cb)
+        self.cli_check_finish = self.create_client(CheckFinish, "/regrasp/perception/check_finish",
+                                                   callback_group=cb)
+        self.cli_save = self.create_client(SaveModel, "/regrasp/perception/save_model", callback_group=cb)
+        self.cli_plan_views = self.create_client(PlanViews, "/regrasp/planner/plan_views", callback_group=cb)
+        self.cli_plan_next = self.create_client(PlanNextGrasp, "/regrasp/planner/plan_next_grasp",
+                                                callback_group=cb)
+
+        self.latest_joint_state: Optional[JointState] = None
+        self.joint_state_wall = 0.0
+        self.latest_model: Optional[PointCloud2] = None
+        self.sim_time = 0.0
+        self.true_mesh_path = ""
+        self.create_subscription(JointState, "/joint_states", self._on_joint_state, 10, callback_group=cb)
+        self.create_subscription(PointCloud2, "/regrasp/perception/model", self._on_model, latched,
+                                 callback_group=cb)
+        self.create_subscription(Clock, "/clock", self._on_clock, 10, callback_group=cb)
+        # Ground truth: evaluation only (after the session), never used by the loop.
+        self.create_subscription(String, "/regrasp/sim/ground_truth/mesh_path", self._on_true_mesh, latched,
+                                 callback_group=cb)
+
+        self.pub_status = self.create_publisher(ModelingStatus, "/regrasp/status", 10)
+        self.pub_result = self.create_publisher(ModelingResult, "/regrasp/result", latched)
+        self.create_service(StartModeling, "/regrasp/start_modeling", self._on_start, callback_group=cb)
+        self.create_service(Trigger, "/regrasp/cancel", self._on_cancel, callback_group=cb)
+        self.create_timer(float(self.p("status_period")), self._publish_status, callback_group=cb)
+        self.create_timer(float(self.p("watchdog_period")), self._watchdog, callback_group=cb)
+
+        self._lock = threading.Lock()
+        self.session: Optional[ModelingSession] = None
+        self.session_id = ""
+        self.thread: Optional[threading.Thread] = None
+        self.fault = ""
+        self.stats = SessionStats()
+        self.coverage = -1.0
+        self._peer_missing_since: dict[str, float] = {}
+        self._recorder: Optional[subprocess.Popen] = None
+        self.get_logger().info("executive ready: call /regrasp/start_modeling")
+
+    def p(self, name):
+        return self.get_parameter(name).value
+
+    # -- subscriptions -------------------------------------------------------------------
+    def _on_joint_state(self, msg):
+        self.latest_joint_state = msg
+        self.joint_state_wall = time.monotonic()
+
+    def _on_model(self, msg):
+        self.latest_model = msg
+
+    def _on_clock(self, msg):
+        self.sim_time = msg.clock.sec + msg.clock.nanosec * 1e-9
+
+    def _on_true_mesh(self, msg):
+        self.true_mesh_path = msg.data
+
+    # -- services -----------------------------------------------------------------------
+    def busy(self) -> bool:
+        return self.thread is not None and self.thread.is_alive()
+
+    def _on_start(self, req, resp):
+        with self._lock:
+            if self.busy():
+                resp.accepted = False
+                resp.message = (f"busy: session {self.session_id} is in {self.stats.state.name}; "
+                                "call /regrasp/cancel first")
+                return resp
+            problem = self._validate(req)
+            if problem:
+                resp.accepted, resp.message = False, problem
+                self.get_logger().error(f"start_modeling rejected: {problem}")
+                return resp
+            self.session_id = time.strftime("%Y%m%d-%H%M%S-") + uuid.uuid4().hex[:6]
+            out = req.output_dir or str(Path(self.p("results_root")) / self.session_id)
+            cfg = SessionConfig(
+                object=req.object,
+                selector=req.selector or self.p("default_selector"),
+                update_ratio_threshold=req.update_ratio_threshold if req.update_ratio_threshold > 0
+                else float(self.p("update_ratio_threshold")),
+                seed=req.seed if req.seed >= 0 else int(self.p("default_seed")),
+                initial_arm=req.initial_arm or self.p("default_arm"),
+                output_dir=os.path.abspath(out),
+                max_regrasps=int(self.p("max_regrasps")),
+                grasp_failure_tolerance=float(self.p("grasp_failure_tolerance")),
+            )
+            try:
+                Path(cfg.output_dir).mkdir(parents=True, exist_ok=True)
+                probe = Path(cfg.output_dir) / ".write_test"
+                probe.write_text("")
+                probe.unlink()
+            except OSError as e:
+                resp.accepted, resp.message = False, f"output_dir {cfg.output_dir} is not writable: {e}"
+                return resp
+            self.fault = ""
+            self.coverage = -1.0
+            self._peer_missing_since.clear()
+            ports = RosPorts(self)
+            self.session = ModelingSession(cfg, ports, on_status=self._on_session_status,
+                                           log=lambda m: self.get_logger().info(m))
+            ports.cancel_event = self.session.cancel_event
+            self.stats = self.session.stats
+            self.thread = threading.Thread(target=self._run_session, args=(self.session, cfg), daemon=True)
+            self.thread.start()
+            resp.accepted = True
+            resp.session_id = self.session_id
+            resp.message = f"modeling '{cfg.object}' with selector '{cfg.selector}' into {cfg.output_dir}"
+            self.get_logger().info(resp.message)
+            return resp
+
+    def _validate(self, req) -> str:
+        if not req.object.strip():
+            return "object is empty: give a built-in name (e.g. 'mug') or a mesh path"
+        looks_like_path = "/" in req.object or req.object.lower().endswith((".stl", ".obj", ".ply"))
+        if looks_like_path and not os.path.isfile(req.object):
+            return f"mesh file '{req.object}' does not exist"
+        if looks_like_path and not os.access(req.object, os.R_OK):
+            return f"mesh file '{req.object}' is not readable"
+        if req.initial_arm and req.initial_arm not in ("left", "right"):
+            return f"initial_arm must be 'left' or 'right', not '{req.initial_arm}'"
+        if not 0.0 <= req.update_ratio_threshold < 1.0:
+            return f"update_ratio_threshold {req.update_ratio_threshold} is outside [0, 1)"
+        peers = self._missing_peers()
+        if peers:
+            return f"nodes not running: {', '.join(peers)}"
+        return ""
+
+    def _on_cancel(self, req, resp):
+        if not self.busy():
+            resp.success, resp.message = False, "no session is running"
+            return resp
+        self.session.cancel()
+        self.get_logger().warning(f"cancel requested for session {self.session_id}")
+        resp.success, resp.message = True, f"session {self.session_id} is stopping; partial model is saved"
+        return resp
+
+    # -- session -------------------------------------------------------------------------
+    def _run_session(self, session: ModelingSession, cfg: SessionConfig):
+        sim_start = self.sim_time
+        wall_start = time.monotonic()
+        self._start_recorder(cfg.output_dir)
+        stats = session.run()
+        summary = {
+            "session_id": self.session_id, "status": stats.state.name, "object": cfg.object,
+            "selector": cfg.selector, "seed": cfg.seed, "update_ratio_threshold": cfg.update_ratio_threshold,
+            "regrasps": stats.regrasps, "grasp_failures": stats.grasp_failures,
+            "views_captured": stats.views_captured, "failed_views": stats.failed_views,
+            "points": int(session.saved.get("points", stats.points_in_model)),
+            "update_ratio_final": stats.last_update_ratio, "coverage": None, "chamfer_l1_mm": None,
+            "f_score_5mm": None, "sim_time_s": round(self.sim_time - sim_start, 3),
+            "wall_time_s": round(time.monotonic() - wall_start, 3), "detail": stats.detail,
+            "output_dir": cfg.output_dir, "model_ply": session.saved.get("model"),
+            "mesh_ply": session.saved.get("mesh"), "grasp_sequence": stats.grasp_sequence,
+            "transitions": stats.transitions,
+        }
+        if "error" in session.saved:
+            summary["save_error"] = session.saved["error"]
+        truth = session.initial_grasp_truth
+        if truth is not None and self.true_mesh_path and session.saved.get("model"):
+            try:
+                ev = results.evaluate_model(session.saved["model"], self.true_mesh_path, truth.pose)
+                summary.update(ev)
+                summary["true_mesh"] = self.true_mesh_path
+                self.coverage = ev["coverage"]
+            except Exception as e:
+                summary["evaluation_error"] = f"{type(e).__name__}: {e}"
+                self.get_logger().error(f"evaluation failed: {e}")
+        self._publish_status()
+        self._stop_recorder()
+        summary["bag"] = str(Path(cfg.output_dir) / "bag") if self.p("record_bag") else None
+        results.write_summary(cfg.output_dir, summary)
+        self.pub_result.publish(conv.result_to_msg(summary, self.session_id, self.get_clock().now().to_msg()))
+        self.get_logger().info(
+            f"session {self.session_id} {summary['status']}: {summary['regrasps']} re-grasps, "
+            f"{summary['views_captured']} views, {summary['points']} points, coverage {summary['coverage']}, "
+            f"summary in {cfg.output_dir}/summary.json")
+
+    def _on_session_status(self, stats: SessionStats):
+        self._publish_status()
+
+    def _publish_status(self):
+        try:
+            msg = conv.status_to_msg(self.stats, self.session_id, self.coverage, self.get_clock().now().to_msg())
+            self.pub_status.publish(msg)
+        except Exception as e:  # never let status kill a callback thread
+            self.get_logger().warning(f"status publish failed: {e}")
+
+    # -- liveness --------------------------------------------------------------------------
+    def _missing_peers(self) -> list[str]:
+        names = set(self.get_node_names())
+        return [n for n in PEERS if n not in names]
+
+    def _watchdog(self):
+        if not self.busy() or self.fault:
+            return
+        now = time.monotonic()
+        missing = self._missing_peers()
+        for name in PEERS:
+            if name in missing:
+                self._peer_missing_since.setdefault(name, now)
+            else:
+                self._peer_missing_since.pop(name, None)
+        gone = [n for n, t in self._peer_missing_since.items() if now - t > float(self.p("peer_missing_timeout"))]
+        if self.joint_state_wall and now - self.joint_state_wall > float(self.p("joint_states_timeout")):
+            gone.append("regrasp_sim (no /joint_states)")
+        if gone:
+            self.fault = f"node(s) gone: {', '.join(sorted(set(gone)))}"
+            self.get_logger().error(f"{self.fault}; aborting session {self.session_id}")
+
+    # -- recording -------------------------------------------------------------------------
+    def _start_recorder(self, out_dir: str):
+        if not self.p("record_bag"):
+            return
+        bag = Path(out_dir) / "bag"
+        if bag.exists():
+            shutil.rmtree(bag)
+        if shutil.which("ros2") and subprocess.run(["ros2", "bag", "--help"], capture_output=True).returncode == 0:
+            cmd = ["ros2", "bag", "record", "-s", "mcap", "-o", str(bag), *RECORDED_TOPICS]
+        else:
+            recorder = shutil.which("recorder") or _installed_executable("recorder")
+            cmd = [recorder, "--out", str(bag), "--topics", *RECORDED_TOPICS]
+        log = open(Path(out_dir) / "recorder.log", "w")
+        self._recorder = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+        self.get_logger().info(f"recording to {bag} (pid {self._recorder.pid})")
+        time.sleep(1.0)  # let the recorder discover the latched topics before the loop starts
+
+    def _stop_recorder(self):
+        proc, self._recorder = self._recorder, None
+        if proc is None:
+            return
+        time.sleep(0.5)  # the last status/model messages
+        try:
+            os.killpg(proc.pid, signal.SIGINT)
+            proc.wait(20)
+        except (ProcessLookupError, subprocess.TimeoutExpired):
+            try:
+                os.killpg(proc.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+
+    def shutdown(self):
+        if self.busy():
+            self.session.cancel()
+            self.thread.join(30)
+        self._stop_recorder()
+
+
+def _installed_executable(name: str) -> str:
+    """install/regrasp_executive/lib/regrasp_executive/<name> next to this node's own script."""
+    import sys
+    here = Path(sys.argv[0]).resolve().parent
+    cand = here / name
+    if cand.exists():
+        return str(cand)
+    raise FileNotFoundError(f"executable '{name}' not found next to {here}")
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = ExecutiveNode()
+    executor = MultiThreadedExecutor(num_threads=4)
+    executor.add_node(node)
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()
