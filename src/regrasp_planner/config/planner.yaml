@@ -1,0 +1,26 @@
+# Parameters of the planner node (descriptions: `ros2 param describe /regrasp_planner <name>`
+# or regrasp_planner/planner_node.py PARAMS).
+regrasp_planner:
+  ros__parameters:
+    # Next-grasp selector used when a request leaves it empty ("paper" = Algorithm 2).
+    selector: paper
+    # SRDF with disabled collision pairs; empty = srdf/<robot>.srdf beside the URDF's meshes.
+    srdf_file: ""
+    view:
+      min_distance: 0.5      # m, camera to object center (paper: >= 500 mm)
+      max_distance: 0.9      # m
+      restarts: 2            # random restarts per view IK after warm starts
+      max_iterations: 60     # DLS iterations per attempt
+    grasps:
+      max_candidates: 40     # grasp candidates per call (graph nodes = 2 x this)
+      samples: 400           # contact samples on the hull
+      approaches: 8          # approach directions around each closing axis
+      friction: 0.4          # antipodal friction cone: atan(mu)
+    handover:
+      approach_distance: 0.08  # m, back-off of receiving / releasing hand
+      restarts: 2              # random restarts per handover IK
+      center_tolerance: 0.08   # m, object center to the handover point
+    graph:
+      full: false            # true: every edge (slow); false: only the current node's edges
+    min_model_points: 30     # fewer model points -> "no candidate"
+    max_plans: 5             # choice + alternatives returned by plan_next_grasp

@@ -1,0 +1,163 @@
+"""The planner's only message <-> numpy module.
+
+PointCloud2 packing is written here (sensor_msgs_py is not available as a wheel):
+fields x y z as float32 and rgb as the float32 whose bits are 0x00RRGGBB, the
+PCL/RViz convention.
+"""
+from __future__ import annotations
+
+import numpy as np
+from geometry_msgs.msg import Point, Pose, Quaternion, Vector3
+from sensor_msgs.msg import JointState, PointCloud2, PointField
+from std_msgs.msg import Header
+
+from regrasp_interfaces.msg import Grasp, HandoverPlan, ObservationGraph, ViewPoint
+
+from .core.graph import Node
+from .core.graph import ObservationGraph as CoreGraph
+from .core.planner import HandoverPlanData
+from .core.robot_model import RobotModel
+from .core.selectors import HeldGrasp
+from .core.view_sphere import ViewSolution
+
+_NP = {PointField.FLOAT32: "f4", PointField.FLOAT64: "f8", PointField.UINT32: "u4", PointField.INT32: "i4",
+       PointField.UINT8: "u1", PointField.INT8: "i1", PointField.UINT16: "u2", PointField.INT16: "i2"}
+
+
+# -- point clouds ---------------------------------------------------------------------------
+def cloud_to_numpy(msg: PointCloud2) -> tuple[np.ndarray, np.ndarray | None]:
+    """(N, 3) float64 xyz (non-finite points dropped) and (N, 3) uint8 rgb or None."""
+    n = msg.width * msg.height
+    if n == 0 or not msg.data:
+        return np.zeros((0, 3)), None
+    fields = {f.name: f for f in msg.fields}
+    missing = [k for k in "xyz" if k not in fields]
+    if missing:
+        raise ValueError(f"PointCloud2 has no field(s) {missing} (fields: {list(fields)})")
+    endian = ">" if msg.is_bigendian else "<"
+    names, formats, offsets = [], [], []
+    for k in ("x", "y", "z", "rgb"):
+        if k in fields:
+            f = fields[k]
+            names.append(k)
+            formats.append(endian + _NP[f.datatype])
+            offsets.append(f.offset)
+    dt = np.dtype({"names": names, "formats": formats, "offsets": offsets, "itemsize": msg.point_step})
+    buf = np.frombuffer(bytes(msg.data), dtype=np.uint8)
+    rows = buf.reshape(msg.height, msg.row_step)[:, :msg.width * msg.point_step].reshape(-1)
+    arr = np.frombuffer(rows.tobytes(), dtype=dt, count=n)
+    xyz = np.stack([arr["x"], arr["y"], arr["z"]], axis=1).astype(np.float64)
+    ok = np.all(np.isfinite(xyz), axis=1)
+    rgb = None
+    if "rgb" in names:
+        packed = np.ascontiguousarray(arr["rgb"]).view(np.uint32) if arr["rgb"].dtype.kind == "f" \
+            else arr["rgb"].astype(np.uint32)
+        rgb = np.stack([(packed >> 16) & 255, (packed >> 8) & 255, packed & 255], axis=1).astype(np.uint8)[ok]
+    return xyz[ok], rgb
+
+
+def numpy_to_cloud(xyz: np.ndarray, rgb: np.ndarray | None = None, frame_id: str = "object",
+                   stamp=None) -> PointCloud2:
+    """x y z rgb float32 cloud (rgb: (N, 3) uint8 or floats in 0..1; gray when None)."""
+    xyz = np.asarray(xyz, np.float32).reshape(-1, 3)
+    n = len(xyz)
+    if rgb is None:
+        rgb = np.full((n, 3), 200, np.uint8)
+    rgb = np.asarray(rgb)
+    if rgb.dtype.kind == "f":
+        rgb = np.clip(rgb * 255.0 + 0.5, 0, 255).astype(np.uint8)
+    rgb = rgb.astype(np.uint32)
+    packed = ((rgb[:, 0] << 16) | (rgb[:, 1] << 8) | rgb[:, 2]).astype(np.uint32)
+    data = np.empty(n, dtype=[("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("rgb", "<u4")])
+    data["x"], data["y"], data["z"], data["rgb"] = xyz[:, 0], xyz[:, 1], xyz[:, 2], packed
+    msg = PointCloud2()
+    msg.header = Header(frame_id=frame_id)
+    if stamp is not None:
+        msg.header.stamp = stamp
+    msg.height, msg.width = 1, n
+    msg.fields = [PointField(name=k, offset=4 * i, datatype=PointField.FLOAT32, count=1)
+                  for i, k in enumerate(("x", "y", "z", "rgb"))]
+    msg.is_bigendian = False
+    msg.point_step, msg.row_step = 16, 16 * n
+    msg.is_dense = True
+    msg.data = data.tobytes()
+    return msg
+
+
+# -- poses ------------------------------------------------------------------------------------
+def quat_to_matrix(x, y, z, w) -> np.ndarray:
+    n = np.sqrt(x * x + y * y + z * z + w * w)
+    if not np.isfinite(n) or n < 1e-9:
+        return np.full((3, 3), np.nan)
+    x, y, z, w = x / n, y / n, z / n, w / n
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+def matrix_to_quat(R: np.ndarray) -> tuple[float, float, float, float]:
+    from scipy.spatial.transform import Rotation
+    x, y, z, w = Rotation.from_matrix(R).as_quat()
+    return float(x), float(y), float(z), float(w)
+
+
+def pose_to_matrix(p: Pose) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3] = quat_to_matrix(p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w)
+    T[:3, 3] = [p.position.x, p.position.y, p.position.z]
+    return T
+
+
+def matrix_to_pose(T: np.ndarray) -> Pose:
+    x, y, z, w = matrix_to_quat(T[:3, :3])
+    return Pose(position=Point(x=float(T[0, 3]), y=float(T[1, 3]), z=float(T[2, 3])),
+                orientation=Quaternion(x=x, y=y, z=z, w=w))
+
+
+# -- grasps, joints ------------------------------------------------------------------------------
+def grasp_to_held(g: Grasp) -> HeldGrasp:
+    return HeldGrasp(pose_to_matrix(g.pose), g.arm, float(g.width), int(g.id))
+
+
+def node_to_grasp(n: Node, id_override: int | None = None) -> Grasp:
+    return Grasp(id=int(n.grasp_id if id_override is None else id_override), arm=n.arm,
+                 pose=matrix_to_pose(n.pose), width=float(n.width), score=float(max(n.score, 0.0)))
+
+
+def joint_state_to_q(model: RobotModel, js: JointState, base: np.ndarray) -> np.ndarray:
+    """q from a JointState (unknown names skipped; missing joints keep `base`)."""
+    if len(js.name) != len(js.position):
+        raise ValueError(f"joint_state has {len(js.name)} names but {len(js.position)} positions")
+    return model.configuration(list(js.name), list(js.position), base=base)
+
+
+# -- planner outputs --------------------------------------------------------------------------------
+def view_to_msg(model: RobotModel, v: ViewSolution, joint_names: list[str]) -> ViewPoint:
+    return ViewPoint(view_index=int(v.index),
+                     direction=Vector3(x=float(v.direction[0]), y=float(v.direction[1]), z=float(v.direction[2])),
+                     distance=float(v.distance), joint_names=list(joint_names),
+                     positions=[float(x) for x in model.positions(v.q, joint_names)],
+                     visible_fraction=float(v.visible_fraction))
+
+
+def plan_to_msg(p: HandoverPlanData) -> HandoverPlan:
+    return HandoverPlan(grasp=node_to_grasp(p.node), joint_names=list(p.joint_names),
+                        handover_positions=[float(x) for x in p.handover],
+                        approach_positions=[float(x) for x in p.approach],
+                        retreat_positions=[float(x) for x in p.retreat],
+                        expected_gripper_position=float(p.expected_gripper_position))
+
+
+def graph_to_msg(g: CoreGraph, frame_id: str = "object", stamp=None,
+                 reachable_views: dict[int, int] | None = None, current_id: int | None = None) -> ObservationGraph:
+    msg = ObservationGraph()
+    msg.header = Header(frame_id=frame_id)
+    if stamp is not None:
+        msg.header.stamp = stamp
+    rv = reachable_views or {}
+    # The current grasp (grasp_id < 0 in the core graph) keeps the id the caller gave it.
+    msg.nodes = [node_to_grasp(n, (current_id or 0) if n.grasp_id < 0 else None) for n in g.nodes]
+    msg.reachable_views = [int(rv.get(n.index, 0)) for n in g.nodes]
+    msg.edge_from = [int(e.a) for e in g.edges]
+    msg.edge_to = [int(e.b) for e in g.edges]
+    return msg
