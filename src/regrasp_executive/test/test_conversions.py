@@ -1,0 +1,40 @@
+import numpy as np
+import pytest
+
+from regrasp_executive import conversions as conv
+from regrasp_executive.core.session import GraspSpec, SessionStats, State
+
+
+def _random_pose(rng):
+    q = rng.normal(size=4)
+    q /= np.linalg.norm(q)
+    T = np.eye(4)
+    T[:3, :3] = conv.quaternion_to_matrix(*q)
+    T[:3, 3] = rng.normal(size=3)
+    return T
+
+
+def test_pose_roundtrip():
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        T = _random_pose(rng)
+        assert np.allclose(conv.pose_to_matrix(conv.matrix_to_pose(T)), T, atol=1e-12)
+        R = T[:3, :3]
+        assert np.allclose(R @ R.T, np.eye(3), atol=1e-12)
+
+
+def test_zero_quaternion_rejected():
+    with pytest.raises(ValueError):
+        conv.quaternion_to_matrix(0, 0, 0, 0)
+
+
+def test_grasp_and_status_messages():
+    g = GraspSpec(arm="right", pose=_random_pose(np.random.default_rng(1)), width=0.05, score=0.7, id=4)
+    back = conv.grasp_from_msg(conv.grasp_to_msg(g))
+    assert back.arm == "right" and back.id == 4 and back.width == pytest.approx(0.05)
+    assert np.allclose(back.pose, g.pose)
+    s = SessionStats(state=State.HANDOVER, regrasps=2, views_captured=9, active_arm="left", detail="x")
+    from builtin_interfaces.msg import Time
+    m = conv.status_to_msg(s, "sid", 0.5, Time())
+    assert m.state == m.STATE_HANDOVER and m.state_name == "HANDOVER" and m.regrasps == 2
+    assert m.coverage_estimate == 0.5

@@ -1,0 +1,165 @@
+"""The Algorithm-1 state machine's branches, driven through its Ports protocol.
+
+ScriptedPorts stands in for the three other nodes so each branch (finish, grasp
+failure and retry, no candidate, cancel, a dead peer) can be forced; the whole graph
+with the real nodes is exercised by test_end_to_end.py.
+"""
+import numpy as np
+import pytest
+
+from regrasp_executive.core.session import (FinishCheck, GraspSpec, GripperResult, Handover, ModelingSession,
+                                            Motion, PortError, SessionConfig, State, View)
+
+
+class ScriptedPorts:
+    def __init__(self, update_ratios, plans_per_call, gripper_close_positions, fail_on=None):
+        self.update_ratios = list(update_ratios)
+        self.plans_per_call = list(plans_per_call)
+        self.close_positions = list(gripper_close_positions)
+        self.fail_on = fail_on
+        self.calls = []
+        self.model = 0
+        self.saved_to = None
+
+    def _log(self, name, *args):
+        self.calls.append((name, *args))
+        if self.fail_on == name:
+            raise PortError(f"{name}: node regrasp_sim gone")
+
+    def reset_sim(self, obj, arm, seed):
+        self._log("reset_sim", obj, arm)
+        return GraspSpec(arm=arm, pose=np.eye(4), width=0.06)
+
+    def reset_model(self, arm):
+        self._log("reset_model", arm)
+
+    def joint_state(self):
+        return ["a"], [0.0]
+
+    def plan_views(self, grasp):
+        self._log("plan_views", grasp.arm)
+        return [View(i, ["a"], [0.1 * i]) for i in range(3)]
+
+    def move(self, names, positions):
+        self._log("move", tuple(positions))
+        return Motion(True)
+
+    def capture_and_add(self):
+        self._log("capture_and_add")
+        self.model += 100
+        return self.model
+
+    def check_finish(self, threshold):
+        self._log("check_finish")
+        u = self.update_ratios.pop(0)
+        return FinishCheck(u < threshold, u, 10, self.model)
+
+    def plan_next_grasp(self, current, history, selector, seed):
+        self._log("plan_next_grasp", current.arm, len(history))
+        return self.plans_per_call.pop(0)
+
+    def gripper(self, arm, target):
+        self._log("gripper", arm, target)
+        if target == 0.0:
+            return GripperResult(True, self.close_positions.pop(0), True)
+        return GripperResult(True, target, False)
+
+    def commit_grasp(self, new_arm):
+        self._log("commit_grasp", new_arm)
+        return self.model
+
+    def save_model(self, out_dir):
+        self._log("save_model", out_dir)
+        self.saved_to = out_dir
+        return out_dir + "/model.ply", out_dir + "/mesh.ply", self.model
+
+
+def plan(arm, k):
+    return Handover(GraspSpec(arm=arm, pose=np.eye(4), id=k), ["a"], [1.0 + k], [2.0 + k], [3.0 + k], -0.4)
+
+
+def states(session):
+    return [t["to"] for t in session.stats.transitions]
+
+
+def test_done_after_one_handover():
+    ports = ScriptedPorts([1.0, 0.01], [[plan("right", 1)]], [-0.35])
+    s = ModelingSession(SessionConfig("mug", output_dir="/tmp/x"), ports, log=lambda m: None)
+    stats = s.run()
+    assert stats.state == State.DONE
+    assert stats.regrasps == 1 and stats.grasp_failures == 0 and stats.views_captured == 6
+    assert stats.active_arm == "right"
+    assert states(s) == ["RESETTING", "OBSERVE", "CHECK_FINISH", "PLAN_NEXT_GRASP", "HANDOVER", "OBSERVE",
+                         "CHECK_FINISH", "DONE"]
+    # Handover order: receiving gripper opens, approach, handover, close, giver opens, commit, retreat.
+    names = [c[0] for c in ports.calls]
+    i = names.index("plan_next_grasp")
+    assert names[i + 1:i + 8] == ["gripper", "move", "move", "gripper", "gripper", "commit_grasp", "move"]
+    assert ports.calls[i + 5] == ("gripper", "left", -0.959931088597)
+    assert ports.saved_to == "/tmp/x"
+    assert [g["arm"] for g in stats.grasp_sequence] == ["left", "right"]
+
+
+def test_first_grasp_never_finishes_even_with_low_ratio():
+    # u is meaningless before any handover (P is empty): the loop must re-grasp.
+    ports = ScriptedPorts([0.0, 0.0], [[plan("right", 1)]], [-0.35])
+    stats = ModelingSession(SessionConfig("mug"), ports, log=lambda m: None).run()
+    assert stats.state == State.DONE and stats.regrasps == 1
+
+
+def test_grasp_failure_tries_the_next_alternative():
+    # First candidate: fingers close fully (on nothing) -> failure; second holds.
+    ports = ScriptedPorts([1.0, 0.01], [[plan("right", 1), plan("right", 2)]], [-0.01, -0.35])
+    stats = ModelingSession(SessionConfig("mug"), ports, log=lambda m: None).run()
+    assert stats.state == State.DONE
+    assert stats.grasp_failures == 1 and stats.regrasps == 1
+    assert stats.grasp_sequence[-1]["id"] == 2
+    # After the failure the taker opened and backed off to the approach posture.
+    moves = [c[1][0] for c in ports.calls if c[0] == "move"]
+    # candidate 1: approach 2, handover 3, back to approach 2; candidate 2: 3, 4, retreat 5
+    assert moves[3:9] == [2.0, 3.0, 2.0, 3.0, 4.0, 5.0]
+
+
+def test_every_alternative_failing_gives_up():
+    ports = ScriptedPorts([1.0], [[plan("right", 1), plan("right", 2)]], [-0.01, 0.0])
+    stats = ModelingSession(SessionConfig("mug"), ports, log=lambda m: None).run()
+    assert stats.state == State.GAVE_UP and stats.grasp_failures == 2
+    assert "failed" in stats.detail
+
+
+def test_no_candidate_gives_up_with_reason():
+    ports = ScriptedPorts([1.0], [[]], [])
+    stats = ModelingSession(SessionConfig("mug", output_dir="/tmp/y"), ports, log=lambda m: None).run()
+    assert stats.state == State.GAVE_UP
+    assert "no grasp candidate" in stats.detail
+    assert ports.saved_to == "/tmp/y"
+
+
+def test_cancel_aborts_and_saves_partial_model():
+    ports = ScriptedPorts([1.0, 1.0], [[plan("right", 1)]], [-0.35])
+    session = ModelingSession(SessionConfig("mug", output_dir="/tmp/z"), ports, log=lambda m: None)
+    orig = ports.capture_and_add
+
+    def capture_then_cancel():
+        session.cancel()
+        return orig()
+    ports.capture_and_add = capture_then_cancel
+    stats = session.run()
+    assert stats.state == State.ABORTED and "cancel" in stats.detail
+    assert stats.views_captured == 1
+    assert ports.saved_to == "/tmp/z"
+
+
+@pytest.mark.parametrize("where", ["plan_views", "capture_and_add", "commit_grasp"])
+def test_a_dead_peer_aborts_with_the_reason(where):
+    ports = ScriptedPorts([1.0, 0.01], [[plan("right", 1)]], [-0.35], fail_on=where)
+    stats = ModelingSession(SessionConfig("mug", output_dir="/tmp/w"), ports, log=lambda m: None).run()
+    assert stats.state == State.ABORTED
+    assert "regrasp_sim gone" in stats.detail
+    assert ports.saved_to == "/tmp/w"
+
+
+def test_regrasp_limit_gives_up():
+    ports = ScriptedPorts([1.0, 1.0], [[plan("right", 1)]], [-0.35])
+    stats = ModelingSession(SessionConfig("mug", max_regrasps=1), ports, log=lambda m: None).run()
+    assert stats.state == State.GAVE_UP and "limit" in stats.detail
