@@ -25,6 +25,7 @@ setup(
             'executive_node = regrasp_executive.executive_node:main',
             'start_modeling = regrasp_executive.tools.start_modeling:main',
             'recorder = regrasp_executive.tools.recorder:main',
+            'modeling_benchmark = regrasp_executive.benchmarks.modeling_benchmark:main',
         ],
     },
 )

@@ -1,0 +1,156 @@
+"""The whole graph — sim, perception, planner, executive as separate processes over
+DDS — models a built-in object through at least one handover, and survives faults."""
+import json
+import os
+import signal
+import time
+from pathlib import Path
+
+import pytest
+
+from regrasp_testing import call_service, package_config, wait_for
+
+pytestmark = [pytest.mark.e2e, pytest.mark.integration]
+
+NODES = [("regrasp_sim", "sim_node", "sim.yaml"), ("regrasp_perception", "perception_node", "perception.yaml"),
+         ("regrasp_planner", "planner_node", "planner.yaml"),
+         ("regrasp_executive", "executive_node", "executive.yaml")]
+E2E_OBJECT = os.environ.get("REGRASP_E2E_OBJECT", "box")
+
+
+def start_graph(run_node, results_root):
+    procs = {}
+    for pkg, exe, cfg in NODES:
+        params = {"results_root": str(results_root)} if pkg == "regrasp_executive" else None
+        cfg_path = package_config(pkg, cfg)
+        procs[pkg] = run_node(pkg, exe, params_file=cfg_path if cfg_path.exists() else None, params=params)
+    return procs
+
+
+class Client:
+    def __init__(self, node):
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+        from std_srvs.srv import Trigger
+
+        from regrasp_interfaces.msg import ModelingResult, ModelingStatus
+        from regrasp_interfaces.srv import StartModeling
+        self.node = node
+        self.start_cli = node.create_client(StartModeling, "/regrasp/start_modeling")
+        self.cancel_cli = node.create_client(Trigger, "/regrasp/cancel")
+        self.statuses, self.results = [], []
+        latched = QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        node.create_subscription(ModelingStatus, "/regrasp/status", self.statuses.append, 50)
+        node.create_subscription(ModelingResult, "/regrasp/result", self.results.append, latched)
+
+    def start(self, obj, out, **kw):
+        from regrasp_interfaces.srv import StartModeling
+        return call_service(self.node, self.start_cli,
+                            StartModeling.Request(object=obj, output_dir=str(out), **kw), timeout=60)
+
+    def cancel(self):
+        from std_srvs.srv import Trigger
+        return call_service(self.node, self.cancel_cli, Trigger.Request(), timeout=30)
+
+    def spin(self, seconds=0.1):
+        import rclpy
+        rclpy.spin_once(self.node, timeout_sec=seconds)
+
+    def wait_state(self, session_id, states, timeout):
+        found = []
+
+        def seen():
+            self.spin()
+            found[:] = [s for s in self.statuses if s.session_id == session_id and s.state_name in states]
+            return bool(found)
+        wait_for(seen, timeout, what=f"session {session_id} in {states}")
+        return found[0]
+
+    def wait_result(self, session_id, timeout):
+        found = []
+
+        def seen():
+            self.spin()
+            found[:] = [r for r in self.results if r.session_id == session_id]
+            return bool(found)
+        wait_for(seen, timeout, what=f"result of session {session_id}")
+        return found[0]
+
+
+@pytest.fixture
+def graph(run_node, ros_node, tmp_path):
+    procs = start_graph(run_node, tmp_path / "results")
+    client = Client(ros_node)
+    assert client.start_cli.wait_for_service(timeout_sec=90), "executive not up"
+    return procs, client
+
+
+def test_models_an_object_through_a_handover_and_rejects_bad_requests(graph, tmp_path):
+    procs, c = graph
+    # A missing mesh path is refused before anything moves; the executive stays usable.
+    bad = c.start(str(tmp_path / "no_such_mesh.stl"), tmp_path / "bad")
+    assert not bad.accepted and "does not exist" in bad.message
+
+    out = tmp_path / "session"
+    first = c.start(E2E_OBJECT, out, seed=1)
+    assert first.accepted, first.message
+    busy = c.start(E2E_OBJECT, tmp_path / "second")
+    assert not busy.accepted and "busy" in busy.message
+
+    result = c.wait_result(first.session_id, timeout=900)
+    summary = json.loads((out / "summary.json").read_text())
+    logs = "\n".join(p.log()[-3000:] for p in procs.values())
+    assert result.status == "DONE", f"{result.status}: {result.detail}\n{logs}"
+    assert summary["status"] == "DONE"
+    assert summary["regrasps"] >= 1
+    assert summary["views_captured"] >= 6
+    # Checked against ground truth (evaluation only): most of the true surface is
+    # within 5 mm of the model and the model lies on it.
+    assert summary["coverage"] >= 0.85, summary
+    assert summary["f_score_5mm"] >= 0.85, summary
+    assert 0 < summary["chamfer_l1_mm"] < 5.0, summary
+    for f in ("model.ply", "mesh.ply"):
+        assert (out / f).stat().st_size > 1000, f
+    assert (out / "bag" / "metadata.yaml").exists(), "no bag recorded"
+    # Status was published on every transition, in order.
+    names = [s.state_name for s in c.statuses if s.session_id == first.session_id]
+    for state in ("RESETTING", "OBSERVE", "CHECK_FINISH", "PLAN_NEXT_GRASP", "HANDOVER", "DONE"):
+        assert state in names, (state, names)
+    assert all(p.alive() for p in procs.values())
+
+
+def test_cancel_aborts_then_a_new_session_runs(graph, tmp_path):
+    procs, c = graph
+    r = c.start(E2E_OBJECT, tmp_path / "cancelled")
+    assert r.accepted, r.message
+    c.wait_state(r.session_id, {"OBSERVE"}, timeout=120)
+    cancel = c.cancel()
+    assert cancel.success, cancel.message
+    res = c.wait_result(r.session_id, timeout=60)
+    assert res.status == "ABORTED" and "cancel" in res.detail
+    assert (tmp_path / "cancelled" / "summary.json").exists()
+    assert (tmp_path / "cancelled" / "model.ply").exists(), "partial model not saved"
+    assert not c.cancel().success  # idle again
+    again = c.start(E2E_OBJECT, tmp_path / "again")
+    assert again.accepted, again.message
+    c.wait_state(again.session_id, {"OBSERVE"}, timeout=120)
+    c.cancel()
+    c.wait_result(again.session_id, timeout=60)
+
+
+def test_killing_the_sim_aborts_within_10_s_with_a_partial_model(graph, tmp_path):
+    procs, c = graph
+    out = tmp_path / "killed"
+    r = c.start(E2E_OBJECT, out)
+    assert r.accepted, r.message
+    wait_for(lambda: (c.spin(), any(s.session_id == r.session_id and s.views_captured >= 1
+                                    for s in c.statuses))[1], 180, what="a first captured view")
+    os.killpg(procs["regrasp_sim"].pid, signal.SIGKILL)
+    killed_at = time.monotonic()
+    aborted = c.wait_state(r.session_id, {"ABORTED"}, timeout=30)
+    assert time.monotonic() - killed_at <= 10.0, "abort took longer than 10 s"
+    assert "regrasp_sim" in aborted.detail or "sim" in aborted.detail
+    res = c.wait_result(r.session_id, timeout=60)
+    assert res.status == "ABORTED"
+    assert (out / "model.ply").exists(), "partial model not saved"
+    assert procs["regrasp_executive"].alive() and procs["regrasp_perception"].alive()
