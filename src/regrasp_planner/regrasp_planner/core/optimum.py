@@ -57,10 +57,11 @@ class OptimumResult:
 
 
 def bfs_optimum(graph: ObservationGraph, observed: dict[int, np.ndarray], start: int,
-                max_depth: int = 8, max_states: int = 200000) -> OptimumResult:
+                max_depth: int = 8, max_states: int = 200000, target: float = 1.0) -> OptimumResult:
     """Minimum number of re-grasps from `start` whose union of observations covers
-    every coverable sample. `observed[i]` = bool mask of samples node i observes
-    (already within thr). Nodes missing from `observed` observe nothing."""
+    every coverable sample (or the fraction `target` of them). `observed[i]` = bool
+    mask of samples node i observes (already within thr). Nodes missing from
+    `observed` observe nothing."""
     comp = graph.component(start)
     n = len(next(iter(observed.values()))) if observed else 0
     zero = np.zeros(n, bool)
@@ -71,6 +72,7 @@ def bfs_optimum(graph: ObservationGraph, observed: dict[int, np.ndarray], start:
     total = n
     never = total - bin(full).count("1")
     full_count = bin(full).count("1")
+    need = int(np.ceil(min(max(target, 0.0), 1.0) * full_count - 1e-9))
 
     def cov(m: int) -> float:
         return bin(m).count("1") / full_count if full_count else 1.0
@@ -80,8 +82,8 @@ def bfs_optimum(graph: ObservationGraph, observed: dict[int, np.ndarray], start:
     best = (masks[start], [start])
     for depth in range(max_depth + 1):
         for (node, m), path in level.items():
-            if m == full:
-                return OptimumResult(depth, path, 1.0, never, total, expanded)
+            if bin(m).count("1") >= need:
+                return OptimumResult(depth, path, cov(m), never, total, expanded)
             if bin(m).count("1") > bin(best[0]).count("1"):
                 best = (m, path)
         if depth == max_depth:

@@ -224,19 +224,27 @@ class Planner:
         names = self.handover_joint_names
 
         def backed_off(arm: str, q: np.ndarray, attached_arm: str, attached_pose: np.ndarray):
+            """Hand `arm` backed off along its fingers, collision-free; shorter
+            back-offs and other IK branches (the arm is redundant) when needed."""
             gm = self.grippers[arm]
             T = self.robot.hand_pose(q, arm)
-            off = np.eye(4)
-            off[:3, 3] = -gm.approach_axis * d
-            res = self.kin.hand_ik(arm, T @ off, q, restarts=3)
-            if not res.success:
-                return None
             holder = self.grippers[attached_arm]
             att = [self.collision.attach(holder.hand_frame, hull_points, holder.hand_links,
                                          np.linalg.inv(attached_pose))]
-            if self.collision.in_collision(res.q, att):
-                return None
-            return res.q
+            for dist in (d, 0.6 * d, 0.35 * d):
+                off = np.eye(4)
+                off[:3, 3] = -gm.approach_axis * dist
+                for attempt in range(4):
+                    q0 = q.copy()
+                    if attempt:
+                        rng = np.random.default_rng(attempt)
+                        qi = self.kin.arm_q[arm]
+                        q0[qi] = np.clip(q[qi] + rng.normal(0, 0.4, len(qi)), self.robot.lower[qi],
+                                         self.robot.upper[qi])
+                    res = self.kin.hand_ik(arm, T @ off, q0, restarts=2 if attempt else 0, seed=attempt)
+                    if res.success and not self.collision.in_collision(res.q, att):
+                        return res.q
+            return None
 
         qa = backed_off(receiver.arm, qh, giver.arm, giver.pose)
         if qa is None:
