@@ -24,6 +24,7 @@ setup(
         'console_scripts': [
             'sim_node = regrasp_sim.sim_node:main',
             'render_views = regrasp_sim.tools.render_views:main',
+            'sim_benchmark = regrasp_sim.benchmarks.sim_benchmark:main',
         ],
     },
 )

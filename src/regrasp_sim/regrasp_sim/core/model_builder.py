@@ -19,8 +19,13 @@ from regrasp_sim.core.objects import ObjectModel
 
 CAMERA_NAME = "head_rgbd"
 OBJECT_BODY = "object"
-# Geom groups: 0 robot collision, 1 robot visual, 2 object visual, 3 object collision.
+# Geom groups: 0 robot collision, 1 robot visual, 2 object visual, 3 object collision,
+# 4 visuals not drawn for the head camera (head shell: the camera looks through its visor).
 RENDER_GROUPS = (1, 2)
+HEAD_SHELL_BODIES = ("head_1_link", "head_2_link")
+# Never in the head camera's view for any head pan/tilt (checked with segmentation
+# renders over the head's range): not drawn, which saves a third of the triangles.
+UNSEEN_BODY_PATTERN = re.compile(r"^(leg_.*|.*_sole_link|base_link|torso_[12]_link|imu_link)$")
 # Contact bits: pads and object collide (1); robot links collide with each other (2).
 PAD_BIT, ROBOT_BIT = 1, 2
 FINGERTIP_PATTERN = re.compile(r"^gripper_(left|right)_fingertip_\d_link$")
@@ -87,7 +92,8 @@ def build_spec(urdf: str, obj: ObjectModel | None, physics: PhysicsConfig,
     for g in spec.geoms:
         if g.group == 1 or g.contype == 0 and g.conaffinity == 0:   # visual
             g.contype = g.conaffinity = 0
-            g.group = 1
+            hidden = g.parent.name in HEAD_SHELL_BODIES or UNSEEN_BODY_PATTERN.match(g.parent.name)
+            g.group = 4 if hidden else 1
             continue
         if FINGERTIP_PATTERN.match(g.parent.name):
             g.contype = g.conaffinity = PAD_BIT

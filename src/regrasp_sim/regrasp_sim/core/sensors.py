@@ -49,23 +49,52 @@ class JointEncoders:
         return np.asarray(true_positions, float) + self.bias + noise
 
 
+class NoiseBank:
+    """Gaussian samples drawn once; each image takes a window at a random offset.
+
+    Drawing 230 k normals per color image costs milliseconds; a window into a bank
+    of 2^21 samples is as good for sensor noise and keeps captures fast."""
+
+    def __init__(self, seed: int, size: int = 1 << 21):
+        self.samples = np.random.default_rng(seed).standard_normal(size, dtype=np.float32)
+
+    def draw(self, rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:
+        n = int(np.prod(shape))
+        if n > len(self.samples):
+            return rng.standard_normal(shape, dtype=np.float32)
+        start = int(rng.integers(0, len(self.samples) - n + 1))
+        return self.samples[start:start + n].reshape(shape)
+
+
+_BANK: NoiseBank | None = None
+
+
+def _bank() -> NoiseBank:
+    global _BANK
+    if _BANK is None:
+        _BANK = NoiseBank(12345)
+    return _BANK
+
+
 def depth_normals_cos(depth: np.ndarray, fx: float, fy: float, cx: float, cy: float) -> np.ndarray:
-    """|cos| of the angle between each pixel's viewing ray and its surface normal (from depth)."""
-    h, w = depth.shape
-    u = (np.arange(w) - cx) / fx
-    v = (np.arange(h) - cy) / fy
-    x = depth * u[None, :]
-    y = depth * v[:, None]
-    pts = np.stack([x, y, depth], axis=-1)
-    du = np.zeros_like(pts)
-    dv = np.zeros_like(pts)
-    du[:, 1:-1] = pts[:, 2:] - pts[:, :-2]
-    dv[1:-1] = pts[2:] - pts[:-2]
-    n = np.cross(du, dv)
-    nn = np.linalg.norm(n, axis=-1)
-    rn = np.linalg.norm(pts, axis=-1)
+    """|cos| of the angle between each pixel's viewing ray and its surface normal (from depth).
+
+    With P = z (a, b, 1), a = (u - cx) / fx, b = (v - cy) / fy, the normal is proportional to
+    (-fx z_u, -fy z_v, fx a z_u + fy b z_v + z) and its dot product with the ray is z."""
+    z = depth.astype(np.float32, copy=False)
+    h, w = z.shape
+    zu = np.zeros_like(z)
+    zv = np.zeros_like(z)
+    zu[:, 1:-1] = 0.5 * (z[:, 2:] - z[:, :-2])
+    zv[1:-1] = 0.5 * (z[2:] - z[:-2])
+    a = ((np.arange(w, dtype=np.float32) - cx) / fx)[None, :]
+    b = ((np.arange(h, dtype=np.float32) - cy) / fy)[:, None]
+    nx, ny = fx * zu, fy * zv
+    nz = a * nx + b * ny + z
+    norm_n = np.sqrt(nx * nx + ny * ny + nz * nz)
+    norm_r = np.sqrt(a * a + b * b + 1.0)
     with np.errstate(invalid="ignore", divide="ignore"):
-        c = np.abs(np.sum(n * pts, axis=-1)) / (nn * rn)
+        c = np.abs(z) / (norm_n * norm_r)
     c[~np.isfinite(c)] = 0.0
     return c
 
@@ -85,7 +114,7 @@ def corrupt_depth(depth: np.ndarray, K: np.ndarray, config: SensorConfig, rng: n
     if config.depth_dropout > 0:
         ok &= rng.random(z.shape) >= config.depth_dropout
     sigma = config.depth_sigma_base + config.depth_sigma_quad * (z - 0.4) ** 2
-    z = z + rng.normal(0.0, 1.0, z.shape) * sigma
+    z = z + _bank().draw(rng, z.shape) * sigma.astype(np.float32)
     if config.depth_quantization > 0:
         step = config.depth_quantization * z ** 2
         with np.errstate(invalid="ignore", divide="ignore"):
@@ -96,5 +125,5 @@ def corrupt_depth(depth: np.ndarray, K: np.ndarray, config: SensorConfig, rng: n
 def corrupt_rgb(rgb: np.ndarray, config: SensorConfig, rng: np.random.Generator) -> np.ndarray:
     if config.rgb_noise_std <= 0:
         return rgb
-    noisy = rgb.astype(np.float32) + rng.normal(0.0, config.rgb_noise_std, rgb.shape).astype(np.float32)
+    noisy = rgb.astype(np.float32) + np.float32(config.rgb_noise_std) * _bank().draw(rng, rgb.shape)
     return np.clip(noisy, 0, 255).astype(np.uint8)

@@ -72,49 +72,76 @@ class GripperResult:
     duration: float
 
 
+class _OffscreenCamera:
+    """One offscreen buffer; color and depth read back from a single render pass."""
+
+    def __init__(self, model: mujoco.MjModel, width: int, height: int):
+        self.gl = mujoco.GLContext(width, height)
+        self.gl.make_current()
+        self.ctx = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_150)
+        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self.ctx)
+        self.scene = mujoco.MjvScene(model, maxgeom=2000)
+        self.rect = mujoco.MjrRect(0, 0, width, height)
+        self.camera = mujoco.MjvCamera()
+        self.camera.type = mujoco.mjtCamera.mjCAMERA_FIXED
+        self.camera.fixedcamid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, CAMERA_NAME)
+        self.option = mujoco.MjvOption()
+        self.option.geomgroup[:] = 0
+        for g in RENDER_GROUPS:
+            self.option.geomgroup[g] = 1
+        self.perturb = mujoco.MjvPerturb()
+        self.rgb = np.empty((height, width, 3), np.uint8)
+        self.zbuf = np.empty((height, width), np.float32)
+        extent = model.stat.extent
+        self.near = np.float32(model.vis.map.znear * extent)
+        self.far = np.float32(model.vis.map.zfar * extent)
+
+    def render(self, model: mujoco.MjModel, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        self.gl.make_current()
+        mujoco.mjv_updateScene(model, data, self.option, self.perturb, self.camera,
+                               mujoco.mjtCatBit.mjCAT_ALL, self.scene)
+        for flag in (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION,
+                     mujoco.mjtRndFlag.mjRND_SKYBOX):
+            self.scene.flags[flag] = 0
+        mujoco.mjr_render(self.rect, self.scene, self.ctx)
+        mujoco.mjr_readPixels(self.rgb, self.zbuf, self.rect, self.ctx)
+        # OpenGL rows start at the bottom; the window depth z in [0, 1] (1 = far plane) maps
+        # back to distance along the optical axis as n f / (f - z (f - n)).
+        n, f = float(self.near), float(self.far)
+        depth = (n * f / (f - self.zbuf[::-1].astype(np.float64) * (f - n))).astype(np.float32)
+        return self.rgb[::-1].copy(), depth
+
+    def close(self):
+        self.ctx.free()
+        self.gl.free()
+
+
 class _RenderThread:
     """All OpenGL work on one thread: an EGL context is current in one thread only."""
 
     def __init__(self):
         os.environ.setdefault("MUJOCO_GL", "egl")
         self._pool = concurrent.futures.ThreadPoolExecutor(max_workers=1, thread_name_prefix="mujoco_render")
-        self._renderers: dict[tuple[int, int], mujoco.Renderer] = {}
+        self._cameras: dict[tuple[int, int], _OffscreenCamera] = {}
         self._model = None
 
     def run(self, fn: Callable, *args):
         return self._pool.submit(fn, *args).result()
 
-    def _renderer(self, model: mujoco.MjModel, width: int, height: int) -> mujoco.Renderer:
-        if model is not self._model:
-            self._close_all()
-            self._model = model
-        r = self._renderers.get((width, height))
-        if r is None:
-            r = mujoco.Renderer(model, height=height, width=width)
-            self._renderers[(width, height)] = r
-        return r
-
     def _close_all(self):
-        for r in self._renderers.values():
-            r.close()
-        self._renderers.clear()
+        for cam in self._cameras.values():
+            cam.close()
+        self._cameras.clear()
 
     def render(self, model, data, width: int, height: int) -> tuple[np.ndarray, np.ndarray]:
         def work():
-            r = self._renderer(model, width, height)
-            opt = mujoco.MjvOption()
-            opt.geomgroup[:] = 0
-            for g in RENDER_GROUPS:
-                opt.geomgroup[g] = 1
-            r.update_scene(data, camera=CAMERA_NAME, scene_option=opt)
-            for flag in (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION,
-                         mujoco.mjtRndFlag.mjRND_SKYBOX):
-                r.scene.flags[flag] = 0
-            rgb = r.render().copy()
-            r.enable_depth_rendering()
-            depth = r.render().copy()
-            r.disable_depth_rendering()
-            return rgb, depth
+            if model is not self._model:
+                self._close_all()
+                self._model = model
+            cam = self._cameras.get((width, height))
+            if cam is None:
+                cam = self._cameras[(width, height)] = _OffscreenCamera(model, width, height)
+            return cam.render(model, data)
         return self.run(work)
 
     def close(self):
@@ -439,6 +466,10 @@ class TalosWorld:
         if moved > 0.015:
             return False, f"moved {moved * 1000:.0f} mm while settling"
         return True, ""
+
+    def look_at_angles(self, point: np.ndarray) -> tuple[float, float]:
+        """Head (head_1, head_2) angles that aim the optical axis at a base_link point."""
+        return self._look_at(self.true_positions(), np.asarray(point, float))
 
     def _look_at(self, q: np.ndarray, point: np.ndarray) -> tuple[float, float]:
         """Head pan/tilt so the optical axis passes through point (a few Newton steps)."""

@@ -1,0 +1,51 @@
+# Parameters of the regrasp_sim node (ros2 run regrasp_sim sim_node --ros-args --params-file ...).
+regrasp_sim:
+  ros__parameters:
+    # physics timestep (s); 0.002 with contact solref 0.004 holds objects
+    timestep: 0.002
+    # sim/wall speed when nothing is commanded (saves CPU); <= 0 = unlimited
+    idle_real_time_factor: 1.0
+    # sim/wall speed while a trajectory runs; <= 0 = as fast as possible
+    busy_real_time_factor: 0.0
+    # /joint_states publishing rate (Hz of sim time)
+    joint_state_rate: 50.0
+    # /clock publishing rate (Hz of sim time)
+    clock_rate: 100.0
+    # ground-truth object pose rate (Hz of sim time)
+    ground_truth_rate: 10.0
+    # color/depth/camera_info publishing rate (Hz wall); 0 = off (captures still work)
+    image_rate: 1.0
+    # published image width (px)
+    image_width: 320
+    # published image height (px)
+    image_height: 240
+    # capture service image width (px)
+    capture_width: 320
+    # capture service image height (px)
+    capture_height: 240
+    # default capture range (m): farther points are dropped
+    max_range: 1.5
+    # seed of the per-joint encoder bias (the robot's calibration error)
+    sensor_seed: 0
+    # encoder white noise (rad)
+    joint_noise_std: 0.0002
+    # per-joint encoder bias std (rad)
+    joint_bias_std: 0.0015
+    # depth noise, quantization and grazing-angle dropouts on
+    depth_noise: true
+    # color noise std (0..255)
+    rgb_noise_std: 3.0
+    # default gripper effort limit (N*m; the URDF limit)
+    gripper_effort: 1.0
+    # default gripper settle time limit (s sim)
+    gripper_timeout: 2.0
+    # default time allowed after a trajectory's end to reach the goal (s sim)
+    trajectory_timeout: 1.0
+    # object loaded at start-up (built-in name or mesh path); empty = none
+    initial_object: ""
+    # arm holding initial_object
+    initial_arm: "left"
+    # grasp seed for initial_object
+    initial_seed: 0
+    # where the true mesh of the loaded object is written
+    ground_truth_dir: "/tmp/regrasp_sim_ground_truth"

@@ -1,0 +1,304 @@
+"""regrasp_sim node: TALOS holding an object in MuJoCo, exposed as a robot would be.
+
+Thin: parameters, messages and threading.  One physics thread steps the world;
+service and action callbacks (MultiThreadedExecutor, ReentrantCallbackGroup) take
+the same lock before touching MuJoCo, so a capture always sees one consistent
+instant and a rejected request leaves the state as it was.
+"""
+from __future__ import annotations
+
+import os
+import threading
+import time
+from pathlib import Path
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import numpy as np  # noqa: E402
+import rclpy  # noqa: E402
+from rcl_interfaces.msg import ParameterDescriptor  # noqa: E402
+from rclpy.action import ActionServer, CancelResponse, GoalResponse  # noqa: E402
+from rclpy.callback_groups import ReentrantCallbackGroup  # noqa: E402
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from rosgraph_msgs.msg import Clock  # noqa: E402
+from std_msgs.msg import String  # noqa: E402
+from sensor_msgs.msg import CameraInfo, Image, JointState  # noqa: E402
+from geometry_msgs.msg import PoseStamped  # noqa: E402
+
+from regrasp_interfaces.action import ExecuteTrajectory  # noqa: E402
+from regrasp_interfaces.srv import Capture, Gripper, ResetSim  # noqa: E402
+from regrasp_sim import conversions as conv  # noqa: E402
+from regrasp_sim.core import robot_description as rd  # noqa: E402
+from regrasp_sim.core.model_builder import PhysicsConfig  # noqa: E402
+from regrasp_sim.core.objects import ObjectError  # noqa: E402
+from regrasp_sim.core.sensors import SensorConfig  # noqa: E402
+from regrasp_sim.core.trajectory import TrajectoryError, TrajectoryStatus  # noqa: E402
+from regrasp_sim.core.world import SimError, TalosWorld  # noqa: E402
+
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+PARAMETERS = {
+    # name: (default, description)
+    "timestep": (0.002, "physics timestep (s); 0.002 with contact solref 0.004 holds objects"),
+    "idle_real_time_factor": (1.0, "sim/wall speed when nothing is commanded (saves CPU); <= 0 = unlimited"),
+    "busy_real_time_factor": (0.0, "sim/wall speed while a trajectory runs; <= 0 = as fast as possible"),
+    "joint_state_rate": (50.0, "/joint_states publishing rate (Hz of sim time)"),
+    "clock_rate": (100.0, "/clock publishing rate (Hz of sim time)"),
+    "ground_truth_rate": (10.0, "ground-truth object pose rate (Hz of sim time)"),
+    "image_rate": (1.0, "color/depth/camera_info publishing rate (Hz wall); 0 = off (captures still work)"),
+    "image_width": (320, "published image width (px)"),
+    "image_height": (240, "published image height (px)"),
+    "capture_width": (320, "capture service image width (px)"),
+    "capture_height": (240, "capture service image height (px)"),
+    "max_range": (1.5, "default capture range (m): farther points are dropped"),
+    "sensor_seed": (0, "seed of the per-joint encoder bias (the robot's calibration error)"),
+    "joint_noise_std": (2e-4, "encoder white noise (rad)"),
+    "joint_bias_std": (1.5e-3, "per-joint encoder bias std (rad)"),
+    "depth_noise": (True, "depth noise, quantization and grazing-angle dropouts on"),
+    "rgb_noise_std": (3.0, "color noise std (0..255)"),
+    "gripper_effort": (1.0, "default gripper effort limit (N*m; the URDF limit)"),
+    "gripper_timeout": (2.0, "default gripper settle time limit (s sim)"),
+    "trajectory_timeout": (1.0, "default time allowed after a trajectory's end to reach the goal (s sim)"),
+    "initial_object": ("", "object loaded at start-up (built-in name or mesh path); empty = none"),
+    "initial_arm": ("left", "arm holding initial_object"),
+    "initial_seed": (0, "grasp seed for initial_object"),
+    "ground_truth_dir": ("/tmp/regrasp_sim_ground_truth", "where the true mesh of the loaded object is written"),
+}
+
+
+class SimNode(Node):
+    def __init__(self):
+        super().__init__("regrasp_sim")
+        for name, (default, text) in PARAMETERS.items():
+            self.declare_parameter(name, default, ParameterDescriptor(description=text))
+        p = {name: self.get_parameter(name).value for name in PARAMETERS}
+        self.p = p
+        physics = PhysicsConfig(timestep=float(p["timestep"]), gripper_effort=float(p["gripper_effort"]))
+        sensors = SensorConfig(seed=int(p["sensor_seed"]), joint_noise_std=float(p["joint_noise_std"]),
+                               joint_bias_std=float(p["joint_bias_std"]), depth_noise=bool(p["depth_noise"]),
+                               rgb_noise_std=float(p["rgb_noise_std"]), width=int(p["capture_width"]),
+                               height=int(p["capture_height"]), max_range=float(p["max_range"]))
+        self.lock = threading.RLock()
+        self.world = TalosWorld(rd.talos_urdf(), physics, sensors)
+        self.gt_dir = Path(p["ground_truth_dir"])
+        self.reset_count = 0
+
+        group = ReentrantCallbackGroup()
+        self.pub_description = self.create_publisher(String, "/robot_description", LATCHED)
+        self.pub_joints = self.create_publisher(JointState, "/joint_states", 10)
+        self.pub_clock = self.create_publisher(Clock, "/clock", 10)
+        self.pub_color = self.create_publisher(Image, "/regrasp/sim/camera/color/image_raw", 2)
+        self.pub_depth = self.create_publisher(Image, "/regrasp/sim/camera/depth/image_raw", 2)
+        self.pub_info = self.create_publisher(CameraInfo, "/regrasp/sim/camera/camera_info", 2)
+        self.pub_gt_pose = self.create_publisher(PoseStamped, "/regrasp/sim/ground_truth/object_pose", 10)
+        self.pub_gt_mesh = self.create_publisher(String, "/regrasp/sim/ground_truth/mesh_path", LATCHED)
+        self.pub_description.publish(String(data=self.world.urdf))
+
+        self.create_service(ResetSim, "/regrasp/sim/reset", self.on_reset, callback_group=group)
+        self.create_service(Capture, "/regrasp/sim/capture", self.on_capture, callback_group=group)
+        self.create_service(Gripper, "/regrasp/sim/gripper", self.on_gripper, callback_group=group)
+        self.action = ActionServer(self, ExecuteTrajectory, "/regrasp/sim/execute_trajectory",
+                                   execute_callback=self.on_execute, goal_callback=lambda _: GoalResponse.ACCEPT,
+                                   cancel_callback=lambda _: CancelResponse.ACCEPT, callback_group=group)
+        if float(p["image_rate"]) > 0:
+            self.create_timer(1.0 / float(p["image_rate"]), self.publish_images, callback_group=group)
+
+        if p["initial_object"]:
+            try:
+                with self.lock:
+                    self._reset(p["initial_object"], p["initial_arm"], None, int(p["initial_seed"]))
+            except (SimError, ObjectError) as exc:
+                self.get_logger().error(f"initial object not loaded: {exc}")
+
+        self._next = {"joints": 0.0, "clock": 0.0, "gt": 0.0}
+        self._running = True
+        self._physics = threading.Thread(target=self.physics_loop, name="physics", daemon=True)
+        self._physics.start()
+        self.get_logger().info("regrasp_sim ready (MuJoCo %s, timestep %.4f s)" % (
+            __import__("mujoco").__version__, self.world.model.opt.timestep))
+
+    # -- physics loop --------------------------------------------------------------------
+    def physics_loop(self) -> None:
+        chunk = max(int(round(0.01 / self.world.model.opt.timestep)), 1)   # 10 ms of sim per lock
+        wall0, sim0, was_busy = time.monotonic(), self.world.time, None
+        while self._running:
+            with self.lock:
+                self.world.step(chunk)
+                self.publish_state()
+                busy = self.world.busy
+                now = self.world.time
+            rtf = float(self.p["busy_real_time_factor"] if busy else self.p["idle_real_time_factor"])
+            if busy != was_busy or now < sim0:
+                wall0, sim0, was_busy = time.monotonic(), now, busy
+            if rtf > 0:
+                ahead = (now - sim0) / rtf - (time.monotonic() - wall0)
+                if ahead > 0:
+                    time.sleep(min(ahead, 0.05))
+            else:
+                time.sleep(0)   # let callbacks take the lock
+
+    def publish_state(self, force: bool = False) -> None:
+        """Clock, joint states, ground truth when due (sim time). Caller holds the lock."""
+        now = self.world.time
+        n = self._next
+        if force or now >= n["clock"]:
+            self.pub_clock.publish(Clock(clock=conv.time_msg(now)))
+            n["clock"] = now + 1.0 / float(self.p["clock_rate"])
+        if force or now >= n["joints"]:
+            names, q, v, e = self.world.measured_joint_state()
+            self.pub_joints.publish(conv.joint_state_msg(names, q, v, e, now))
+            n["joints"] = now + 1.0 / float(self.p["joint_state_rate"])
+        if self.world.obj is not None and (force or now >= n["gt"]):
+            self.pub_gt_pose.publish(conv.pose_stamped(self.world.object_pose(), rd.BASE_FRAME, now))
+            n["gt"] = now + 1.0 / float(self.p["ground_truth_rate"])
+
+    def publish_images(self) -> None:
+        with self.lock:
+            cap = self.world.capture(width=int(self.p["image_width"]), height=int(self.p["image_height"]))
+        frame = rd.CAMERA_FRAME
+        self.pub_color.publish(conv.rgb_image_msg(cap.rgb, frame, cap.stamp))
+        self.pub_depth.publish(conv.depth_image_msg(cap.depth, frame, cap.stamp))
+        self.pub_info.publish(conv.camera_info_msg(cap.K, cap.rgb.shape[1], cap.rgb.shape[0], frame, cap.stamp))
+
+    # -- services ------------------------------------------------------------------------
+    def _reset(self, obj: str, arm: str, hand_in_object, seed: int):
+        grasp = self.world.reset(obj, arm, hand_in_object, seed=seed)
+        self.reset_count += 1
+        path = self.world.obj.write_mesh(self.gt_dir / f"{os.getpid()}_{self.reset_count}_{self.world.obj.name}.ply")
+        self.pub_gt_mesh.publish(String(data=str(path)))
+        self._next = {"joints": 0.0, "clock": 0.0, "gt": 0.0}
+        self.publish_state(force=True)
+        return grasp
+
+    def on_reset(self, request: ResetSim.Request, response: ResetSim.Response):
+        arm = request.holding_arm or (request.initial_grasp.arm if request.use_given_grasp else "") or "left"
+        try:
+            G = None
+            if request.use_given_grasp:
+                if request.initial_grasp.arm and request.initial_grasp.arm != arm:
+                    raise SimError(f"initial_grasp.arm '{request.initial_grasp.arm}' differs from "
+                                   f"holding_arm '{arm}'")
+                G = conv.grasp_from_msg(request.initial_grasp)[1]
+            with self.lock:
+                grasp = self._reset(request.object, arm, G, int(request.seed))
+                obj = self.world.obj
+        except (SimError, ObjectError, ValueError) as exc:
+            response.success, response.message = False, f"reset failed: {exc}"
+            self.get_logger().warn(response.message)
+            return response
+        response.success = True
+        response.message = f"holding '{obj.name}' in the {arm} hand (width {grasp.width * 1000:.0f} mm)"
+        response.grasp = conv.grasp_to_msg(arm, grasp.hand_in_object, grasp.width)
+        response.object_diagonal, response.object_mass = float(obj.diagonal), float(obj.mass)
+        self.get_logger().info(response.message)
+        return response
+
+    def on_capture(self, request: Capture.Request, response: Capture.Response):
+        if not np.isfinite(request.max_range):
+            response.success, response.message = False, "max_range is not a finite number"
+            return response
+        try:
+            with self.lock:
+                cap = self.world.capture(max_range=request.max_range if request.max_range > 0 else None)
+        except SimError as exc:
+            response.success, response.message = False, f"capture failed: {exc}"
+            return response
+        response.cloud = conv.cloud_to_msg(cap.points, cap.colors, rd.CAMERA_FRAME, cap.stamp)
+        response.camera_pose = conv.pose_stamped(cap.camera_pose, rd.BASE_FRAME, cap.stamp)
+        response.joint_state = conv.joint_state_msg(cap.joint_names, cap.joint_positions, seconds=cap.stamp)
+        response.success = True
+        response.message = f"{len(cap.points)} points"
+        return response
+
+    def on_gripper(self, request: Gripper.Request, response: Gripper.Response):
+        timeout = float(request.timeout) if request.timeout > 0 else float(self.p["gripper_timeout"])
+        try:
+            if not np.isfinite(timeout) or not np.isfinite(request.effort):
+                raise SimError("timeout and effort must be finite numbers")
+            with self.lock:
+                result = self.world.run_gripper(request.arm, float(request.target),
+                                                request.effort if request.effort > 0 else None, timeout,
+                                                step_hook=self.publish_state)
+        except SimError as exc:
+            response.success, response.message = False, f"gripper command rejected: {exc}"
+            return response
+        response.success = True
+        response.measured_position, response.stalled = result.measured_position, result.stalled
+        response.message = ("stalled before the target: something is between the fingers" if result.stalled
+                            else "reached the target") + ("" if result.settled else " (still moving at timeout)")
+        return response
+
+    # -- trajectory action ---------------------------------------------------------------
+    def on_execute(self, goal_handle):
+        goal = goal_handle.request
+        result = ExecuteTrajectory.Result()
+        timeout = float(goal.timeout) if goal.timeout > 0 else float(self.p["trajectory_timeout"])
+        try:
+            names, times, positions, velocities = conv.trajectory_from_msg(goal.trajectory)
+            if not np.isfinite(timeout):
+                raise TrajectoryError(TrajectoryStatus.INVALID_GOAL, "timeout is not a finite number")
+            with self.lock:
+                follower = self.world.start_trajectory(names, times, positions, velocities, timeout,
+                                                       goal.abort_on_collision)
+        except TrajectoryError as exc:
+            result.error_code, result.error_string = int(exc.status), str(exc)
+            goal_handle.abort()
+            self.get_logger().warn(f"trajectory rejected: {exc}")
+            return result
+        feedback = ExecuteTrajectory.Feedback()
+        last_feedback = 0.0
+        while rclpy.ok():
+            with self.lock:
+                if goal_handle.is_cancel_requested and follower.status == TrajectoryStatus.RUNNING:
+                    self.world.cancel_trajectory()
+                status, now = follower.status, self.world.time
+                feedback.time_from_start = now - follower.start_time
+                feedback.tracking_error = follower.tracking_error
+                feedback.progress = follower.progress(now)
+            if status != TrajectoryStatus.RUNNING:
+                break
+            if time.monotonic() - last_feedback > 0.05:
+                goal_handle.publish_feedback(feedback)
+                last_feedback = time.monotonic()
+            time.sleep(0.005)
+        result.error_code = int(follower.status) if follower.status != TrajectoryStatus.RUNNING else \
+            int(TrajectoryStatus.PREEMPTED)
+        result.error_string = follower.message
+        result.final_tracking_error = follower.tracking_error
+        result.duration = (follower.end_time or self.world.time) - follower.start_time
+        if follower.status == TrajectoryStatus.SUCCESSFUL:
+            goal_handle.succeed()
+        elif goal_handle.is_cancel_requested:
+            goal_handle.canceled()
+        else:
+            goal_handle.abort()
+        return result
+
+    def shutdown(self) -> None:
+        self._running = False
+        if self._physics.is_alive():
+            self._physics.join(timeout=2.0)
+        with self.lock:
+            self.world.close()
+
+
+def main(args=None) -> None:
+    rclpy.init(args=args)
+    node = SimNode()
+    executor = MultiThreadedExecutor(num_threads=4)
+    executor.add_node(node)
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.shutdown()
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()
