@@ -89,8 +89,10 @@ def grasp_candidates(cloud: np.ndarray, grippers: dict, placement: PlacementChec
                      approaches: int = 8, friction: float = 0.4, min_width: float = 0.01,
                      width_margin: float = 0.008, clearance: float = 0.01,
                      dedup_distance: float = 0.012, dedup_angle: float = 0.35,
-                     hull: Hull | None = None) -> list[GraspCandidate]:
-    """Antipodal grasps on the cloud's convex hull, best first, spread over the object."""
+                     hull: Hull | None = None, avoid: list = ()) -> list[GraspCandidate]:
+    """Antipodal grasps on the cloud's convex hull, best first, spread over the object.
+    `avoid`: (arm, pose, width) placements (e.g. the hand holding the object now)
+    that a candidate must not overlap."""
     hull = Hull.of(cloud) if hull is None else hull
     gm = grippers["left"]                      # both hands share one geometry
     placement = placement or PlacementChecker(grippers)
@@ -166,9 +168,13 @@ def grasp_candidates(cloud: np.ndarray, grippers: dict, placement: PlacementChec
             continue
         if placement.gripper_hits_object("left", T, w, hull_geom, clearance=clearance):
             continue
+        if any(placement.grippers_collide("left", T, w, arm, P, pw) for arm, P, pw in avoid):
+            continue
         kept.append(GraspCandidate(len(kept), T, w, float(max(s, 0.0)), cts, a))
         if len(kept) >= 4 * max_candidates:
             break
+    if not kept and avoid:
+        raise GraspError("every antipodal grasp on the hull overlaps the hand holding the object")
     if not kept:
         raise GraspError("every antipodal grasp on the hull collides with the hull (hand too big for "
                          "the object's graspable parts)")

@@ -144,10 +144,10 @@ class Planner:
         return self.views.plan(grasp.arm, grasp.pose, self.grasp_width(grasp), center, q, hull, pts, seed=seed)
 
     # -- service 2: next grasp ------------------------------------------------------------------
-    def candidates(self, model_points: np.ndarray, seed: int = 0):
+    def candidates(self, model_points: np.ndarray, seed: int = 0, avoid: list = ()):
         c = self.config
         return grasp_candidates(model_points, self.grippers, self.placement, c.max_candidates, seed,
-                                c.grasp_samples, c.approaches, c.friction)
+                                c.grasp_samples, c.approaches, c.friction, avoid=avoid)
 
     def plan_next_grasp(self, model_points: np.ndarray, current: HeldGrasp, history: list[HeldGrasp],
                         selector: str = "", seed: int = 0, q: np.ndarray | None = None,
@@ -171,7 +171,9 @@ class Planner:
                                           f"(need >= {self.config.min_model_points})", [], None)
         try:
             hull = Hull.of(pts)
-            cands = self.candidates(pts, seed)
+            # The next grasp must fit beside the hand holding the object now.
+            cands = self.candidates(pts, seed, avoid=[(current.arm, np.asarray(current.pose, float),
+                                                       self.grasp_width(current))])
         except GraspError as e:
             return NextGraspResult(False, f"no candidate: {e}", [], None)
         q = self.q_rest if q is None else np.asarray(q, float)
