@@ -77,6 +77,8 @@ class CollisionModel:
         self.robot = robot
         shapes = link_shapes(robot.urdf) if shapes is None else shapes
         full = robot.full_model
+        # Own data: the configuration cache below must not be invalidated by others' FK.
+        self.data = full.createData()
         self.links: list[str] = []
         self.objects: list[fcl.CollisionObject] = []
         self.geoms: list[fcl.Convex] = []
@@ -100,7 +102,8 @@ class CollisionModel:
 
     # -- configuration ---------------------------------------------------------------
     def link_poses(self, q: np.ndarray) -> list[np.ndarray]:
-        full, data = self.robot.full_model, self.robot.full_data
+        full = self.robot.full_model
+        data = full.createData()
         pin.framesForwardKinematics(full, data, self.robot.full_configuration(q))
         return [data.oMf[f].homogeneous for f in self._frame_ids]
 
@@ -108,7 +111,7 @@ class CollisionModel:
         q = np.asarray(q, float)
         if self._q is not None and np.array_equal(q, self._q):
             return
-        full, data = self.robot.full_model, self.robot.full_data
+        full, data = self.robot.full_model, self.data
         pin.framesForwardKinematics(full, data, self.robot.full_configuration(q))
         for o, f in zip(self.objects, self._frame_ids):
             M = data.oMf[f]
@@ -170,7 +173,7 @@ class CollisionModel:
     def attached_collisions(self, q: np.ndarray, attached: Sequence[Attached]) -> list[tuple[str, str]]:
         """Links hit by attached bodies (held object) at q."""
         self.set_configuration(q)
-        full, data = self.robot.full_model, self.robot.full_data
+        full, data = self.robot.full_model, self.data
         found = []
         for at in attached:
             T = data.oMf[full.getFrameId(at.link)].homogeneous @ at.pose_in_link

@@ -41,6 +41,7 @@ class GripperModel:
     def __init__(self, robot: RobotModel, arm: str = "left", samples: int = 97,
                  shapes: list[LinkShape] | None = None):
         self.robot, self.arm = robot, arm
+        self._data = robot.full_model.createData()
         self.hand_frame = HAND_FRAME[arm]
         self.joint = GRIPPER_JOINT[arm]
         urdf = robot.urdf
@@ -134,7 +135,7 @@ class GripperModel:
         q = self.robot.neutral()
         q[self._iq] = g
         full = self.robot.full_model
-        data = self.robot.full_data
+        data = self._data
         pin.framesForwardKinematics(full, data, self.robot.full_configuration(q))
         H = data.oMf[full.getFrameId(self.hand_frame)]
         return (H.inverse() * data.oMf[full.getFrameId(link)]).homogeneous
@@ -142,7 +143,7 @@ class GripperModel:
     def link_poses(self, g: float) -> dict[str, np.ndarray]:
         q = self.robot.neutral()
         q[self._iq] = g
-        full, data = self.robot.full_model, self.robot.full_data
+        full, data = self.robot.full_model, self._data
         pin.framesForwardKinematics(full, data, self.robot.full_configuration(q))
         Hi = data.oMf[full.getFrameId(self.hand_frame)].inverse()
         return {l: (Hi * data.oMf[full.getFrameId(l)]).homogeneous for l in self.hand_links}

@@ -1,0 +1,76 @@
+"""Collision layer: broad phase == brute force; known self-collisions; SRDF; attached object."""
+import numpy as np
+import pytest
+
+from regrasp_planner.core.collision import CollisionModel, convex
+
+
+def test_broad_phase_agrees_with_brute_force(planner):
+    cm = planner.collision
+    rng = np.random.default_rng(11)
+    colliding = 0
+    for _ in range(60):
+        q = rng.uniform(planner.robot.lower, planner.robot.upper)
+        fast = cm.self_collisions(q)
+        slow = cm.self_collisions_brute_force(q)
+        assert fast == slow
+        assert cm.in_collision(q) == bool(slow)
+        colliding += bool(slow)
+    assert 5 < colliding < 60          # both outcomes were exercised
+
+
+def test_known_self_collisions(planner):
+    cm, robot = planner.collision, planner.robot
+    # Arms hanging straight (neutral): the hands are inside the thighs.
+    pairs = cm.self_collisions(robot.neutral())
+    assert ("arm_left_7_link", "leg_left_3_link") in pairs
+    assert ("arm_right_7_link", "leg_right_3_link") in pairs
+    # The rest posture is free.
+    assert cm.self_collisions(planner.rest_configuration()) == []
+    # Left hand driven into the chest.
+    q = planner.rest_configuration()
+    target = robot.hand_pose(q, "left")
+    target[:3, 3] = robot.frame_pose(q, "torso_2_link")[:3, 3] + [0.05, 0.05, 0.0]
+    res = planner.kin.hand_ik("left", target, q, restarts=5)
+    assert cm.in_collision(res.q)
+
+
+def test_srdf_disabled_pairs_are_honored(planner, urdf, srdf):
+    bare = CollisionModel(planner.robot, None)
+    q = planner.rest_configuration()
+    extra = set(bare.self_collisions(q)) - set(planner.collision.self_collisions(q))
+    # Without the SRDF, pairs it disables (touching by design) are reported.
+    assert extra
+    assert all(frozenset(p) in planner.collision.allowed for p in extra)
+
+
+def test_attached_object_hits_the_robot_not_its_hand(planner):
+    cm, robot = planner.collision, planner.robot
+    g = planner.grippers["left"]
+    q = planner.rest_configuration()
+    q[robot.q_index("arm_left_1_joint")] = -0.8           # forearm raised in front of the robot
+    assert cm.self_collisions(q) == []
+    box = np.array([[x, y, z] for x in (-0.04, 0.04) for y in (-0.03, 0.03) for z in (-0.05, 0.05)])
+    box_in_hand = box + g.grasp_center_for_width(0.06)          # held between the pads
+    small = cm.attach(g.hand_frame, box_in_hand, g.hand_links)
+    assert cm.attached_collisions(q, [small]) == []             # touches only its own hand
+    huge = cm.attach(g.hand_frame, box * 8.0 + g.grasp_center_for_width(0.06), g.hand_links)
+    hits = {h for _, h in cm.attached_collisions(q, [huge])}
+    assert hits and not hits & set(g.hand_links)
+
+
+def test_gripper_placements(planner):
+    pc = planner.placement
+    g = planner.grippers["left"]
+    T = np.eye(4)
+    assert pc.grippers_collide("left", T, 0.05, "right", T, 0.05)            # same place
+    far = np.eye(4)
+    far[:3, 3] = [0.0, 0.0, -0.4]
+    assert not pc.grippers_collide("left", T, 0.05, "right", far, 0.05)
+    # A box between the pads: fingertip contact allowed, palm inside is not.
+    c = g.grasp_center_for_width(0.05)
+    box = np.array([[x, y, z] for x in (-0.02, 0.02) for y in (-0.025, 0.025) for z in (-0.02, 0.02)]) + c
+    assert not pc.gripper_hits_object("left", T, 0.05, convex(box))
+    deep = box.copy()
+    deep[:, 2] = np.where(deep[:, 2] > c[2], 0.0, deep[:, 2])                   # reaches the palm
+    assert pc.gripper_hits_object("left", T, 0.05, convex(deep))
