@@ -31,7 +31,13 @@ def grippers(planner):
     return planner.grippers
 
 
-def box_cloud(size, n=1500, seed=0):
+def _box_cloud(size, n=1500, seed=0):
     import trimesh
     pts, _ = trimesh.sample.sample_surface(trimesh.creation.box(extents=size), n, seed=seed)
     return np.asarray(pts)
+
+
+@pytest.fixture(scope="session")
+def box_cloud():
+    """Factory: box_cloud(size, n=1500, seed=0) -> surface points of a centered box."""
+    return _box_cloud

@@ -42,18 +42,19 @@ class Hull:
     areas: np.ndarray
 
     @classmethod
-    def of(cls, cloud: np.ndarray, min_points: int = 10, min_extent: float = 0.005) -> "Hull":
+    def of(cls, cloud: np.ndarray, min_points: int = 10, min_extent: float = 0.002) -> "Hull":
         cloud = np.asarray(cloud, float).reshape(-1, 3)
         cloud = cloud[np.all(np.isfinite(cloud), axis=1)]
         if len(cloud) < min_points:
             raise GraspError(f"model cloud has {len(cloud)} points; need at least {min_points} for a hull")
         ext = cloud.max(0) - cloud.min(0)
-        if np.sort(ext)[1] < min_extent:
-            raise GraspError(f"model cloud is degenerate (extents {np.round(ext * 1000, 1)} mm)")
+        if ext.min() < min_extent:
+            raise GraspError(f"model cloud is degenerate (flat or a line: extents {np.round(ext * 1000, 1)} mm)")
         try:
             h = ConvexHull(cloud)
         except QhullError as e:
-            raise GraspError(f"convex hull of the model failed: {str(e).splitlines()[0]}") from None
+            raise GraspError(f"model cloud is degenerate: its convex hull failed "
+                             f"({str(e).splitlines()[0]})") from None
         keep = np.unique(h.simplices)
         remap = -np.ones(len(cloud), int)
         remap[keep] = np.arange(len(keep))
@@ -166,7 +167,9 @@ def grasp_candidates(cloud: np.ndarray, grippers: dict, placement: PlacementChec
                 break
         if dup:
             continue
-        if placement.gripper_hits_object("left", T, w, hull_geom, clearance=clearance):
+        # Closed on the object (only the pads touch it) and opened for the approach.
+        if (placement.gripper_hits_object("left", T, w, hull_geom)
+                or placement.gripper_hits_object("left", T, w, hull_geom, clearance=clearance)):
             continue
         if any(placement.grippers_collide("left", T, w, arm, P, pw) for arm, P, pw in avoid):
             continue

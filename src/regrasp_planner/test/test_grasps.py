@@ -1,0 +1,62 @@
+"""Grasp candidates on a box: antipodal, within the opening, collision-free, deterministic."""
+import numpy as np
+import pytest
+
+from regrasp_planner.core.collision import convex
+from regrasp_planner.core.grasps import GraspError, Hull, grasp_candidates
+
+SIZE = np.array([0.05, 0.07, 0.16])     # two sides fit the gripper, the long one does not
+
+
+@pytest.fixture(scope="module")
+def box_grasps(planner, box_cloud):
+    cloud = box_cloud(SIZE)
+    return cloud, grasp_candidates(cloud, planner.grippers, planner.placement, max_candidates=30, seed=4)
+
+
+def test_box_grasps_are_antipodal_and_fit(planner, box_grasps):
+    cloud, cands = box_grasps
+    g = planner.grippers["left"]
+    assert len(cands) >= 10
+    for c in cands:
+        p1, p2 = c.contacts
+        axis = (p1 - p2) / np.linalg.norm(p1 - p2)
+        k = int(np.argmax(np.abs(axis)))
+        assert abs(axis[k]) > np.cos(np.arctan(0.4))           # across a pair of opposite faces
+        assert k in (0, 1)                                       # never across the 160 mm side
+        np.testing.assert_allclose(np.abs([p1[k], p2[k]]), SIZE[k] / 2, atol=2e-3)   # on the faces
+        assert 0 < c.width <= g.max_width and abs(c.width - SIZE[k]) < 0.01
+        # Fingers close along the contact line, extend along the approach direction.
+        R = c.pose[:3, :3]
+        assert abs(abs(R @ g.closing_axis @ axis) - 1) < 1e-6
+        np.testing.assert_allclose(R @ g.approach_axis, c.approach, atol=1e-9)
+        center = R @ g.grasp_center_for_width(c.width) + c.pose[:3, 3]
+        np.testing.assert_allclose(center, 0.5 * (p1 + p2), atol=1e-6)
+        assert c.score >= 0
+
+
+def test_box_grasps_do_not_enter_the_hull(planner, box_grasps):
+    cloud, cands = box_grasps
+    hull = Hull.of(cloud)
+    geom = convex(hull.points, hull.faces)
+    assert not any(planner.placement.gripper_hits_object("left", c.pose, c.width, geom) for c in cands)
+
+
+def test_deduplicated_and_deterministic(planner, box_grasps):
+    cloud, cands = box_grasps
+    again = grasp_candidates(cloud, planner.grippers, planner.placement, max_candidates=30, seed=4)
+    assert [c.width for c in again] == [c.width for c in cands]
+    assert all(np.array_equal(a.pose, b.pose) for a, b in zip(again, cands))
+    for i, a in enumerate(cands):
+        for b in cands[i + 1:]:
+            assert not np.allclose(a.pose, b.pose, atol=1e-3)
+
+
+def test_bad_clouds(planner, box_cloud):
+    with pytest.raises(GraspError, match="too big for the gripper"):
+        grasp_candidates(box_cloud([0.2, 0.25, 0.3]), planner.grippers, planner.placement)
+    with pytest.raises(GraspError, match="points"):
+        grasp_candidates(np.zeros((3, 3)), planner.grippers, planner.placement)
+    with pytest.raises(GraspError, match="degenerate"):
+        flat = box_cloud([0.05, 0.07, 0.0])
+        grasp_candidates(flat, planner.grippers, planner.placement)

@@ -1,0 +1,62 @@
+"""Planner core: views per node (fast, cached), next grasp plans, and bad input."""
+import time
+
+import numpy as np
+import pytest
+
+from regrasp_planner.core.selectors import HeldGrasp
+
+
+@pytest.fixture(scope="module")
+def scene(planner, box_cloud):
+    g = planner.grippers["left"]
+    cloud = box_cloud([0.10, 0.05, 0.14]) + g.grasp_center_for_width(0.05)   # object frame = hand frame
+    return cloud, HeldGrasp(np.eye(4), "left", 0.05, 0)
+
+
+def test_plan_views_fast_and_cached(planner, scene):
+    cloud, cur = scene
+    planner.plan_views(cur, None, cloud)        # warms up the ray caster
+    other = HeldGrasp(np.eye(4), "right", 0.05, 0)
+    t = time.perf_counter()
+    nv = planner.plan_views(other, None, cloud)
+    assert time.perf_counter() - t < 1.5       # target 0.5 s per node (shared 2-core CI margin)
+    assert 5 <= nv.count <= 20 and nv.count + len(nv.unreachable) == 20
+    assert all(0 <= v.visible_fraction <= 1 and v.distance >= 0.5 - 1e-3 for v in nv.reachable)
+    t = time.perf_counter()
+    assert planner.plan_views(other, None, cloud) is nv and time.perf_counter() - t < 0.05
+
+
+def test_plan_next_grasp(planner, scene):
+    cloud, cur = scene
+    r = planner.plan_next_grasp(cloud, cur, [cur], "paper", seed=1)
+    assert r.success, r.message
+    p = r.plans[0]
+    assert p.node.arm == "right"
+    assert not planner.placement.grippers_collide("left", cur.pose, 0.05, "right", p.node.pose, p.node.width)
+    # The handover posture holds both grasps on one object.
+    q = p.q_handover
+    TL, TR = planner.robot.hand_pose(q, "left"), planner.robot.hand_pose(q, "right")
+    E = np.linalg.inv(TL) @ TR @ np.linalg.inv(p.node.pose)    # = inv(G_left) when exact
+    np.testing.assert_allclose(E, np.linalg.inv(cur.pose), atol=1.2e-2)   # IK tolerance: 1 mm, 0.01 rad
+    assert p.expected_gripper_position == pytest.approx(planner.grippers["right"].position_for_width(p.node.width))
+    # Deterministic per seed.
+    r2 = planner.plan_next_grasp(cloud, cur, [cur], "paper", seed=1)
+    np.testing.assert_allclose(r2.plans[0].node.pose, p.node.pose)
+
+
+def test_bad_input_gives_clear_answers(planner, scene, box_cloud):
+    cloud, cur = scene
+    cases = [
+        (np.zeros((0, 3)), cur, [cur], "paper", "no candidate"),
+        (cloud[:4], cur, [cur], "paper", "no candidate"),
+        (box_cloud([0.3, 0.3, 0.3]), cur, [cur], "paper", "too big"),
+        (cloud, cur, [cur], "wishful", "unknown selector"),
+        (cloud, cur, [HeldGrasp(np.eye(4), "left", 0.05, 123456)], "paper", "unknown node"),
+        (cloud, cur, [HeldGrasp(np.zeros((4, 4)), "left", 0.05)], "paper", "not a valid"),
+        (cloud, HeldGrasp(np.eye(4), "third", 0.05), [], "paper", "unknown arm"),
+    ]
+    for pts, c, hist, sel, msg in cases:
+        r = planner.plan_next_grasp(pts, c, hist, sel)
+        assert not r.success and msg in r.message, r.message
+        assert r.plans == []
