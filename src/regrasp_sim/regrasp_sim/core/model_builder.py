@@ -107,11 +107,13 @@ def build_spec(urdf: str, obj: ObjectModel | None, physics: PhysicsConfig,
         for a, b in srdf_disabled_pairs(srdf):
             if a in body_names and b in body_names and a != b:
                 spec.add_exclude(bodyname1=a, bodyname2=b)
-    for arm in rd.ARMS:  # fingertips of one hand interleave; they never touch
-        tips = [f"gripper_{arm}_fingertip_{i}_link" for i in (1, 2, 3)]
-        for i in range(3):
-            for k in range(i + 1, 3):
-                spec.add_exclude(bodyname1=tips[i], bodyname2=tips[k])
+    for arm in rd.ARMS:
+        # The links of one gripper interleave as it closes (the real linkage never jams; its
+        # convex hulls would): no contacts among them.
+        links = sorted(n for n in body_names if n.startswith(f"gripper_{arm}_"))
+        for i in range(len(links)):
+            for k in range(i + 1, len(links)):
+                spec.add_exclude(bodyname1=links[i], bodyname2=links[k])
 
     joints = {j.name: j for j in spec.joints}
     for arm in rd.ARMS:

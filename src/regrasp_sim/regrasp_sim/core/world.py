@@ -424,7 +424,7 @@ class TalosWorld:
             else:
                 raise SimError(f"object '{model_obj.name}' slipped out of the {arm} hand during reset "
                                f"({why}); try another grasp or seed")
-            T_hand = kin.body_pose(self.model, self.data, self.body[rd.HAND_FRAME[arm]])
+            T_hand = self.frame_pose(rd.HAND_FRAME[arm])   # kinematics of the current qpos
             self.grasp = HeldGrasp(arm, kin.inv(self.object_pose()) @ T_hand, width)
             self.encoders.reseed(seed)
             self.image_rng = np.random.default_rng(seed + 1)

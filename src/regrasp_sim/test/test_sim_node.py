@@ -1,0 +1,117 @@
+"""Integration: sim_node as its own process, driven over DDS like the other nodes do."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+pytestmark = pytest.mark.integration
+
+rclpy = pytest.importorskip("rclpy")
+
+
+def _client_types():
+    from regrasp_interfaces.action import ExecuteTrajectory
+    from regrasp_interfaces.srv import Capture, Gripper, ResetSim
+    return ExecuteTrajectory, Capture, Gripper, ResetSim
+
+
+def _send_goal(node, client, goal, timeout=60.0):
+    assert client.wait_for_server(timeout_sec=30.0), "trajectory action server not available"
+    fut = client.send_goal_async(goal)
+    rclpy.spin_until_future_complete(node, fut, timeout_sec=timeout)
+    handle = fut.result()
+    assert handle is not None and handle.accepted
+    res = handle.get_result_async()
+    rclpy.spin_until_future_complete(node, res, timeout_sec=timeout)
+    assert res.done(), "no trajectory result in time"
+    return res.result().result
+
+
+def test_sim_node_over_dds(run_node, ros_node):
+    from regrasp_testing import call_service, package_config, wait_for
+    from rclpy.action import ActionClient
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import String
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+    from builtin_interfaces.msg import Duration
+
+    from regrasp_sim import conversions as conv
+
+    ExecuteTrajectory, Capture, Gripper, ResetSim = _client_types()
+    sim = run_node("regrasp_sim", "sim_node", params_file=package_config("regrasp_sim", "sim.yaml"),
+                   params={"image_rate": 0.0})
+    node = ros_node
+    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    got = {}
+    node.create_subscription(String, "/robot_description", lambda m: got.setdefault("urdf", m.data), latched)
+    node.create_subscription(JointState, "/joint_states", lambda m: got.__setitem__("js", m), 10)
+    node.create_subscription(String, "/regrasp/sim/ground_truth/mesh_path",
+                             lambda m: got.__setitem__("mesh", m.data), latched)
+
+    def spin_until(pred, timeout, what):
+        def step():
+            rclpy.spin_once(node, timeout_sec=0.05)
+            return pred()
+        wait_for(step, timeout, interval=0.0, what=what)
+
+    spin_until(lambda: "urdf" in got and "js" in got, 60.0, "robot_description and joint_states")
+    assert "<robot" in got["urdf"] and "rgbd_optical_frame" in got["urdf"]
+    assert "arm_left_1_joint" in got["js"].name
+
+    reset = node.create_client(ResetSim, "/regrasp/sim/reset")
+    capture = node.create_client(Capture, "/regrasp/sim/capture")
+    gripper = node.create_client(Gripper, "/regrasp/sim/gripper")
+    action = ActionClient(node, ExecuteTrajectory, "/regrasp/sim/execute_trajectory")
+
+    # A bad object is refused by name; the sim keeps running.
+    bad = call_service(node, reset, ResetSim.Request(object="/nonexistent/thing.stl", holding_arm="left"))
+    assert not bad.success and "/nonexistent/thing.stl" in bad.message
+
+    res = call_service(node, reset, ResetSim.Request(object="mug", holding_arm="right", seed=2))
+    assert res.success, res.message
+    assert res.grasp.arm == "right" and 0.0 < res.grasp.width < 0.085
+    assert 0.0 < res.object_diagonal < 0.31 and res.object_mass > 0
+    spin_until(lambda: "mesh" in got, 10.0, "ground-truth mesh path")
+
+    cap = call_service(node, capture, Capture.Request(max_range=0.0))
+    assert cap.success, cap.message
+    pts, cols = conv.msg_to_cloud(cap.cloud)
+    assert cap.cloud.header.frame_id == "rgbd_optical_frame" and cap.camera_pose.header.frame_id == "base_link"
+    assert len(pts) > 2000 and np.all(np.isfinite(pts)) and cols.std() > 5
+    assert len(cap.joint_state.name) == 18
+
+    # A 1 s move of the holding arm's wrist, then an invalid goal naming its joint.
+    names = ["arm_right_7_joint", "head_2_joint"]
+    i = list(got["js"].name).index("arm_right_7_joint")
+    q7 = got["js"].position[i]
+    traj = JointTrajectory(joint_names=names, points=[
+        JointTrajectoryPoint(positions=[q7 + 0.2, 0.1], time_from_start=Duration(sec=1))])
+    result = _send_goal(node, action, ExecuteTrajectory.Goal(trajectory=traj, timeout=1.0, abort_on_collision=True))
+    assert result.error_code == ExecuteTrajectory.Result.SUCCESSFUL, result.error_string
+    assert result.final_tracking_error < 0.02 and result.duration >= 1.0
+
+    bad_traj = JointTrajectory(joint_names=["arm_right_9_joint"], points=[
+        JointTrajectoryPoint(positions=[0.0], time_from_start=Duration(sec=1))])
+    result = _send_goal(node, action, ExecuteTrajectory.Goal(trajectory=bad_traj))
+    assert result.error_code == ExecuteTrajectory.Result.INVALID_JOINTS and "arm_right_9_joint" in result.error_string
+    nan_traj = JointTrajectory(joint_names=names, points=[
+        JointTrajectoryPoint(positions=[math.nan, 0.0], time_from_start=Duration(sec=1))])
+    result = _send_goal(node, action, ExecuteTrajectory.Goal(trajectory=nan_traj))
+    assert result.error_code == ExecuteTrajectory.Result.INVALID_GOAL and "NaN" in result.error_string
+
+    # Gripper: the holding hand stalls on the mug; the empty hand closes fully.
+    held = call_service(node, gripper, Gripper.Request(arm="right", target=-0.96))
+    empty = call_service(node, gripper, Gripper.Request(arm="left", target=-0.96))
+    assert held.success and empty.success
+    assert held.stalled and not empty.stalled
+    assert abs(empty.measured_position + 0.96) < 0.05 < abs(held.measured_position + 0.96)
+    refused = call_service(node, gripper, Gripper.Request(arm="middle", target=-0.5))
+    assert not refused.success and "middle" in refused.message
+
+    # Still holding after all that; the node is alive.
+    cap2 = call_service(node, capture, Capture.Request(max_range=1.0))
+    assert cap2.success and len(conv.msg_to_cloud(cap2.cloud)[0]) > 2000
+    assert sim.alive()

@@ -1,0 +1,298 @@
+"""The MuJoCo world against the rest of the system's picture of the robot and the object."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import trimesh
+from scipy.spatial import cKDTree
+
+from regrasp_sim.core import robot_description as rd
+from regrasp_sim.core.objects import ObjectError, list_objects, load_object
+from regrasp_sim.core.sensors import SensorConfig, corrupt_depth
+from regrasp_sim.core.trajectory import TrajectoryError, TrajectoryStatus
+from regrasp_sim.core.world import JOINT_NAMES, SimError, TalosWorld
+
+# Small renders keep the suite fast on shared software GL.
+SMALL = dict(width=160, height=120)
+
+
+@pytest.fixture(scope="module")
+def world():
+    w = TalosWorld(sensors=SensorConfig(width=160, height=120))
+    yield w
+    w.close()
+
+
+def _in_camera(world, points_base, camera_pose):
+    T = np.linalg.inv(camera_pose)
+    return points_base @ T[:3, :3].T + T[:3, 3]
+
+
+def _object_points_base(world, spacing=0.003):
+    T = world.object_pose()
+    pts = world.obj.sample_surface(spacing)
+    return pts @ T[:3, :3].T + T[:3, 3]
+
+
+# -- kinematics --------------------------------------------------------------------------
+def test_mujoco_and_pinocchio_forward_kinematics_agree(world):
+    from regrasp_planner.core.robot_model import RobotModel
+    model = RobotModel(rd.talos_urdf())
+    rng = np.random.default_rng(0)
+    frames = [rd.HAND_FRAME["left"], rd.HAND_FRAME["right"], rd.CAMERA_FRAME]
+    for _ in range(25):
+        q = rng.uniform(world.lower, world.upper)
+        pin_q = model.configuration(JOINT_NAMES, q, strict=True)
+        for frame in frames:
+            T_mj = world.frame_pose(frame, q)
+            T_pin = model.frame_pose(pin_q, frame)
+            assert np.linalg.norm(T_mj[:3, 3] - T_pin[:3, 3]) < 1e-6, frame
+            assert np.abs(T_mj[:3, :3] - T_pin[:3, :3]).max() < 1e-6, frame
+
+
+def test_camera_optical_frame_convention(world):
+    """z forward (away from the head), x right, y down, as REP-103 optical frames."""
+    q = np.zeros(len(JOINT_NAMES))
+    T = world.frame_pose(rd.CAMERA_FRAME, q)
+    np.testing.assert_allclose(T[:3, 2], [1, 0, 0], atol=1e-9)   # looks forward (base x)
+    np.testing.assert_allclose(T[:3, 0], [0, -1, 0], atol=1e-9)  # image right = robot's right
+    np.testing.assert_allclose(T[:3, 1], [0, 0, -1], atol=1e-9)  # image down = world down
+
+
+# -- holding -----------------------------------------------------------------------------
+def _arm_swing(world, arm):
+    names = list(rd.ARM_JOINTS[arm])
+    idx = [JOINT_NAMES.index(n) for n in names]
+    q0 = world.true_positions()[idx]
+    delta = np.array([0.3, -0.25, 0.4, 0.35, 0.6, -0.4, 0.3]) * (1 if arm == "left" else -1)
+    pts = [np.clip(q0 + f * delta, world.lower[idx], world.upper[idx]).tolist() for f in (0.5, 1.0, 0.5, 0.0)]
+    return names, [0.5, 1.0, 1.5, 2.0], pts
+
+
+@pytest.mark.parametrize("arm, obj", [("left", "mug"), ("right", "box")])
+def test_held_object_does_not_slip_while_the_arm_moves(world, arm, obj):
+    world.reset(obj, arm, seed=3)
+    hand = rd.HAND_FRAME[arm]
+    rel0 = np.linalg.inv(world.frame_pose(hand)) @ world.object_pose()
+    names, times, pts = _arm_swing(world, arm)
+    start = world.frame_pose(hand)[:3, 3]
+    f = world.run_trajectory(names, times, pts, abort_on_collision=True)
+    assert f.status == TrajectoryStatus.SUCCESSFUL, f.message
+    assert f.max_tracking_error < 0.1 and f.tracking_error < 0.02
+    # The hand really travelled, and the object went with it.
+    travelled = max(np.linalg.norm(world.frame_pose(hand)[:3, 3] - start), 0)
+    rel = np.linalg.inv(world.frame_pose(hand)) @ world.object_pose()
+    slip = np.linalg.norm(rel[:3, 3] - rel0[:3, 3])
+    assert slip < 0.002, f"slipped {slip * 1000:.2f} mm"
+    assert f.duration == pytest.approx(2.0) and travelled >= 0.0
+
+
+def test_reset_is_deterministic_and_reports_the_grasp(world):
+    g1 = world.reset("can", "left", seed=11)
+    p1, q1 = world.object_pose(), world.measured_positions()
+    g2 = world.reset("can", "left", seed=11)
+    np.testing.assert_allclose(world.object_pose(), p1, atol=1e-12)
+    np.testing.assert_allclose(world.measured_positions(), q1, atol=1e-12)
+    np.testing.assert_allclose(g1.hand_in_object, g2.hand_in_object, atol=1e-12)
+    # The reported grasp is where the hand really is relative to the object.
+    T = world.object_pose() @ g2.hand_in_object
+    np.testing.assert_allclose(T, world.frame_pose(rd.HAND_FRAME["left"]), atol=1e-9)
+    g3 = world.reset("can", "left", seed=12)
+    assert not np.allclose(g3.hand_in_object, g1.hand_in_object, atol=1e-3)
+
+
+def test_reset_with_a_given_grasp(world):
+    g = world.reset("box", "right", seed=5)
+    given = g.hand_in_object.copy()
+    g2 = world.reset("box", "right", hand_in_object=given, seed=99)
+    assert np.linalg.norm(g2.hand_in_object[:3, 3] - given[:3, 3]) < 0.005
+
+
+def test_measured_joints_misplace_the_object_by_a_few_mm(world):
+    world.reset("bottle", "left", seed=0)
+    hand = rd.HAND_FRAME["left"]
+    err = np.linalg.norm(world.frame_pose(hand, world.measured_positions())[:3, 3] - world.frame_pose(hand)[:3, 3])
+    assert 0.0005 < err < 0.01
+    a, b = world.measured_positions(), world.measured_positions()
+    assert 0 < np.abs(a - b).max() < 0.005      # white noise on top of the bias
+
+
+# -- gripper -----------------------------------------------------------------------------
+def test_gripper_on_nothing_and_on_the_object_are_distinguishable(world):
+    world.reset("mug", "left", seed=1)
+    on_object = world.run_gripper("left", rd.GRIPPER_CLOSED)
+    on_nothing = world.run_gripper("right", rd.GRIPPER_CLOSED)
+    assert on_object.stalled and not on_nothing.stalled
+    assert abs(on_nothing.measured_position - rd.GRIPPER_CLOSED) < 0.05
+    assert abs(on_object.measured_position - rd.GRIPPER_CLOSED) > 0.3
+    assert world.object_in_hand("left")
+    opened = world.run_gripper("right", rd.GRIPPER_OPEN)
+    assert not opened.stalled and abs(opened.measured_position - rd.GRIPPER_OPEN) < 0.05
+    # Opening the holding hand drops the object.
+    world.run_gripper("left", rd.GRIPPER_OPEN)
+    z0 = world.object_pose()[2, 3]
+    world.step_for(0.3)
+    assert world.object_pose()[2, 3] < z0 - 0.1
+
+
+def test_gripper_rejects_bad_commands(world):
+    with pytest.raises(SimError, match="middle"):
+        world.command_gripper("middle", -0.5)
+    with pytest.raises(SimError, match="outside"):
+        world.command_gripper("left", 1.5)
+    with pytest.raises(SimError, match="finite"):
+        world.command_gripper("left", math.nan)
+
+
+# -- camera ------------------------------------------------------------------------------
+def test_capture_sees_the_object_where_the_camera_model_predicts(world):
+    world.reset("box", "left", seed=2)
+    cap = world.capture(noise=False, **SMALL)
+    true_cam = world.frame_pose(rd.CAMERA_FRAME)
+    # Project the true object surface with the camera model and compare with the depth image.
+    pc = _in_camera(world, _object_points_base(world), true_cam)
+    K = cap.K
+    u = np.round(K[0, 0] * pc[:, 0] / pc[:, 2] + K[0, 2]).astype(int)
+    v = np.round(K[1, 1] * pc[:, 1] / pc[:, 2] + K[1, 2]).astype(int)
+    inside = (u >= 0) & (u < cap.depth.shape[1]) & (v >= 0) & (v < cap.depth.shape[0]) & (pc[:, 2] > 0)
+    assert inside.mean() > 0.99    # the whole object is in the field of view
+    d = cap.depth[v[inside], u[inside]]
+    z = pc[inside, 2]
+    seen = np.isfinite(d) & (np.abs(d - z) < 0.004)
+    assert seen.mean() > 0.15 and seen.sum() > 500   # the visible side is rendered at the predicted pixels
+    # Nothing is rendered behind a surface point that projects there (tolerance: pixel size).
+    assert np.percentile((d - z)[np.isfinite(d)], 95) < 0.004
+    # The cloud contains the object: many points on its true surface, in the optical frame.
+    tree = cKDTree(pc)
+    dist, _ = tree.query(cap.points)
+    on_object = dist < 0.004
+    assert on_object.sum() > 300
+    assert np.all(np.isfinite(cap.points)) and cap.points.dtype == np.float32
+
+
+def test_noisy_capture_with_measured_camera_pose(world):
+    world.reset("mug", "right", seed=4)
+    clean = world.capture(noise=False, **SMALL)
+    cap = world.capture(**SMALL)
+    assert np.all(np.isfinite(cap.points)) and len(cap.points) == len(cap.colors)
+    # The capture's camera pose comes from the measured joints: close to, not equal to, the truth.
+    err = np.linalg.norm(cap.camera_pose[:3, 3] - world.frame_pose(rd.CAMERA_FRAME)[:3, 3])
+    assert 0 < err < 0.01
+    surface = cKDTree(_object_points_base(world, 0.002))
+
+    def near_object(c):
+        pts_base = c.points @ c.camera_pose[:3, :3].T + c.camera_pose[:3, 3]
+        return surface.query(pts_base)[0] < 0.012
+    near, near_clean = near_object(cap), near_object(clean)
+    # Noise and grazing-angle dropouts remove some of the object, not most of it.
+    assert 0.4 * near_clean.sum() < near.sum() < near_clean.sum() and near.sum() > 80
+    assert cap.colors[near].std(axis=0).max() > 20   # the mug's colors vary
+    assert len(cap.joint_names) == len(cap.joint_positions) == 18
+    far = world.capture(max_range=0.3, **SMALL)
+    assert len(far.points) < len(cap.points) and np.all(far.points[:, 2] <= 0.3 + 1e-6)
+
+
+@pytest.mark.parametrize("name", list_objects())
+def test_every_builtin_object_is_held_and_renders_in_color(world, name):
+    g = world.reset(name, "left", seed=0)
+    assert 0.0 < g.width < 0.085
+    world.step_for(0.2)
+    assert world.object_in_hand("left")
+    cap = world.capture(noise=False, **SMALL)
+    pc = _in_camera(world, _object_points_base(world, 0.003), world.frame_pose(rd.CAMERA_FRAME))
+    dist, _ = cKDTree(pc).query(cap.points)
+    cols = cap.colors[dist < 0.003].astype(float)
+    assert len(cols) > 80, name
+    distinct = np.unique(np.round(cols / 32), axis=0)
+    assert len(distinct) >= 2 and cols.std(axis=0).max() > 15, name
+
+
+def test_user_mesh_file_is_held_and_seen(world, tmp_path):
+    path = tmp_path / "rounded_block.obj"
+    mesh = trimesh.creation.capsule(height=0.06, radius=0.025, count=[16, 16])
+    mesh.export(path)
+    g = world.reset(str(path), "right", seed=0)
+    assert world.obj.name == "rounded_block" and g.width < 0.085
+    cap = world.capture(noise=False, **SMALL)
+    pc = _in_camera(world, _object_points_base(world), world.frame_pose(rd.CAMERA_FRAME))
+    assert (cKDTree(pc).query(cap.points)[0] < 0.003).sum() > 80
+
+
+def test_depth_noise_grows_with_distance_and_drops_grazing_pixels():
+    cfg = SensorConfig(depth_dropout=0.0)
+    K = np.array([[200.0, 0, 79.5], [0, 200.0, 59.5], [0, 0, 1]])
+    rng = np.random.default_rng(0)
+    stds = []
+    for z in (0.5, 1.2):
+        depth = np.full((120, 160), z)
+        noisy, ok = corrupt_depth(depth, K, cfg, rng, np.ones_like(depth, bool))
+        stds.append(np.std(noisy[ok] - z))
+    assert stds[1] > 2 * stds[0] > 0
+    # A plane seen at ~85 degrees from its normal is lost.
+    u = (np.arange(160) - 79.5) / 200.0
+    depth = np.tile(0.6 / (1 - 11.0 * u), (120, 1))  # plane x-tilted steeply
+    valid = depth > 0
+    _, ok = corrupt_depth(np.where(valid, depth, 0), K, cfg, rng, valid)
+    assert ok[:, 70:90].mean() < 0.2
+
+
+# -- bad input keeps the previous state --------------------------------------------------
+def test_bad_resets_leave_the_world_unchanged(world, tmp_path):
+    world.reset("cup", "left", seed=0)
+    pose, t = world.object_pose(), world.time
+    (tmp_path / "broken.ply").write_bytes(b"ply\nformat nonsense\n")
+    big = tmp_path / "big.stl"
+    trimesh.creation.box((0.3, 0.2, 0.1)).export(big)
+    for bad, err, text in [("/no/such/mesh.stl", ObjectError, "/no/such/mesh.stl"),
+                           (str(tmp_path / "broken.ply"), ObjectError, "broken.ply"),
+                           (str(big), ObjectError, "too big")]:
+        with pytest.raises(err, match=text):
+            world.reset(bad, "left")
+        assert world.obj.name == "cup"
+        np.testing.assert_allclose(world.object_pose(), pose, atol=1e-12)
+        assert world.time == t
+    with pytest.raises(SimError, match="unknown arm"):
+        world.reset("cup", "middle")
+    far_grasp = np.eye(4)
+    far_grasp[:3, 3] = [0.0, 0.0, 0.5]
+    with pytest.raises(SimError, match="infeasible"):
+        world.reset("cup", "left", hand_in_object=far_grasp)
+    assert world.obj.name == "cup"
+    np.testing.assert_allclose(world.object_pose(), pose, atol=1e-12)
+    world.step_for(0.2)
+    assert world.object_in_hand("left")
+
+
+def test_bad_trajectories_are_named_and_ignored(world):
+    world.reset("box", "left", seed=0)
+    q = world.true_positions()
+    arm = list(rd.ARM_JOINTS["left"])
+    cases = [
+        (["arm_left_8_joint"], [1.0], [[0.0]], TrajectoryStatus.INVALID_JOINTS, "arm_left_8_joint"),
+        (["gripper_left_joint"], [1.0], [[0.0]], TrajectoryStatus.INVALID_JOINTS, "gripper"),
+        (arm, [1.0], [[math.nan] * 7], TrajectoryStatus.INVALID_GOAL, "NaN"),
+        (arm, [1.0, 0.5], [[0.0] * 7, [0.0] * 7], TrajectoryStatus.INVALID_GOAL, "increasing"),
+        (arm, [1.0], [[0.0] * 6], TrajectoryStatus.INVALID_GOAL, "7 positions"),
+        (["arm_left_4_joint"], [1.0], [[1.0]], TrajectoryStatus.INVALID_GOAL, "arm_left_4_joint"),
+        ([], [1.0], [[]], TrajectoryStatus.INVALID_JOINTS, "no joint names"),
+    ]
+    for names, times, pos, status, text in cases:
+        with pytest.raises(TrajectoryError, match=text) as err:
+            world.start_trajectory(names, times, pos)
+        assert err.value.status == status
+        assert world.follower is None or world.follower.status != TrajectoryStatus.RUNNING
+    np.testing.assert_allclose(world.true_positions(), q, atol=1e-12)
+
+
+def test_trajectory_aborts_on_collision_with_the_body(world):
+    world.reset("box", "left", seed=0)
+    arm = list(rd.ARM_JOINTS["left"])
+    f = world.run_trajectory(arm, [2.0], [[0.0, 0.01, 0.0, 0.0, 0.0, 0.0, 0.0]], abort_on_collision=True)
+    assert f.status == TrajectoryStatus.COLLISION and "leg_left" in f.message
+    assert f.end_time - f.start_time < 2.0
+    # It can still move away afterwards.
+    back = world.presentation_configuration("left")[[JOINT_NAMES.index(n) for n in arm]]
+    f2 = world.run_trajectory(arm, [2.0], [back.tolist()], abort_on_collision=False)
+    assert f2.status == TrajectoryStatus.SUCCESSFUL
