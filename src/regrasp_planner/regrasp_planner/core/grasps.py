@@ -155,47 +155,35 @@ def grasp_candidates(cloud: np.ndarray, grippers: dict, placement: PlacementChec
     for quality, w, T, cts, a, depth, mid in raw:
         s = quality * (1.0 - 0.5 * w / gm.max_width) * (1.0 - 0.5 * min(depth / max(extent, 1e-6), 1.0))
         scored.append((s, w, T, cts, a, mid))
-    order = np.argsort([-s[0] for s in scored], kind="stable")
+    # Farthest-point order over (grasp center, approach), weighted by score: the graph
+    # needs placements all over the object, not the best face many times. Each pick is
+    # then checked (duplicates, hand vs hull, hand vs avoided placements).
+    feats = np.array([np.r_[t[5] / 0.05, t[4]] for t in scored])
+    weight = 0.5 + np.array([t[0] for t in scored])
+    alive = np.ones(len(scored), bool)
+    first = int(np.argmax(weight))
+    dist = np.full(len(scored), np.inf)
     kept: list[GraspCandidate] = []
-    for i in order:
-        s, w, T, cts, a, mid = scored[i]
-        dup = False
-        for g in kept:
-            if (np.linalg.norm(g.pose[:3, 3] - T[:3, 3]) < dedup_distance
-                    and _rotation_angle(g.pose[:3, :3], T[:3, :3]) < dedup_angle):
-                dup = True
-                break
-        if dup:
-            continue
+    pick = first
+    while alive.any() and len(kept) < max_candidates:
+        alive[pick] = False
+        s, w, T, cts, a, mid = scored[pick]
+        ok = not any(np.linalg.norm(g.pose[:3, 3] - T[:3, 3]) < dedup_distance
+                     and _rotation_angle(g.pose[:3, :3], T[:3, :3]) < dedup_angle for g in kept)
         # Closed on the object (only the pads touch it) and opened for the approach.
-        if (placement.gripper_hits_object("left", T, w, hull_geom)
-                or placement.gripper_hits_object("left", T, w, hull_geom, clearance=clearance)):
-            continue
-        if any(placement.grippers_collide("left", T, w, arm, P, pw) for arm, P, pw in avoid):
-            continue
-        kept.append(GraspCandidate(len(kept), T, w, float(max(s, 0.0)), cts, a))
-        if len(kept) >= 4 * max_candidates:
+        ok = ok and not (placement.gripper_hits_object("left", T, w, hull_geom)
+                         or placement.gripper_hits_object("left", T, w, hull_geom, clearance=clearance))
+        ok = ok and not any(placement.grippers_collide("left", T, w, arm, P, pw) for arm, P, pw in avoid)
+        if ok:
+            kept.append(GraspCandidate(len(kept), T, w, float(max(s, 0.0)), cts, a))
+            dist = np.minimum(dist, np.linalg.norm(feats - feats[pick], axis=1))
+        if not alive.any():
             break
+        score_now = np.where(alive, np.minimum(dist, 1e6) * weight, -1.0)
+        pick = int(np.argmax(score_now))
     if not kept and avoid:
         raise GraspError("every antipodal grasp on the hull overlaps the hand holding the object")
     if not kept:
         raise GraspError("every antipodal grasp on the hull collides with the hull (hand too big for "
                          "the object's graspable parts)")
-    return spread(kept, max_candidates)
-
-
-def spread(cands: list[GraspCandidate], n: int) -> list[GraspCandidate]:
-    """Farthest-point selection over grasp center + approach: candidates cover the object
-    instead of clustering on its best face (the graph needs diverse placements)."""
-    if len(cands) <= n:
-        out = cands
-    else:
-        feats = np.array([np.r_[c.contacts.mean(0) / 0.05, c.approach] for c in cands])
-        chosen = [0]
-        dist = np.linalg.norm(feats - feats[0], axis=1)
-        while len(chosen) < n:
-            j = int(np.argmax(dist * (0.5 + np.array([c.score for c in cands]))))
-            chosen.append(j)
-            dist = np.minimum(dist, np.linalg.norm(feats - feats[j], axis=1))
-        out = [cands[i] for i in sorted(chosen)]
-    return [dataclasses.replace(c, id=i) for i, c in enumerate(out)]
+    return [dataclasses.replace(c, id=i) for i, c in enumerate(kept)]
