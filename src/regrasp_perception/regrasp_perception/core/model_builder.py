@@ -20,7 +20,7 @@ from regrasp_planner.core.robot_model import ARM_JOINTS, ARMS, CAMERA_FRAME, Rob
 from . import meshing
 from .object_frame import FrameError, ObjectFrame, check_arm
 from .registration import Registrar, RegistrationParams, make_cloud
-from .self_filter import DEFAULT_LINKS, RobotBody, SelfFilter
+from .self_filter import CONTACT_LINKS, DEFAULT_LINKS, RobotBody, SelfFilter
 from .transforms import invert, rotate_vectors, rotation_angle, transform_points
 from .voxel_map import VoxelMap, update_ratio, voxel_downsample
 
@@ -33,7 +33,9 @@ class PerceptionConfig:
     min_range: float = 0.1                    # drop points nearer to the sensor (m)
     max_range: float = 2.0                    # drop points farther from the sensor (m)
     crop_radius: float = 0.2                  # keep points within this of the expected object (m)
-    self_filter_padding: float = 0.008        # robot geometry inflation for the self filter (m)
+    self_filter_padding: float = 0.01         # robot geometry inflation for the self filter (m)
+    self_filter_contact_padding: float = 0.0015  # ... for the fingertips touching the object (m)
+    self_filter_contact_links: str = CONTACT_LINKS
     self_filter_links: str = DEFAULT_LINKS    # regex of links whose collision geometry is removed
     outlier_neighbors: int = 3                # remove points with fewer neighbours (0 = off)...
     outlier_radius_factor: float = 2.5        # ...within this many voxels
@@ -114,7 +116,8 @@ class ModelBuilder:
         self.config = config or PerceptionConfig()
         self.robot = RobotModel(urdf)
         self.body = RobotBody(urdf, links=self.config.self_filter_links)
-        self.self_filter = SelfFilter(self.body, self.config.self_filter_padding)
+        self.self_filter = SelfFilter(self.body, self.config.self_filter_padding,
+                                      self.config.self_filter_contact_padding, self.config.self_filter_contact_links)
         self.registrar = Registrar(self.config.registration)
         self.frame = ObjectFrame(self.robot)
         v = self.config.voxel_size

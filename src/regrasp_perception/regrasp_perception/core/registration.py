@@ -33,11 +33,12 @@ METHODS = ("colored_icp", "paper_icp", "point_to_plane", "kinematic")
 class RegistrationParams:
     """Tuning of the registration; defaults suit 3 mm voxels and ~5 mm kinematic error."""
 
-    method: str = "colored_icp"                  # first choice: colored_icp or paper_icp
-    voxel_sizes: tuple = (0.009, 0.005, 0.003)   # coarse to fine (m)
-    max_correspondence: tuple = (0.02, 0.01, 0.006)
-    iterations: tuple = (25, 15, 10)
-    lambda_geometric: float = 0.968               # Open3D colored ICP weight of geometry vs color
+    method: str = "colored_icp"                  # colored_icp, paper_icp (or kinematic: baseline, no checks)
+    voxel_sizes: tuple = (0.006, 0.003)          # coarse to fine (m)
+    max_correspondence: tuple = (0.015, 0.006)
+    iterations: tuple = (20, 15)
+    lambda_geometric: float = 0.995               # Open3D colored ICP weight of geometry vs color
+    color_mode: str = "chromaticity"              # rgb, or chromaticity (shading-invariant)
     normal_radius_factor: float = 2.5             # normal estimation radius = factor * voxel
     # Acceptance (evaluated at eval_distance for every method, kinematic included).
     eval_distance: float = 0.006
@@ -46,9 +47,9 @@ class RegistrationParams:
     max_translation: float = 0.02                 # largest plausible correction (m)
     max_rotation_deg: float = 8.0
     fallbacks: bool = True                        # point-to-plane, then kinematic
-    target_margin: float = 0.03                   # target crop around the source (m)
+    target_margin: float = 0.02                   # model points farther from the view are ignored (m)
     # Paper variant.
-    paper_color_weight: float = 1e-3              # α (m² per unit RGB²); colors in 0..1
+    paper_color_weight: float = 3e-3              # α (m² per unit RGB²); colors in 0..1
     paper_thresholds: tuple = (0.012, 0.005)      # threshold of each simplex stage (m)
     paper_simplex: tuple = ((0.006, 0.05), (0.002, 0.015))  # (translation m, rotation rad) steps
     paper_max_points: int = 600
@@ -78,6 +79,35 @@ class RegistrationResult:
     attempts: list = field(default_factory=list)
 
 
+def chromaticity(colors: np.ndarray, dark: float = 0.05) -> np.ndarray:
+    """rgb / (r + g + b): unchanged when a surface turns brighter or darker, which it does
+    between views (the light, or a camera headlight, is not fixed to the object)."""
+    c = np.asarray(colors, dtype=float)
+    return c / (c.sum(axis=1, keepdims=True) + dark)
+
+
+def color_features(src_colors: np.ndarray, tgt_colors: np.ndarray, mode: str, scalar: bool):
+    """Colors as the registration sees them.
+
+    rgb: as measured. chromaticity: for the 6-D distance the chromaticity vector; for
+    Open3D's colored ICP -- which compares one intensity, the mean of the channels -- the
+    chromaticity projected on its main axis of variation over the model (the most
+    contrasted hue direction of this object), in all three channels.
+    """
+    if mode == "rgb":
+        return src_colors, tgt_colors
+    if mode != "chromaticity":
+        raise ValueError(f"unknown color_mode '{mode}' (use 'rgb' or 'chromaticity')")
+    cs, ct = chromaticity(src_colors), chromaticity(tgt_colors)
+    if not scalar:
+        return cs, ct
+    mean = ct.mean(axis=0)
+    cov = np.cov((ct - mean).T) if len(ct) > 3 else np.eye(3)
+    axis = np.linalg.eigh(cov)[1][:, -1]
+    f = lambda c: np.repeat(np.clip(0.5 + (c - mean) @ axis, 0.0, 1.0)[:, None], 3, axis=1)
+    return f(cs), f(ct)
+
+
 def make_cloud(points, colors=None, normals=None) -> o3d.geometry.PointCloud:
     pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.asarray(points, dtype=float)))
     if colors is not None:
@@ -88,9 +118,11 @@ def make_cloud(points, colors=None, normals=None) -> o3d.geometry.PointCloud:
 
 
 def ensure_normals(pcd: o3d.geometry.PointCloud, radius: float) -> o3d.geometry.PointCloud:
-    """Normals where missing or degenerate (voxel-averaged normals can cancel)."""
+    """Unit normals; estimated where missing or degenerate (voxel-averaged normals can
+    cancel or shrink, and point-to-plane residuals scale with the normal's length)."""
     if not pcd.has_normals() or np.any(np.linalg.norm(np.asarray(pcd.normals), axis=1) < 0.5):
         pcd.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=radius, max_nn=30))
+    pcd.normalize_normals()
     return pcd
 
 
@@ -106,23 +138,29 @@ class Registrar:
 
     def __init__(self, params: RegistrationParams | None = None):
         self.params = params or RegistrationParams()
-        if self.params.method not in ("colored_icp", "paper_icp"):
+        if self.params.method not in ("colored_icp", "paper_icp", "kinematic"):
             raise ValueError(f"unknown registration method '{self.params.method}' "
-                             "(use 'colored_icp' or 'paper_icp')")
+                             "(use 'colored_icp', 'paper_icp' or 'kinematic')")
 
     # -- public ---------------------------------------------------------------------
     def register(self, src_points, src_colors, src_normals, tgt_points, tgt_colors, tgt_normals) -> RegistrationResult:
         p = self.params
+        src_colors, tgt_colors = color_features(np.asarray(src_colors, float), np.asarray(tgt_colors, float),
+                                                p.color_mode, scalar=(p.method != "paper_icp"))
+        # Only the part of the model the view can overlap matters (within the largest
+        # correspondence distance): the cost per view then does not grow with the model.
+        tgt_points = np.asarray(tgt_points, float)
+        d, _ = cKDTree(np.asarray(src_points, float)).query(tgt_points, distance_upper_bound=p.target_margin)
+        near = np.isfinite(d)
         src = make_cloud(src_points, src_colors, src_normals)
-        tgt = make_cloud(tgt_points, tgt_colors, tgt_normals)
-        # Only the part of the model the view can overlap matters; cropping keeps the
-        # cost per view independent of how much has been modeled.
-        lo = np.asarray(src_points).min(axis=0) - p.target_margin
-        hi = np.asarray(src_points).max(axis=0) + p.target_margin
-        tgt = tgt.crop(o3d.geometry.AxisAlignedBoundingBox(lo, hi))
+        tgt = make_cloud(tgt_points[near], np.asarray(tgt_colors)[near],
+                         None if tgt_normals is None else np.asarray(tgt_normals)[near])
         if len(tgt.points) < 10:
             return RegistrationResult(False, "none", message="the model has no points near this view")
         ensure_normals(tgt, p.normal_radius_factor * p.voxel_sizes[-1])
+        if p.method == "kinematic":   # baseline: trust the kinematics, never reject
+            fit, rmse = evaluate(src, tgt, np.eye(4), p.eval_distance)
+            return RegistrationResult(True, "kinematic", np.eye(4), fit, rmse, "kinematic pose (no registration)")
         order = [p.method] + (["point_to_plane", "kinematic"] if p.fallbacks else [])
         attempts = []
         for method in order:

@@ -26,6 +26,9 @@ from scipy.spatial.transform import Rotation
 from .transforms import invert, transform_points
 
 DEFAULT_LINKS = r".*"   # every link with collision geometry: grippers, forearms, torso, head
+# The fingertips touch the object: the object's surface next to a pad is within any
+# generous padding of it, so these links get a padding of their own (small).
+CONTACT_LINKS = r"gripper_(left|right)_fingertip_\d_link"
 
 
 @dataclass
@@ -178,9 +181,11 @@ class RobotBody:
                         links: str | None = None, inside_depth: float = 0.03) -> np.ndarray:
         """Signed distance (m, < 0 inside) of base-frame points to the posed collision geometry.
 
-        The inside test (ray parity, 3 rays vote) is run only on points within
-        inside_depth of the surface: observed points are surfaces, so a robot point can
-        only be 'inside' by the sensor noise or the collision mesh's inflation.
+        One scene per capture holds only the geometry near the points (cheaper than
+        querying static per-link scenes one by one). The inside test (ray parity, 3 rays
+        vote) runs only on points within inside_depth of a surface: observed points are
+        surfaces, so a robot point can only be 'inside' by the sensor noise or the
+        collision mesh's inflation.
         """
         points_base = np.asarray(points_base, dtype=float).reshape(-1, 3)
         if len(points_base) == 0:
@@ -197,8 +202,7 @@ class RobotBody:
         test = d < inside_depth
         if test.any():
             inside = scene.compute_occupancy(o3d.core.Tensor(q[test]), nsamples=3).numpy() > 0.5
-            idx = np.flatnonzero(test)[inside]
-            d[idx] *= -1.0
+            d[np.flatnonzero(test)[inside]] *= -1.0
         return d
 
     def grasp_center_in_hand(self, arm: str, gripper_position: float = 0.0) -> np.ndarray:
@@ -216,15 +220,33 @@ class RobotBody:
 
 
 class SelfFilter:
-    """Remove robot points (padded collision geometry) and crop to a sphere."""
+    """Remove robot points (padded collision geometry) and crop to a sphere.
 
-    def __init__(self, body: RobotBody, padding: float = 0.008):
+    Two paddings: `padding` for the robot at large (covers kinematic error and the
+    collision meshes' difference to the visible surface), `contact_padding` for the
+    fingertips that touch the object (a large one would eat the object around the pads).
+    """
+
+    def __init__(self, body: RobotBody, padding: float = 0.01, contact_padding: float = 0.0015,
+                 contact_links: str = CONTACT_LINKS):
         self.body = body
         self.padding = float(padding)
+        self.contact_padding = float(contact_padding)
+        self.contact_links = contact_links
+        self._other_links = f"(?!(?:{contact_links})$).*"
 
     def robot_mask(self, points_base: np.ndarray, names: Sequence[str], positions: Sequence[float]) -> np.ndarray:
         """True where a point lies on (within padding of, or inside) the robot."""
-        return self.body.signed_distance(points_base, names, positions) < self.padding
+        points_base = np.asarray(points_base, dtype=float).reshape(-1, 3)
+        if len(points_base) == 0:
+            return np.zeros(0, bool)
+        far = self.body.signed_distance(points_base, names, positions, links=self._other_links) < self.padding
+        rest = ~far
+        if rest.any():
+            near = self.body.signed_distance(points_base[rest], names, positions,
+                                             links=self.contact_links) < self.contact_padding
+            far[np.flatnonzero(rest)[near]] = True
+        return far
 
     @staticmethod
     def sphere_mask(points: np.ndarray, center: np.ndarray, radius: float) -> np.ndarray:
