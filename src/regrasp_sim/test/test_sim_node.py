@@ -33,7 +33,9 @@ def test_sim_node_over_dds(run_node, ros_node):
     from regrasp_testing import call_service, package_config, wait_for
     from rclpy.action import ActionClient
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-    from sensor_msgs.msg import JointState
+    from geometry_msgs.msg import PoseStamped
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import CameraInfo, Image, JointState
     from std_msgs.msg import String
     from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
     from builtin_interfaces.msg import Duration
@@ -42,7 +44,7 @@ def test_sim_node_over_dds(run_node, ros_node):
 
     ExecuteTrajectory, Capture, Gripper, ResetSim = _client_types()
     sim = run_node("regrasp_sim", "sim_node", params_file=package_config("regrasp_sim", "sim.yaml"),
-                   params={"image_rate": 0.0})
+                   params={"image_rate": 2.0})
     node = ros_node
     latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
     got = {}
@@ -50,6 +52,12 @@ def test_sim_node_over_dds(run_node, ros_node):
     node.create_subscription(JointState, "/joint_states", lambda m: got.__setitem__("js", m), 10)
     node.create_subscription(String, "/regrasp/sim/ground_truth/mesh_path",
                              lambda m: got.__setitem__("mesh", m.data), latched)
+    node.create_subscription(PoseStamped, "/regrasp/sim/ground_truth/object_pose",
+                             lambda m: got.__setitem__("gt", m), 10)
+    node.create_subscription(CameraInfo, "/regrasp/sim/camera/camera_info", lambda m: got.__setitem__("info", m), 2)
+    node.create_subscription(Image, "/regrasp/sim/camera/depth/image_raw", lambda m: got.__setitem__("depth", m), 2)
+    clocks = []
+    node.create_subscription(Clock, "/clock", lambda m: clocks.append(m.clock.sec + m.clock.nanosec * 1e-9), 10)
 
     def spin_until(pred, timeout, what):
         def step():
@@ -74,7 +82,11 @@ def test_sim_node_over_dds(run_node, ros_node):
     assert res.success, res.message
     assert res.grasp.arm == "right" and 0.0 < res.grasp.width < 0.085
     assert 0.0 < res.object_diagonal < 0.31 and res.object_mass > 0
-    spin_until(lambda: "mesh" in got, 10.0, "ground-truth mesh path")
+    spin_until(lambda: "mesh" in got and "gt" in got, 10.0, "ground truth")
+    assert got["mesh"].endswith("mug.ply") and got["gt"].header.frame_id == "base_link"
+    spin_until(lambda: "info" in got and "depth" in got and len(clocks) > 20, 20.0, "images and /clock")
+    assert got["info"].header.frame_id == "rgbd_optical_frame" and got["info"].k[0] > 0
+    assert got["depth"].encoding == "32FC1" and np.all(np.diff(clocks) >= 0) and clocks[-1] > clocks[0]
 
     cap = call_service(node, capture, Capture.Request(max_range=0.0))
     assert cap.success, cap.message

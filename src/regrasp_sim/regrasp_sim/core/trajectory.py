@@ -145,6 +145,10 @@ class TrajectoryFollower:
     tracking_error: float = 0.0
     max_tracking_error: float = 0.0
     end_time: float = 0.0
+    # Filled by the world: indices into its joint list, actuator ids, velocity feed-forward gains.
+    index: np.ndarray | None = None
+    act: np.ndarray | None = None
+    kv_over_kp: np.ndarray | None = None
 
     @property
     def duration(self) -> float:

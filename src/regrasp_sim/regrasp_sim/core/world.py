@@ -197,7 +197,6 @@ class TalosWorld:
                 self.mimic.append((int(model.jnt_qposadr[model.eq_obj1id[e]]),
                                    int(model.jnt_qposadr[model.eq_obj2id[e]]),
                                    float(model.eq_data[e][1]), float(model.eq_data[e][0])))
-        self.robot_geom = model.geom_bodyid != (self.object_body if self.object_body >= 0 else -2)
         self.pad_geoms = {arm: np.array([g for g in range(model.ngeom) if model.geom_group[g] == 0 and
                                          mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, model.geom_bodyid[g])
                                          .startswith(f"gripper_{arm}_fingertip")]) for arm in rd.ARMS}
@@ -547,7 +546,8 @@ class TalosWorld:
         f = TrajectoryFollower(list(names), spline, self.time, max(float(timeout), 0.0), bool(abort_on_collision))
         f.index = np.array([JOINT_NAMES.index(n) for n in names])
         f.act = np.array([self.act[n] for n in names])
-        f.kv_over_kp = np.array([self.model.actuator_biasprm[a][2] / -self.model.actuator_biasprm[a][1]
+        # Position actuators: biasprm = (0, -kp, -kv).
+        f.kv_over_kp = np.array([self.model.actuator_biasprm[a][2] / self.model.actuator_biasprm[a][1]
                                  for a in f.act])
         self.follower = f
         return f
@@ -605,6 +605,10 @@ class TalosWorld:
         effort = self.physics.gripper_effort if effort is None or effort <= 0 else float(effort)
         if not np.isfinite(effort):
             raise SimError("gripper effort is not a finite number")
+        # The motor cannot exceed the URDF effort limit (MuJoCo clamps it at the joint).
+        joint = self.jid[rd.GRIPPER_JOINT[arm]]
+        if self.model.jnt_actfrclimited[joint]:
+            effort = min(effort, float(self.model.jnt_actfrcrange[joint][1]))
         a = self.act[rd.GRIPPER_JOINT[arm]]
         self.model.actuator_forcerange[a] = [-effort, effort]
         self.data.ctrl[a] = target
