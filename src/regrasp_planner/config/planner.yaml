@@ -22,5 +22,6 @@ regrasp_planner:
       center_tolerance: 0.08   # m, object center to the handover point
     graph:
       full: false            # true: every edge (slow); false: only the current node's edges
+      dump_dir: ""           # write every planned graph as JSON + .dot there (empty: off)
     min_model_points: 30     # fewer model points -> "no candidate"
     max_plans: 5             # choice + alternatives returned by plan_next_grasp

@@ -44,6 +44,7 @@ PARAMS = {
     "graph.full": (False, "Compute every edge of the graph (slow) instead of the current node's only."),
     "min_model_points": (30, "Fewer model points than this: no candidate."),
     "max_plans": (5, "Ranked handover plans returned (choice + alternatives)."),
+    "graph.dump_dir": ("", "When set, every planned graph is also written there as JSON and Graphviz .dot."),
 }
 
 
@@ -157,6 +158,7 @@ class PlannerNode(Node):
                 res.graph = cv.graph_to_msg(out.graph, stamp=self.get_clock().now().to_msg(),
                                             current_id=int(req.current.id))
                 self.graph_pub.publish(res.graph)
+                self._dump(out.graph)
             self.get_logger().info(f"plan_next_grasp: {out.message} ({out.seconds:.2f} s)")
         except (PlannerInputError, ValueError) as e:
             res.success, res.message = False, str(e)
@@ -164,6 +166,17 @@ class PlannerNode(Node):
             self.get_logger().error(traceback.format_exc())
             res.success, res.message = False, f"internal error: {e}"
         return res
+
+
+    def _dump(self, graph):
+        d = str(self.p("graph.dump_dir"))
+        if not d:
+            return
+        os.makedirs(d, exist_ok=True)
+        self._dumps = getattr(self, "_dumps", 0) + 1
+        base = os.path.join(d, f"observation_graph_{self._dumps:03d}")
+        graph.to_json(base + ".json")
+        graph.to_dot(base + ".dot")
 
 
 def main(args=None):

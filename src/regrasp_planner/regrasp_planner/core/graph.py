@@ -144,11 +144,14 @@ class GraphBuilder:
         if self.placement.grippers_collide(a.arm, a.pose, a.width, b.arm, b.pose, b.width):
             return None
         left, right = (a, b) if a.arm == "left" else (b, a)
+        # Warm starts: the measured posture (when given), the last handovers found for
+        # this node, then the rest posture.
         q_init = self.q_rest if q0 is None else q0
+        extra = list(seeds) + ([self.q_rest] if q0 is not None else [])
         self.ik_calls += 1
         res = self.kin.handover_ik(left.pose, right.pose, center, q_init, self.target,
                                    center_tol=self.center_tolerance, seed=seed, restarts=self.restarts,
-                                   max_iterations=self.max_iterations, seeds=list(seeds))
+                                   max_iterations=self.max_iterations, seeds=extra)
         if not res.success:
             return None
         if self.in_collision(res.q, left, right, hull_points):
@@ -174,7 +177,8 @@ class GraphBuilder:
         return nodes
 
     def build(self, nodes: list[Node], hull_points: np.ndarray | None, center: np.ndarray,
-              only_from: Iterable[int] | None = None, seed: int = 0) -> ObservationGraph:
+              only_from: Iterable[int] | None = None, seed: int = 0,
+              q0: np.ndarray | None = None) -> ObservationGraph:
         """Edges between all node pairs of different arms (or only those touching
         `only_from`, which is what one on-line selection step needs)."""
         t0 = time.perf_counter()
@@ -195,7 +199,7 @@ class GraphBuilder:
                     continue
                 done.add(key)
                 tested += 1
-                q = self.handover(a, b, hull_points, center, seeds=last[-2:], seed=seed + tested)
+                q = self.handover(a, b, hull_points, center, seeds=last[-2:], seed=seed + tested, q0=q0)
                 if q is not None:
                     g.add_edge(Edge(key[0], key[1], q))
                     last.append(q)

@@ -189,7 +189,7 @@ class Planner:
             for arm in (other_arm(current.arm), current.arm):
                 nodes.append(Node(len(nodes), gid, arm, cnd.pose, cnd.width, cnd.score))
         only = None if self.config.full_graph else [0]
-        graph = self.builder.build(nodes, hull.points, hull.centroid, only_from=only, seed=seed)
+        graph = self.builder.build(nodes, hull.points, hull.centroid, only_from=only, seed=seed, q0=q)
         rng = np.random.default_rng(seed)
         ctx = SelectionContext(graph, 0, hist, rng, self.placement,
                                node_views=lambda i: self._node_views(graph.nodes[i], q, pts, hull),

@@ -69,7 +69,8 @@ class ObjectBench:
 
 
 def run_object(planner: Planner, name: str, starts: int, seed: int, update_ratio: float,
-               spacing: float, thr: float, voxel: float, max_regrasps: int, log=print) -> dict:
+               spacing: float, thr: float, voxel: float, max_regrasps: int, log=print,
+               graph_dir: Path | None = None) -> dict:
     from regrasp_sim.core.objects import load_object
     obj = load_object(name)
     bench = ObjectBench(planner, obj, spacing, thr, seed)
@@ -91,6 +92,10 @@ def run_object(planner: Planner, name: str, starts: int, seed: int, update_ratio
         n_views[n.index] = nv.count
         cams = [v.camera_in_object[:3, 3] for v in nv.reachable]
         observed[n.index] = dilate(bench.observe(g, cams), bench.nbrs) if cams else np.zeros(len(bench.samples), bool)
+    if graph_dir is not None:
+        graph_dir.mkdir(parents=True, exist_ok=True)
+        graph.to_json(str(graph_dir / f"{name}.json"), n_views)
+        graph.to_dot(str(graph_dir / f"{name}.dot"))
     # --- starts: nodes that can hand over and see something --------------------------------
     rng = np.random.default_rng(seed)
     ok = [n.index for n in graph.nodes if graph.degree(n.index) > 0 and n_views[n.index] > 0]
@@ -285,7 +290,7 @@ def main(argv=None) -> int:
     for name in names:
         print(f"{name}: building the known-shape graph ...", flush=True)
         r = run_object(planner, name, args.starts, args.seed, args.update_ratio, args.spacing, args.thr,
-                       args.voxel, args.max_regrasps)
+                       args.voxel, args.max_regrasps, graph_dir=out / "graphs")
         print(f"{name}: {r['graph_nodes']} nodes / {r['graph_edges']} edges in {r['graph_build_seconds']:.1f} s, "
               f"views {r['view_seconds_per_node_median']:.3f} s/node; optimum {r['optimum_mean']}, "
               f"paper {r['paper_mean']}", flush=True)
