@@ -69,13 +69,19 @@ def main(argv: list[str] | None = None) -> int:
         capture_ms = {}
         for w, h in ((320, 240), (640, 480)):
             world.capture(width=w, height=h)   # warm-up (renderer creation)
-            ts, npts = [], []
+            ts, cpu, render, npts = [], [], [], []
             for _ in range(max(args.repeats * 2, 5)):
-                t = time.perf_counter()
+                t, c = time.perf_counter(), time.process_time()
                 cap = world.capture(width=w, height=h)
                 ts.append((time.perf_counter() - t) * 1000)
+                cpu.append((time.process_time() - c) * 1000)   # this process only: robust to a loaded machine
                 npts.append(len(cap.points))
+                t = time.perf_counter()
+                world.render(w, h)
+                render.append((time.perf_counter() - t) * 1000)
             capture_ms[f"{w}x{h}"] = {"median_ms": statistics.median(ts), "min_ms": min(ts),
+                                      "cpu_median_ms": statistics.median(cpu),
+                                      "render_only_median_ms": statistics.median(render),
                                       "points": int(statistics.median(npts))}
     finally:
         world.close()
@@ -90,7 +96,7 @@ def main(argv: list[str] | None = None) -> int:
         "targets": {"rtf_rest_min": TARGET_RTF_REST, "capture_ms_320x240_max": TARGET_CAPTURE_MS_320},
         "meets_targets": bool(statistics.median(rest) >= TARGET_RTF_REST
                               and capture_ms["320x240"]["median_ms"] <= TARGET_CAPTURE_MS_320),
-        "machine": {"python": platform.python_version(), "cpus": os.cpu_count(),
+        "machine": {"python": platform.python_version(), "cpus": os.cpu_count(), "load_avg_1min": os.getloadavg()[0],
                     "mujoco_gl": os.environ.get("MUJOCO_GL", "")},
     }
     out = Path(args.out)
@@ -100,6 +106,7 @@ def main(argv: list[str] | None = None) -> int:
             ("real-time factor moving (2 s swing)", f"{result['rtf_moving_median']:.1f}", ""),
             ("object slip per 2 s swing (mm)", f"{result['slip_mm_per_2s_motion_median']:.2f}", "< 2"),
             ("capture 320x240 (ms)", f"{capture_ms['320x240']['median_ms']:.1f}", f"<= {TARGET_CAPTURE_MS_320:g}"),
+            ("  of which rendering (ms)", f"{capture_ms['320x240']['render_only_median_ms']:.1f}", ""),
             ("capture 640x480 (ms)", f"{capture_ms['640x480']['median_ms']:.1f}", "")]
     print(f"{'metric':40s} {'median':>10s} {'target':>10s}")
     for name, val, tgt in rows:

@@ -81,6 +81,8 @@ def build_spec(urdf: str, obj: ObjectModel | None, physics: PhysicsConfig,
     spec.option.noslip_iterations = physics.noslip_iterations
     spec.visual.global_.offwidth, spec.visual.global_.offheight = physics.max_render_size
     spec.visual.quality.shadowsize = 0
+    # No multisampling: a depth sensor does not antialias, and software GL renders twice as fast.
+    spec.visual.quality.offsamples = 0
     spec.visual.headlight.ambient = [0.35, 0.35, 0.35]
     spec.visual.headlight.diffuse = [0.5, 0.5, 0.5]
     spec.visual.headlight.specular = [0.05, 0.05, 0.05]
