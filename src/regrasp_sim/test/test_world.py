@@ -296,3 +296,15 @@ def test_trajectory_aborts_on_collision_with_the_body(world):
     back = world.presentation_configuration("left")[[JOINT_NAMES.index(n) for n in arm]]
     f2 = world.run_trajectory(arm, [2.0], [back.tolist()], abort_on_collision=False)
     assert f2.status == TrajectoryStatus.SUCCESSFUL
+
+
+def test_reset_preempts_a_running_trajectory_and_keeps_time_monotonic(world):
+    world.reset("box", "left", seed=0)
+    arm = list(rd.ARM_JOINTS["left"])
+    q = world.true_positions()[[JOINT_NAMES.index(n) for n in arm]]
+    f = world.start_trajectory(arm, [3.0], [(q + 0.2).clip(world.lower[:7], world.upper[:7]).tolist()])
+    world.step(50)
+    t = world.time
+    world.reset("can", "right", seed=0)
+    assert f.status == TrajectoryStatus.PREEMPTED and "reset" in f.message
+    assert world.time > t and not world.busy

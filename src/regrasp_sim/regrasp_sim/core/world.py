@@ -417,6 +417,7 @@ class TalosWorld:
                 if attempt:   # the seeded sequence of candidates continues: still deterministic
                     G, width = self.sample_grasp(model_obj, surface, rng)
                 self.data = mujoco.MjData(model)
+                self.data.time = old[1].time   # sim time (/clock) never runs backwards
                 ok, why = self._place_and_close(model_obj, arm, G, close_time, settle_time)
                 if ok:
                     break
@@ -427,6 +428,9 @@ class TalosWorld:
             self.grasp = HeldGrasp(arm, kin.inv(self.object_pose()) @ T_hand, width)
             self.encoders.reseed(seed)
             self.image_rng = np.random.default_rng(seed + 1)
+            previous = old[5]
+            if previous is not None and previous.status == TrajectoryStatus.RUNNING:
+                previous.finish(TrajectoryStatus.PREEMPTED, self.time, "preempted by a sim reset")
         except Exception:
             (self.model, self.data, self.scratch, self.obj, self.grasp, self.follower,
              self._gripper_target) = old
