@@ -9,7 +9,7 @@ import trimesh
 from scipy.spatial import cKDTree
 
 from regrasp_sim.core import robot_description as rd
-from regrasp_sim.core.objects import ObjectError, list_objects, load_object
+from regrasp_sim.core.objects import ObjectError, list_objects
 from regrasp_sim.core.sensors import SensorConfig, corrupt_depth
 from regrasp_sim.core.trajectory import TrajectoryError, TrajectoryStatus
 from regrasp_sim.core.world import JOINT_NAMES, SimError, TalosWorld

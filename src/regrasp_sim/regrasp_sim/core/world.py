@@ -11,7 +11,6 @@ import concurrent.futures
 import dataclasses
 import math
 import os
-import threading
 from typing import Callable, Sequence
 
 import mujoco
@@ -21,9 +20,9 @@ from regrasp_sim.core import kinematics as kin
 from regrasp_sim.core import robot_description as rd
 from regrasp_sim.core.model_builder import (CAMERA_NAME, OBJECT_BODY, RENDER_GROUPS, PhysicsConfig,
                                             build_spec)
-from regrasp_sim.core.objects import MAX_GRASP_WIDTH, ObjectError, ObjectModel, load_object
+from regrasp_sim.core.objects import MAX_GRASP_WIDTH, ObjectError, ObjectModel, load_object  # noqa: F401 (re-export)
 from regrasp_sim.core.sensors import JointEncoders, SensorConfig, corrupt_depth, corrupt_rgb
-from regrasp_sim.core.trajectory import TrajectoryFollower, TrajectoryStatus
+from regrasp_sim.core.trajectory import TrajectoryFollower, TrajectoryStatus, make_spline
 
 # Joints published on /joint_states, in the planner's RobotModel order.
 JOINT_NAMES = (list(rd.ARM_JOINTS["left"]) + [rd.GRIPPER_JOINT["left"]] + list(rd.ARM_JOINTS["right"])
@@ -540,7 +539,6 @@ class TalosWorld:
                          positions: Sequence[Sequence[float]], velocities=None, timeout: float = 1.0,
                          abort_on_collision: bool = True) -> TrajectoryFollower:
         """Validate and start following a trajectory (raises TrajectoryError, nothing changes)."""
-        from regrasp_sim.core.trajectory import make_spline
         idx = [JOINT_NAMES.index(n) if n in JOINT_NAMES else 0 for n in names]
         start = self.true_positions()[idx]
         spline = make_spline(names, times, positions, velocities, start, TRAJECTORY_JOINTS,
