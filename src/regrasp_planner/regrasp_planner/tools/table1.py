@@ -246,16 +246,18 @@ def write_plot(results: list[dict], path: Path) -> None:
     import matplotlib.pyplot as plt
     names = [r["object"] for r in results]
     x = np.arange(len(names))
-    fig, ax = plt.subplots(figsize=(max(6, 1.1 * len(names)), 4))
-    ax.bar(x - 0.2, [r["optimum_mean"] or 0 for r in results], 0.4, label="optimum (BFS)")
-    ax.bar(x + 0.2, [r["paper_mean"] or 0 for r in results], 0.4, label="paper heuristic")
+    fig, ax = plt.subplots(figsize=(max(6, 1.1 * len(names)), 4.6))
+    ax.bar(x - 0.27, [r["optimum_mean"] or 0 for r in results], 0.27, label="optimum (BFS, all coverable)")
+    ax.bar(x, [r["optimum_at_paper_coverage_mean"] or 0 for r in results], 0.27,
+           label="optimum at the heuristic's coverage")
+    ax.bar(x + 0.27, [r["paper_mean"] or 0 for r in results], 0.27, label="paper heuristic (on line)")
     ax.set_xticks(x, names, rotation=30, ha="right")
     ax.set_ylabel("re-grasps (mean over starts)")
     ax2 = ax.twinx()
     ax2.plot(x, [100 * (r["paper_coverage_mean"] or 0) for r in results], "k.-", label="shape ratio")
     ax2.set_ylim(0, 105)
     ax2.set_ylabel("shape ratio of the heuristic (%)")
-    ax.legend(loc="upper left")
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.28), ncol=3, fontsize=8)
     ax.set_title("Table I: re-grasps, optimum vs paper heuristic")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
