@@ -9,7 +9,6 @@ import os
 import traceback
 import xml.etree.ElementTree as ET
 
-import numpy as np
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException
@@ -114,6 +113,8 @@ class PlannerNode(Node):
         except Exception as e:  # a bad description must not kill the node
             self.get_logger().error(f"cannot build the robot model from /robot_description: {e}")
             return
+        from .core import visibility  # noqa: F401  (warm the ray caster's import now, not in a call)
+        import open3d  # noqa: F401
         g = self.planner.grippers["left"]
         self.get_logger().info(f"robot model ready ({len(self.planner.robot.joint_names)} joints, gripper opens "
                                f"{g.max_width * 1000:.0f} mm at {g.open_position:.2f} rad)")
@@ -156,6 +157,7 @@ class PlannerNode(Node):
             res.plans = [cv.plan_to_msg(p) for p in out.plans]
             if out.graph is not None:
                 res.graph = cv.graph_to_msg(out.graph, stamp=self.get_clock().now().to_msg(),
+                                            reachable_views=out.reachable_views,
                                             current_id=int(req.current.id))
                 self.graph_pub.publish(res.graph)
                 self._dump(out.graph)

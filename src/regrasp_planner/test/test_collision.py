@@ -1,6 +1,5 @@
 """Collision layer: broad phase == brute force; known self-collisions; SRDF; attached object."""
 import numpy as np
-import pytest
 
 from regrasp_planner.core.collision import CollisionModel, convex
 

@@ -69,6 +69,8 @@ def test_planner_services_over_dds(run_node, ros_node):
     assert len(p.joint_names) == len(p.handover_positions) == len(p.approach_positions) == 16
     assert -0.97 <= p.expected_gripper_position <= 0.0
     assert len(r.graph.nodes) > 1 and len(r.graph.edge_from) == len(r.graph.edge_to) >= len(r.plans)
+    assert len(r.graph.reachable_views) == len(r.graph.nodes) and r.graph.reachable_views[0] > 0
+    assert r.graph.header.frame_id == "object" and r.graph.nodes[0].id == current.id
 
     # Bad input: every one answered, and the node keeps serving.
     bad = [

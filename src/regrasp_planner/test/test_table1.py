@@ -1,7 +1,6 @@
 """Table I tool end to end on one object (small): files written, numbers consistent."""
 import json
 
-import pytest
 
 
 def test_table1_box(tmp_path):

@@ -62,6 +62,7 @@ class NextGraspResult:
     graph: ObservationGraph | None
     current_index: int = 0
     seconds: float = 0.0
+    reachable_views: dict = dataclasses.field(default_factory=dict)   # node index -> view count
 
 
 class PlannerInputError(ValueError):
@@ -209,8 +210,12 @@ class Planner:
         if not plans:
             return NextGraspResult(False, "no candidate: no handover has collision-free approach and "
                                           "retreat motions", [], graph, seconds=time.perf_counter() - t0)
+        # Views of the current node and of the chosen ones (cached, cheap) for inspection.
+        rv = {0: self.plan_views(current, q, pts, seed=seed).count}
+        for p in plans:
+            rv[p.node.index] = self._node_views(p.node, q, pts, hull).count
         return NextGraspResult(True, f"{len(ranked)} candidates, selector '{name}'", plans, graph,
-                               seconds=time.perf_counter() - t0)
+                               seconds=time.perf_counter() - t0, reachable_views=rv)
 
     def _node_views(self, node: Node, q, pts, hull) -> NodeViews:
         return self.views.plan(node.arm, node.pose, node.width, 0.5 * (pts.min(0) + pts.max(0)), q,
