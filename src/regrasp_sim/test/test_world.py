@@ -308,3 +308,44 @@ def test_reset_preempts_a_running_trajectory_and_keeps_time_monotonic(world):
     world.reset("can", "right", seed=0)
     assert f.status == TrajectoryStatus.PREEMPTED and "reset" in f.message
     assert world.time > t and not world.busy
+
+
+def test_handover_from_left_to_right_hand(world):
+    """Both hands on the object (the planner's dual-arm IK), then the giver opens: the taker
+    holds it and the object barely moves.  The physics a re-grasp relies on."""
+    from regrasp_planner.core.kinematics import Kinematics
+    from regrasp_planner.core.robot_model import RobotModel
+    robot = RobotModel(world.urdf)
+    ik = Kinematics(robot)
+    held = world.reset("mug", "left", seed=0)
+    rng = np.random.default_rng(0)
+    surface = world.obj.sample_surface(0.003, seed=0)
+    left, right = list(rd.ARM_JOINTS["left"]), list(rd.ARM_JOINTS["right"])
+    q_now = robot.configuration(JOINT_NAMES, world.true_positions())
+    for k in range(30):
+        G, _ = world.sample_grasp(world.obj, surface, rng)
+        # Opposite sides of the object: approach axes apart, hands >= 10 cm apart.
+        if G[:3, 2] @ held.hand_in_object[:3, 2] > -0.2 or np.linalg.norm(G[:3, 3] - held.hand_in_object[:3, 3]) < 0.1:
+            continue
+        handover = ik.handover_ik(held.hand_in_object, G, np.zeros(3), q_now, np.array([0.45, 0.0, 0.25]), seed=k)
+        if not handover.success:
+            continue
+        T_r = robot.frame_pose(handover.q, rd.HAND_FRAME["right"])
+        pre = T_r.copy()
+        pre[:3, 3] += 0.08 * T_r[:3, 2]          # 8 cm back along the approach
+        pre_q = ik.hand_ik("right", pre, handover.q, seed=k)
+        if pre_q.success:
+            break
+    else:
+        pytest.fail("no handover posture found")
+    f = world.run_trajectory(left + right, [3.0], [robot.positions(handover.q, left) + robot.positions(pre_q.q, right)])
+    assert f.status == TrajectoryStatus.SUCCESSFUL, f.message
+    f = world.run_trajectory(right, [1.5], [robot.positions(handover.q, right)])
+    assert f.status == TrajectoryStatus.SUCCESSFUL, f.message
+    p0 = world.object_pose()[:3, 3]
+    assert world.run_gripper("right", rd.GRIPPER_CLOSED).stalled
+    assert world.object_in_hand("left") and world.object_in_hand("right")
+    world.run_gripper("left", rd.GRIPPER_OPEN)
+    world.step_for(0.5)
+    assert world.object_in_hand("right") and not world.object_in_hand("left")
+    assert np.linalg.norm(world.object_pose()[:3, 3] - p0) < 0.005
