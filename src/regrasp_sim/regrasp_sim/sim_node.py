@@ -123,10 +123,15 @@ class SimNode(Node):
     def physics_loop(self) -> None:
         chunk = max(int(round(0.01 / self.world.model.opt.timestep)), 1)   # 10 ms of sim per lock
         wall0, sim0, was_busy = time.monotonic(), self.world.time, None
-        while self._running:
+        while self._running and self.context.ok():
             with self.lock:
                 self.world.step(chunk)
-                self.publish_state()
+                try:
+                    self.publish_state()
+                except Exception:   # the context went down (SIGINT/SIGTERM) while stepping
+                    if self.context.ok():
+                        raise
+                    break
                 busy = self.world.busy
                 now = self.world.time
             rtf = float(self.p["busy_real_time_factor"] if busy else self.p["idle_real_time_factor"])
