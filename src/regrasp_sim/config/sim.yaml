@@ -31,8 +31,18 @@ regrasp_sim:
     joint_noise_std: 0.0002
     # per-joint encoder bias std (rad)
     joint_bias_std: 0.0015
-    # depth noise, quantization and grazing-angle dropouts on
+    # depth corruption on (the four depth_* / grazing settings below)
     depth_noise: true
+    # depth noise std at 0.4 m (m)
+    depth_sigma_base: 0.0012
+    # depth noise growth: + this * (z - 0.4)^2 (m)
+    depth_sigma_quad: 0.0019
+    # disparity quantization step at 1 m, grows with z^2 (m); 0 = off
+    depth_quantization: 0.0015
+    # pixels seen more obliquely than this are dropped (deg)
+    grazing_angle_deg: 78.0
+    # fraction of randomly missing depth pixels
+    depth_dropout: 0.002
     # color noise std (0..255)
     rgb_noise_std: 3.0
     # default gripper effort limit (N*m; the URDF limit)

@@ -56,7 +56,12 @@ PARAMETERS = {
     "sensor_seed": (0, "seed of the per-joint encoder bias (the robot's calibration error)"),
     "joint_noise_std": (2e-4, "encoder white noise (rad)"),
     "joint_bias_std": (1.5e-3, "per-joint encoder bias std (rad)"),
-    "depth_noise": (True, "depth noise, quantization and grazing-angle dropouts on"),
+    "depth_noise": (True, "depth corruption on (the four depth_* / grazing settings below)"),
+    "depth_sigma_base": (0.0012, "depth noise std at 0.4 m (m)"),
+    "depth_sigma_quad": (0.0019, "depth noise growth: + this * (z - 0.4)^2 (m)"),
+    "depth_quantization": (0.0015, "disparity quantization step at 1 m, grows with z^2 (m); 0 = off"),
+    "grazing_angle_deg": (78.0, "pixels seen more obliquely than this are dropped (deg)"),
+    "depth_dropout": (0.002, "fraction of randomly missing depth pixels"),
     "rgb_noise_std": (3.0, "color noise std (0..255)"),
     "gripper_effort": (1.0, "default gripper effort limit (N*m; the URDF limit)"),
     "gripper_timeout": (2.0, "default gripper settle time limit (s sim)"),
@@ -78,6 +83,11 @@ class SimNode(Node):
         physics = PhysicsConfig(timestep=float(p["timestep"]), gripper_effort=float(p["gripper_effort"]))
         sensors = SensorConfig(seed=int(p["sensor_seed"]), joint_noise_std=float(p["joint_noise_std"]),
                                joint_bias_std=float(p["joint_bias_std"]), depth_noise=bool(p["depth_noise"]),
+                               depth_sigma_base=float(p["depth_sigma_base"]),
+                               depth_sigma_quad=float(p["depth_sigma_quad"]),
+                               depth_quantization=float(p["depth_quantization"]),
+                               grazing_angle_deg=float(p["grazing_angle_deg"]),
+                               depth_dropout=float(p["depth_dropout"]),
                                rgb_noise_std=float(p["rgb_noise_std"]), width=int(p["capture_width"]),
                                height=int(p["capture_height"]), max_range=float(p["max_range"]))
         self.lock = threading.RLock()
