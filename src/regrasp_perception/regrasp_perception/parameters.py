@@ -18,6 +18,7 @@ DESCRIPTIONS = {
     "self_filter_padding": "Points closer than this to the robot's collision geometry are removed (m).",
     "self_filter_contact_padding": "Padding of the fingertips that touch the object (m): small, or the object near the pads is lost.",
     "self_filter_contact_links": "Regex of the links touching the object (fingertips), padded by self_filter_contact_padding.",
+    "self_filter_register_hand": "Fit the holding hand's pose to the points around it before filtering (bounded correction).",
     "self_filter_links": "Regex of the links whose collision geometry the self filter removes.",
     "outlier_neighbors": "Radius outlier removal: minimum neighbours (0 disables).",
     "outlier_radius_factor": "Radius outlier removal: radius in voxels.",

@@ -135,3 +135,28 @@ class SyntheticScene:
         w = np.stack([1 - uv[obj, 0] - uv[obj, 1], uv[obj, 0], uv[obj, 1]], axis=1)
         cols[obj] = np.einsum("nk,nkc->nc", w, self.vertex_colors[tri])
         return Capture(pts, cols, labels, names, positions, T_bo, T_bc)
+
+
+def view_configurations(scene: SyntheticScene, n_views: int = 6, spread: float = 0.45, seed: int = 0,
+                        distance: float = 0.5) -> list[np.ndarray]:
+    """Arm configurations showing the held object from n_views nearby directions (a small
+    patch of the view sphere, like consecutive views of a tour), seeded."""
+    rm = scene.robot
+    q0 = rm.neutral()
+    q0[rm.q_index("head_1_joint")] = 0.5
+    q0[rm.q_index("head_2_joint")] = 0.4 if scene.holding_arm == "left" else -0.4
+    q0[rm.q_index(f"gripper_{scene.holding_arm}_joint")] = -0.2
+    base = np.array([0.6, 0.3 if scene.holding_arm == "left" else -0.3, 0.5])
+    base /= np.linalg.norm(base)
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(6 * n_views):
+        if len(out) >= n_views:
+            break
+        d = base + spread * rng.normal(size=3) if out else base
+        for roll in (0.0, np.pi / 2, np.pi, -np.pi / 2):
+            q = scene.solve_view(d, distance, q0, roll=roll, iters=100)
+            if q is not None:
+                out.append(q)
+                break
+    return out

@@ -33,9 +33,10 @@ class PerceptionConfig:
     min_range: float = 0.1                    # drop points nearer to the sensor (m)
     max_range: float = 2.0                    # drop points farther from the sensor (m)
     crop_radius: float = 0.2                  # keep points within this of the expected object (m)
-    self_filter_padding: float = 0.01         # robot geometry inflation for the self filter (m)
-    self_filter_contact_padding: float = 0.0015  # ... for the fingertips touching the object (m)
+    self_filter_padding: float = 0.015        # robot geometry inflation for the self filter (m)
+    self_filter_contact_padding: float = 0.002   # ... for the fingers touching the object (m)
     self_filter_contact_links: str = CONTACT_LINKS
+    self_filter_register_hand: bool = True    # fit the holding hand's pose to its points first
     self_filter_links: str = DEFAULT_LINKS    # regex of links whose collision geometry is removed
     outlier_neighbors: int = 3                # remove points with fewer neighbours (0 = off)...
     outlier_radius_factor: float = 2.5        # ...within this many voxels
@@ -117,7 +118,8 @@ class ModelBuilder:
         self.robot = RobotModel(urdf)
         self.body = RobotBody(urdf, links=self.config.self_filter_links)
         self.self_filter = SelfFilter(self.body, self.config.self_filter_padding,
-                                      self.config.self_filter_contact_padding, self.config.self_filter_contact_links)
+                                      self.config.self_filter_contact_padding, self.config.self_filter_contact_links,
+                                      self.config.self_filter_register_hand)
         self.registrar = Registrar(self.config.registration)
         self.frame = ObjectFrame(self.robot)
         v = self.config.voxel_size
@@ -207,7 +209,8 @@ class ModelBuilder:
         pts_b, cols, _ = voxel_downsample(pts_b, cols, cfg.voxel_size)
         timings["crop"] = time.perf_counter() - t0
         t1 = time.perf_counter()
-        robot = self.self_filter.robot_mask(pts_b, names, positions) if len(pts_b) else np.zeros(0, bool)
+        robot = (self.self_filter.robot_mask(pts_b, names, positions, self.frame.holding_arm)
+                 if len(pts_b) else np.zeros(0, bool))
         pts_b, cols = pts_b[~robot], cols[~robot]
         timings["self_filter"] = time.perf_counter() - t1
         t1 = time.perf_counter()

@@ -26,9 +26,13 @@ from scipy.spatial.transform import Rotation
 from .transforms import invert, transform_points
 
 DEFAULT_LINKS = r".*"   # every link with collision geometry: grippers, forearms, torso, head
-# The fingertips touch the object: the object's surface next to a pad is within any
+# The fingers (fingertips and the phalanges carrying them) touch the object: its
+# surface next to a pad is within any
 # generous padding of it, so these links get a padding of their own (small).
-CONTACT_LINKS = r"gripper_(left|right)_fingertip_\d_link"
+CONTACT_LINKS = r"gripper_(left|right)_(fingertip_\d|inner_(single|double))_link"
+# The hands are modeled by their visual meshes: the collision hulls fill the pads'
+# concavities (where the object sits) and are too coarse to register the hand against.
+VISUAL_LINKS = r"gripper_(left|right)_.*"
 
 
 @dataclass
@@ -89,7 +93,10 @@ def _clean(mesh: o3d.geometry.TriangleMesh) -> o3d.geometry.TriangleMesh:
 class RobotBody:
     """Collision geometry of the robot, posed by forward kinematics from a joint state."""
 
-    def __init__(self, urdf: str, links: str = DEFAULT_LINKS, package_dirs: Sequence[str] = ()):
+    def __init__(self, urdf: str, links: str = DEFAULT_LINKS, package_dirs: Sequence[str] = (),
+                 visual_links: str | None = VISUAL_LINKS):
+        """visual_links: links whose <visual> geometry is used instead of <collision> -- the
+        fingers, whose collision hulls fill the pads' concavities where the object sits."""
         self.model = pin.buildModelFromXML(urdf)
         self.data = self.model.createData()
         root = ET.fromstring(urdf)
@@ -100,13 +107,15 @@ class RobotBody:
                 self.mimic[j.get("name")] = (m.get("joint"), float(m.get("multiplier", 1.0)),
                                              float(m.get("offset", 0.0)))
         pattern = re.compile(links)
+        visual = re.compile(visual_links) if visual_links else None
         self.geometry: list[_LinkGeometry] = []
         self.skipped: list[str] = []
         for link in root.iter("link"):
             name = link.get("name")
             if not pattern.fullmatch(name) or not self.model.existFrame(name):
                 continue
-            for col in link.findall("collision"):
+            kind = "visual" if visual is not None and visual.fullmatch(name) else "collision"
+            for col in link.findall(kind):
                 geom = col.find("geometry")
                 if geom is None:
                     continue
@@ -133,6 +142,7 @@ class RobotBody:
         if not self.geometry:
             raise ValueError("no collision geometry found for links matching '%s'" % links)
         self._frame_ids = {g.link: self.model.getFrameId(g.link) for g in self.geometry}
+        self._samples: dict = {}
         self._idx_q = {self.model.names[j]: self.model.joints[j].idx_q
                        for j in range(1, self.model.njoints) if self.model.joints[j].nq == 1}
 
@@ -152,15 +162,49 @@ class RobotBody:
                 q[self._idx_q[n]] = mul * given[src] + off
         return q
 
-    def link_poses(self, names: Sequence[str], positions: Sequence[float]) -> dict[str, np.ndarray]:
+    def link_poses(self, names: Sequence[str], positions: Sequence[float],
+                   correction: tuple[str, np.ndarray] | None = None) -> dict[str, np.ndarray]:
+        """Link poses in the base frame; correction = (regex, C) left-multiplies C onto the
+        matching links (a measured correction of the holding hand's kinematic pose)."""
         pin.framesForwardKinematics(self.model, self.data, self.configuration(names, positions))
-        return {l: self.data.oMf[f].homogeneous.copy() for l, f in self._frame_ids.items()}
+        out = {l: self.data.oMf[f].homogeneous.copy() for l, f in self._frame_ids.items()}
+        if correction is not None:
+            pat, C = re.compile(correction[0]), correction[1]
+            for l in out:
+                if pat.fullmatch(l):
+                    out[l] = C @ out[l]
+        return out
+
+    def surface_samples(self, names: Sequence[str], positions: Sequence[float], links: str,
+                        spacing: float = 0.002) -> tuple[np.ndarray, np.ndarray]:
+        """Seeded surface samples (points, normals) of the selected links in the base frame."""
+        from .evaluation import sample_surface
+        poses = self.link_poses(names, positions)
+        pat = re.compile(links)
+        pts, nrm = [], []
+        for k, g in enumerate(self.geometry):
+            if not pat.fullmatch(g.link):
+                continue
+            cache = self._samples.get((k, spacing))
+            if cache is None:
+                p, fi = sample_surface(g.vertices, g.triangles.astype(np.int64), spacing, seed=k, return_faces=True)
+                tri = g.vertices[g.triangles[fi].astype(np.int64)]
+                n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+                n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
+                cache = self._samples[(k, spacing)] = (p, n)
+            T = poses[g.link]
+            pts.append(transform_points(T, cache[0]))
+            nrm.append(cache[1] @ T[:3, :3].T)
+        if not pts:
+            return np.empty((0, 3)), np.empty((0, 3))
+        return np.vstack(pts), np.vstack(nrm)
 
     def posed_mesh(self, names: Sequence[str], positions: Sequence[float], links: str | None = None,
-                   near: tuple[np.ndarray, float] | None = None) -> tuple[np.ndarray, np.ndarray]:
+                   near: tuple[np.ndarray, float] | None = None,
+                   correction: tuple[str, np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
         """(vertices, triangles) of the selected links in the base frame; with near =
         (center, radius) only the geometry whose bounding sphere reaches that sphere."""
-        poses = self.link_poses(names, positions)
+        poses = self.link_poses(names, positions, correction)
         pat = re.compile(links) if links else None
         verts, tris, n = [], [], 0
         for g in self.geometry:
@@ -178,7 +222,8 @@ class RobotBody:
         return np.vstack(verts), np.vstack(tris).astype(np.uint32)
 
     def signed_distance(self, points_base: np.ndarray, names: Sequence[str], positions: Sequence[float],
-                        links: str | None = None, inside_depth: float = 0.03) -> np.ndarray:
+                        links: str | None = None, inside_depth: float = 0.03,
+                        correction: tuple[str, np.ndarray] | None = None, signed: bool = True) -> np.ndarray:
         """Signed distance (m, < 0 inside) of base-frame points to the posed collision geometry.
 
         One scene per capture holds only the geometry near the points (cheaper than
@@ -192,14 +237,14 @@ class RobotBody:
             return np.empty(0)
         lo, hi = points_base.min(axis=0), points_base.max(axis=0)
         near = (0.5 * (lo + hi), 0.5 * float(np.linalg.norm(hi - lo)) + inside_depth)
-        v, t = self.posed_mesh(names, positions, links, near=near)
+        v, t = self.posed_mesh(names, positions, links, near=near, correction=correction)
         if len(t) == 0:
             return np.full(len(points_base), np.inf)
         scene = o3d.t.geometry.RaycastingScene()
         scene.add_triangles(o3d.core.Tensor(v.astype(np.float32)), o3d.core.Tensor(t))
         q = points_base.astype(np.float32)
         d = scene.compute_distance(o3d.core.Tensor(q)).numpy().astype(float)
-        test = d < inside_depth
+        test = d < inside_depth if signed else np.zeros(len(d), bool)
         if test.any():
             inside = scene.compute_occupancy(o3d.core.Tensor(q[test]), nsamples=3).numpy() > 0.5
             d[np.flatnonzero(test)[inside]] *= -1.0
@@ -220,31 +265,70 @@ class RobotBody:
 
 
 class SelfFilter:
-    """Remove robot points (padded collision geometry) and crop to a sphere.
+    """Remove robot points (padded geometry) and crop to a sphere.
 
     Two paddings: `padding` for the robot at large (covers kinematic error and the
     collision meshes' difference to the visible surface), `contact_padding` for the
-    fingertips that touch the object (a large one would eat the object around the pads).
+    fingers that touch the object (a large one would eat the object around the pads).
+    A small padding only works if the fingers are where the points say they are, so the
+    holding hand's kinematic pose is first corrected by registering its meshes to the
+    points around it (point-to-plane ICP with a robust kernel, bounded correction).
     """
 
-    def __init__(self, body: RobotBody, padding: float = 0.01, contact_padding: float = 0.0015,
-                 contact_links: str = CONTACT_LINKS):
+    def __init__(self, body: RobotBody, padding: float = 0.015, contact_padding: float = 0.002,
+                 contact_links: str = CONTACT_LINKS, register_hand: bool = True,
+                 max_hand_correction: float = 0.01):
         self.body = body
         self.padding = float(padding)
         self.contact_padding = float(contact_padding)
         self.contact_links = contact_links
+        self.register_hand = register_hand
+        self.max_hand_correction = max_hand_correction
         self._other_links = f"(?!(?:{contact_links})$).*"
+        self.last_hand_correction = np.eye(4)
 
-    def robot_mask(self, points_base: np.ndarray, names: Sequence[str], positions: Sequence[float]) -> np.ndarray:
+    def hand_correction(self, points_base: np.ndarray, names: Sequence[str], positions: Sequence[float],
+                        arm: str) -> np.ndarray:
+        """Rigid correction (base frame) of the hand's kinematic pose that fits its points."""
+        reg = o3d.pipelines.registration
+        links = rf"gripper_{arm}_.*"
+        d = self.body.signed_distance(points_base, names, positions, links=links, signed=False)
+        near = points_base[d < 0.012]
+        if len(near) < 100:
+            return np.eye(4)
+        if len(near) > 1500:   # a fixed, even subsample: deterministic and cheap
+            near = near[np.linspace(0, len(near) - 1, 1500).astype(int)]
+        tp, tn = self.body.surface_samples(names, positions, links, spacing=0.003)
+        tgt = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(tp))
+        tgt.normals = o3d.utility.Vector3dVector(tn)
+        src = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(near))
+        est = reg.TransformationEstimationPointToPlane(reg.TukeyLoss(k=0.004))
+        r = reg.registration_icp(src, tgt, 0.01, np.eye(4), est, reg.ICPConvergenceCriteria(max_iteration=30))
+        # ICP moved the points onto the mesh; the hand is the inverse of that motion.
+        C = invert(np.asarray(r.transformation))
+        angle = np.degrees(np.arccos(np.clip((np.trace(C[:3, :3]) - 1) / 2, -1, 1)))
+        if r.fitness < 0.5 or np.linalg.norm(C[:3, 3]) > self.max_hand_correction or angle > 5.0:
+            return np.eye(4)
+        return C
+
+    def robot_mask(self, points_base: np.ndarray, names: Sequence[str], positions: Sequence[float],
+                   holding_arm: str | None = None) -> np.ndarray:
         """True where a point lies on (within padding of, or inside) the robot."""
         points_base = np.asarray(points_base, dtype=float).reshape(-1, 3)
         if len(points_base) == 0:
             return np.zeros(0, bool)
-        far = self.body.signed_distance(points_base, names, positions, links=self._other_links) < self.padding
+        corr = None
+        self.last_hand_correction = np.eye(4)
+        if self.register_hand and holding_arm is not None:
+            C = self.hand_correction(points_base, names, positions, holding_arm)
+            self.last_hand_correction = C
+            corr = (rf"gripper_{holding_arm}_.*", C)
+        far = self.body.signed_distance(points_base, names, positions, links=self._other_links,
+                                        correction=corr) < self.padding
         rest = ~far
         if rest.any():
-            near = self.body.signed_distance(points_base[rest], names, positions,
-                                             links=self.contact_links) < self.contact_padding
+            near = self.body.signed_distance(points_base[rest], names, positions, links=self.contact_links,
+                                             correction=corr) < self.contact_padding
             far[np.flatnonzero(rest)[near]] = True
         return far
 

@@ -1,0 +1,186 @@
+"""The model builder on synthetic captures: bad frames never change the model; a
+handover carries the object frame to the other hand; finishing and saving."""
+import os
+
+import numpy as np
+import pytest
+
+from regrasp_perception.core import evaluation as ev
+from regrasp_perception.core.model_builder import FrameError, ModelBuilder, PerceptionConfig
+from regrasp_perception.core.transforms import invert
+from regrasp_perception.synthetic import SyntheticScene, view_configurations
+
+CAM = "rgbd_optical_frame"
+BIAS = {"arm_left_2_joint": 0.002, "arm_left_4_joint": -0.0015, "arm_right_2_joint": -0.002,
+        "arm_right_4_joint": 0.0015, "head_1_joint": 0.001}
+
+
+def measured(names, q):
+    """Encoder readings with a constant bias (kinematics misplaces views by mm)."""
+    return np.array([p + BIAS.get(n, 0.0) for n, p in zip(names, q)])
+
+
+@pytest.fixture(scope="module")
+def world():
+    from regrasp_sim.core.objects import load_object
+    from regrasp_sim.core.robot_description import talos_urdf
+    urdf = talos_urdf()
+    box = load_object("box")
+    left = SyntheticScene(urdf, box.vertices, box.faces, box.vertex_colors, "left")
+    qs = view_configurations(left, 5, seed=0)
+    names = left.robot.joint_names
+    caps = [left.render(names, q, noise_std=0.0007, seed=i) for i, q in enumerate(qs)]
+    return dict(urdf=urdf, box=box, left=left, qs=qs, names=names, caps=caps)
+
+
+def fresh_builder(world, n_views=3):
+    mb = ModelBuilder(world["urdf"])
+    mb.reset("left", np.eye(4))
+    for i, cap in enumerate(world["caps"][:n_views]):
+        r = mb.add_view(cap.points, cap.colors, CAM, world["names"], measured(world["names"], cap.positions))
+        assert r.accepted, r.message
+        if i == 0:
+            # The biased first view defines the object frame: the true mesh sits where it put it.
+            T_true = invert(world["left"].hand_in_mesh) @ invert(cap.T_base_object) @ cap.T_base_camera
+            mb.test_mesh_in_object = r.camera_in_object @ invert(T_true) @ invert(world["left"].hand_in_mesh)
+    return mb
+
+
+def snapshot(mb):
+    return (mb.P.keys.copy(), mb.P_i.keys.copy(), mb.model.points().copy(), mb.model.colors().copy(),
+            mb.hand_in_object(), mb.holding_arm)
+
+
+def same(a, b):
+    return all(np.array_equal(x, y) if isinstance(x, np.ndarray) else x == y for x, y in zip(a, b))
+
+
+def test_views_build_an_accurate_model(world):
+    mb = fresh_builder(world, 5)
+    p, _, _ = mb.model_arrays()
+    box = world["box"]
+    m = ev.evaluate(p, box.vertices, box.faces, T_object_mesh=mb.test_mesh_in_object)
+    assert m.precision > 0.99 and m.accuracy_mm < 1.0, m
+    # No robot point made it into the model (it would be far from the true surface).
+    from regrasp_perception.core.transforms import transform_points
+    d = ev.point_to_mesh_distance(p, transform_points(mb.test_mesh_in_object, box.vertices), box.faces)
+    assert np.max(d) < 0.006
+
+
+@pytest.mark.parametrize("corruption", ["shift_5cm", "all_nan", "colorless", "black", "empty",
+                                        "wrong_frame", "no_frame", "missing_joints", "nan_joints"])
+def test_corrupted_frame_is_rejected_and_model_unchanged(world, corruption):
+    mb = fresh_builder(world, 3)
+    before = snapshot(mb)
+    cap = world["caps"][3]
+    pts, cols, frame = cap.points.copy(), cap.colors.copy(), CAM
+    names, pos = list(world["names"]), measured(world["names"], cap.positions)
+    if corruption == "shift_5cm":
+        pts = pts + np.array([0.05, 0.0, 0.0])
+    elif corruption == "all_nan":
+        pts[:] = np.nan
+    elif corruption == "colorless":
+        cols = None
+    elif corruption == "black":
+        cols = np.zeros_like(cols)
+    elif corruption == "empty":
+        pts, cols = pts[:0], cols[:0]
+    elif corruption == "wrong_frame":
+        frame = "object"
+    elif corruption == "no_frame":
+        frame = ""
+    elif corruption == "missing_joints":
+        keep = [i for i, n in enumerate(names) if not n.startswith("head_")]
+        names, pos = [names[i] for i in keep], pos[keep]
+    elif corruption == "nan_joints":
+        pos = pos.copy()
+        pos[0] = np.nan
+    r = mb.add_view(pts, cols, frame, names, pos)
+    assert not r.accepted
+    assert r.message.startswith("view rejected")
+    assert same(before, snapshot(mb)), "a rejected view changed the model"
+    # The builder still works afterwards.
+    good = mb.add_view(cap.points, cap.colors, CAM, world["names"], measured(world["names"], cap.positions))
+    assert good.accepted, good.message
+
+
+def test_handover_carries_the_object_frame(world):
+    left, names = world["left"], world["names"]
+    mb = fresh_builder(world, 5)
+    finish = mb.check_finish(0.1)
+    assert not finish.finished and finish.update_ratio == 1.0      # first grasp: all new
+    # Handover at the last view posture: the right hand takes the object where it is.
+    q_h = world["qs"][-1].copy()
+    rm = left.robot
+    T_bo = left.object_pose(names, q_h)
+    right_in_mesh = invert(T_bo) @ rm.hand_pose(rm.configuration(names, q_h), "right")
+    right = SyntheticScene(world["urdf"], world["box"].vertices, world["box"].faces, world["box"].vertex_colors,
+                           "right", hand_in_mesh=right_in_mesh)
+    with pytest.raises(FrameError):
+        mb.commit_grasp(names, measured(names, q_h), "left")     # already holds it
+    n_before = len(mb.model)
+    msg = mb.commit_grasp(names, measured(names, q_h), "right")
+    assert "right hand holds" in msg and mb.holding_arm == "right"
+    assert len(mb.P) == n_before and len(mb.P_i) == 0
+    qs = view_configurations(right, 3, seed=1)
+    assert len(qs) == 3
+    for i, q in enumerate(qs):
+        cap = right.render(names, q, noise_std=0.0007, seed=10 + i)
+        r = mb.add_view(cap.points, cap.colors, CAM, names, measured(names, cap.positions))
+        assert r.accepted, r.message
+        assert r.registration in ("colored_icp", "point_to_plane")
+    p, _, _ = mb.model_arrays()
+    m = ev.evaluate(p, world["box"].vertices, world["box"].faces, T_object_mesh=mb.test_mesh_in_object)
+    assert m.precision > 0.99 and m.accuracy_mm < 1.0, m
+    f = mb.check_finish(0.5)
+    assert 0.0 <= f.update_ratio < 1.0 and f.model_voxels == len(mb.model)
+
+
+def test_save_cloud_and_mesh(world, tmp_path):
+    import open3d as o3d
+    mb = fresh_builder(world, 3)
+    cloud, mesh, n = mb.save(str(tmp_path / "model.ply"), with_mesh=True)
+    assert n == len(mb.model) and os.path.isfile(cloud) and mesh.endswith("model_mesh.ply")
+    pc = o3d.io.read_point_cloud(cloud)
+    assert len(pc.points) == n and pc.has_colors()
+    tm = o3d.io.read_triangle_mesh(mesh)
+    assert len(tm.triangles) > 100
+
+
+@pytest.mark.parametrize("bad", ["/etc/hostname/model.ply", "", "model.txt", "/"])
+def test_unwritable_save_path_fails_clearly(world, tmp_path, bad):
+    from regrasp_perception.core.meshing import SaveError
+    mb = fresh_builder(world, 1)
+    before = snapshot(mb)
+    with pytest.raises(SaveError):
+        mb.save(bad)
+    assert same(before, snapshot(mb))
+
+
+def test_reset_validates_and_clears(world):
+    mb = fresh_builder(world, 2)
+    with pytest.raises(FrameError):
+        mb.reset("middle")
+    bad = np.eye(4)
+    bad[0, 0] = 2.0
+    with pytest.raises(FrameError):
+        mb.reset("left", bad)
+    assert len(mb.model) > 0        # refused resets leave the model alone
+    mb.reset("right")
+    assert len(mb.model) == len(mb.P) == len(mb.P_i) == 0 and mb.holding_arm == "right"
+
+
+def test_views_before_reset_are_refused(world):
+    mb = ModelBuilder(world["urdf"])
+    cap = world["caps"][0]
+    r = mb.add_view(cap.points, cap.colors, CAM, world["names"], cap.positions)
+    assert not r.accepted and "not reset" in r.message
+
+
+def test_config_round_trip():
+    cfg = PerceptionConfig()
+    cfg.registration.method = "paper_icp"
+    back = PerceptionConfig.from_flat(cfg.to_flat())
+    assert back == cfg
+    with pytest.raises(KeyError):
+        PerceptionConfig.from_flat({"voxel_sise": 0.003})

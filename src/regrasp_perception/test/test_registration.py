@@ -1,0 +1,61 @@
+"""Both ICP variants recover a known transform of a synthetic colored cloud."""
+import numpy as np
+import pytest
+
+from regrasp_perception.core.registration import Registrar, RegistrationParams
+from regrasp_perception.core.transforms import from_rotvec_translation, rotation_angle, transform_points
+from regrasp_perception.core.voxel_map import voxel_downsample
+
+
+@pytest.fixture(scope="module")
+def box_views():
+    """Two overlapping views (three faces each) of the sim's checkered box, 3 mm voxels."""
+    from regrasp_sim.core.objects import load_object
+    from regrasp_perception.core import evaluation as ev
+    box = load_object("box")
+    pts, fi = ev.sample_surface(box.vertices, box.faces, 0.0012, seed=0, return_faces=True)
+    tri = box.vertices[box.faces[fi]]
+    nrm = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
+    cols = box.vertex_colors[box.faces[fi]].mean(axis=1)
+
+    def view(d):
+        d = np.asarray(d, float) / np.linalg.norm(d)
+        m = nrm @ d > 0.2
+        return voxel_downsample(pts[m], cols[m], 0.003, nrm[m])
+
+    return view([1, 0.4, 0.3]), view([0.7, 0.8, 0.2])
+
+
+# A kinematic error like the encoder bias makes: ~6 mm and 2.3 deg.
+T_ERR = from_rotvec_translation([0.02, -0.015, 0.03], [0.004, -0.003, 0.003])
+
+
+@pytest.mark.parametrize("method", ["colored_icp", "paper_icp"])
+def test_recovers_known_transform(box_views, method):
+    (tp, tc, tn), (sp, sc, sn) = box_views
+    rng = np.random.default_rng(0)
+    src = transform_points(T_ERR, sp + rng.normal(0, 0.0005, sp.shape))
+    res = Registrar(RegistrationParams(method=method)).register(src, sc, sn @ T_ERR[:3, :3].T, tp, tc, tn)
+    assert res.accepted and res.method == method, res.message
+    residual = res.transformation @ T_ERR              # identity when fully recovered
+    err = np.linalg.norm(transform_points(residual, sp) - sp, axis=1)
+    assert np.sqrt(np.mean(err ** 2)) < 0.0005
+    assert np.degrees(rotation_angle(residual)) < 0.2
+    # The kinematic start really was off by several millimeters.
+    assert np.linalg.norm(transform_points(T_ERR, sp) - sp, axis=1).mean() > 0.004
+
+
+def test_implausible_correction_is_rejected(box_views):
+    """A 5 cm shift is beyond any kinematic error: every method's result is refused."""
+    (tp, tc, tn), (sp, sc, sn) = box_views
+    shift = from_rotvec_translation([0, 0, 0], [0.05, 0.0, 0.0])
+    res = Registrar(RegistrationParams()).register(transform_points(shift, sp), sc, sn, tp, tc, tn)
+    assert not res.accepted
+    assert [a.method for a in res.attempts] == ["colored_icp", "point_to_plane", "kinematic"]
+    assert "disagrees with the model" in res.message
+
+
+def test_unknown_method_is_an_error():
+    with pytest.raises(ValueError, match="unknown registration method"):
+        Registrar(RegistrationParams(method="magic"))
