@@ -13,6 +13,8 @@ regrasp_sim:
     clock_rate: 100.0
     # ground-truth object pose rate (Hz of sim time)
     ground_truth_rate: 10.0
+    # cap on each of those rates in wall-clock Hz (the sim may run 20x faster)
+    max_publish_rate_wall: 100.0
     # color/depth/camera_info publishing rate (Hz wall); 0 = off (captures still work)
     image_rate: 1.0
     # published image width (px)

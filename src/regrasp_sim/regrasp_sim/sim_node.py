@@ -47,6 +47,7 @@ PARAMETERS = {
     "joint_state_rate": (50.0, "/joint_states publishing rate (Hz of sim time)"),
     "clock_rate": (100.0, "/clock publishing rate (Hz of sim time)"),
     "ground_truth_rate": (10.0, "ground-truth object pose rate (Hz of sim time)"),
+    "max_publish_rate_wall": (100.0, "cap on each of those rates in wall-clock Hz (the sim may run 20x faster)"),
     "image_rate": (1.0, "color/depth/camera_info publishing rate (Hz wall); 0 = off (captures still work)"),
     "image_width": (320, "published image width (px)"),
     "image_height": (240, "published image height (px)"),
@@ -115,6 +116,8 @@ class SimNode(Node):
         if float(p["image_rate"]) > 0:
             self.create_timer(1.0 / float(p["image_rate"]), self.publish_images, callback_group=group)
 
+        self._next = {"joints": 0.0, "clock": 0.0, "gt": 0.0}
+        self._next_wall = {}
         if p["initial_object"]:
             try:
                 with self.lock:
@@ -122,7 +125,6 @@ class SimNode(Node):
             except (SimError, ObjectError) as exc:
                 self.get_logger().error(f"initial object not loaded: {exc}")
 
-        self._next = {"joints": 0.0, "clock": 0.0, "gt": 0.0}
         self._running = True
         self._physics = threading.Thread(target=self.physics_loop, name="physics", daemon=True)
         self._physics.start()
@@ -154,20 +156,25 @@ class SimNode(Node):
             else:
                 time.sleep(0)   # let callbacks take the lock
 
+    def _due(self, key: str, now: float, rate: float, force: bool) -> bool:
+        """Due in sim time, and not more often than max_publish_rate_wall in wall time."""
+        wall = time.monotonic()
+        if not force and (now < self._next[key] or wall < self._next_wall.get(key, 0.0)):
+            return False
+        self._next[key] = now + 1.0 / rate
+        self._next_wall[key] = wall + 1.0 / float(self.p["max_publish_rate_wall"])
+        return True
+
     def publish_state(self, force: bool = False) -> None:
-        """Clock, joint states, ground truth when due (sim time). Caller holds the lock."""
+        """Clock, joint states, ground truth when due. Caller holds the lock."""
         now = self.world.time
-        n = self._next
-        if force or now >= n["clock"]:
+        if self._due("clock", now, float(self.p["clock_rate"]), force):
             self.pub_clock.publish(Clock(clock=conv.time_msg(now)))
-            n["clock"] = now + 1.0 / float(self.p["clock_rate"])
-        if force or now >= n["joints"]:
+        if self._due("joints", now, float(self.p["joint_state_rate"]), force):
             names, q, v, e = self.world.measured_joint_state()
             self.pub_joints.publish(conv.joint_state_msg(names, q, v, e, now))
-            n["joints"] = now + 1.0 / float(self.p["joint_state_rate"])
-        if self.world.obj is not None and (force or now >= n["gt"]):
+        if self.world.obj is not None and self._due("gt", now, float(self.p["ground_truth_rate"]), force):
             self.pub_gt_pose.publish(conv.pose_stamped(self.world.object_pose(), rd.BASE_FRAME, now))
-            n["gt"] = now + 1.0 / float(self.p["ground_truth_rate"])
 
     def publish_images(self) -> None:
         with self.lock:
@@ -183,7 +190,6 @@ class SimNode(Node):
         self.reset_count += 1
         path = self.world.obj.write_mesh(self.gt_dir / f"{os.getpid()}_{self.reset_count}_{self.world.obj.name}.ply")
         self.pub_gt_mesh.publish(String(data=str(path)))
-        self._next = {"joints": 0.0, "clock": 0.0, "gt": 0.0}
         self.publish_state(force=True)
         return grasp
 
