@@ -33,6 +33,7 @@ TRAJECTORY_JOINTS = tuple(rd.ARM_JOINTS["left"] + rd.ARM_JOINTS["right"] + rd.HE
 PAD_HALF_X = 0.045
 PAD_Z = (-0.158, -0.095)
 PALM_Z = -0.092           # the object may not reach above this in the hand frame
+GRASP_CENTER = np.array([0.0, 0.0, -0.125])   # between the pads, hand frame (mid-closure)
 PALM_HALF = 0.058
 MIN_GRASP_WIDTH = 0.012   # thinner than this the pads cannot squeeze it reliably
 # Where the hand presents the object: grasp center this far in front of the camera.
@@ -282,22 +283,19 @@ class TalosWorld:
     def _presentation_postures(self) -> dict[str, np.ndarray]:
         """Per arm: the other arm at rest, this hand's grasp center PRESENT_DISTANCE in front
         of the camera with the head tilted down, fingers pointing toward the midline."""
-        out = {}
+        out, self.presentation_error = {}, {}
         data = mujoco.MjData(self.model)
         for arm, side in (("left", 1.0), ("right", -1.0)):
             q = self._rest_configuration()
-            q[JOINT_NAMES.index("head_2_joint")] = 0.0
-            q[JOINT_NAMES.index("head_1_joint")] = 0.0
-            q[JOINT_NAMES.index(rd.HEAD_JOINTS[0])] = 0.45   # head_1 tilts (down > 0)
+            q[JOINT_NAMES.index(rd.HEAD_JOINTS[0])] = 0.45   # head_1 tilts (down > 0), head_2 pans
             self._set_posture(data, q)
             mujoco.mj_kinematics(self.model, data)
             cam = kin.body_pose(self.model, data, self.body[rd.CAMERA_FRAME])
             center = cam[:3, 3] + PRESENT_DISTANCE * cam[:3, 2] + np.array([0, side * 0.04, 0])
             z_h = np.array([-1.0, side, 0.0]) / math.sqrt(2)   # fingers (-z) forward and toward the midline
             y_h = np.array([0.0, 0.0, 1.0])                      # pads close vertically
-            R = np.column_stack([np.cross(y_h, z_h), y_h, z_h])
             target = np.eye(4)
-            target[:3, :3] = R
+            target[:3, :3] = np.column_stack([np.cross(y_h, z_h), y_h, z_h])
             target[:3, 3] = center
             names = rd.ARM_JOINTS[arm]
             qadr = np.array([self.qadr[n] for n in names])
@@ -309,18 +307,14 @@ class TalosWorld:
                 data.qpos[qadr] = (rng.uniform(self.lower[idx], self.upper[idx]) if trial
                                    else [side * -1.2, side * 2.0, -side * 1.0, -1.7, side * 0.9, side * 0.9, -0.3])
                 err = kin.solve_body_pose(self.model, data, self.body[rd.HAND_FRAME[arm]], target, qadr, dadr,
-                                          self.lower[idx], self.upper[idx], point=np.array([0, 0, -0.125]),
-                                          iters=300)
+                                          self.lower[idx], self.upper[idx], point=GRASP_CENTER, iters=300)
                 if err < best:
                     best, best_q = err, data.qpos[qadr].copy()
                 if best < 1e-4:
                     break
-            data.qpos[qadr] = best_q
-            err = best
-            q[idx] = data.qpos[qadr]
+            q[idx] = best_q
             out[arm] = q
-            self.presentation_error = getattr(self, "presentation_error", {})
-            self.presentation_error[arm] = err
+            self.presentation_error[arm] = best
         return out
 
     def presentation_configuration(self, arm: str) -> np.ndarray:
@@ -372,7 +366,7 @@ class TalosWorld:
             T[:3, 3] = R @ np.array([x0, y0, z0])
             width, _ = TalosWorld.grasp_width(surface, T)
             # Object center (its center of mass) near the pads: small lever, steady hold.
-            lever = np.linalg.norm(-T[:3, :3].T @ T[:3, 3] - np.array([0.0, 0.0, -0.125]))
+            lever = np.linalg.norm(-T[:3, :3].T @ T[:3, 3] - GRASP_CENTER)
             if np.isfinite(width) and lever < max_lever:
                 return T, width
         raise SimError(f"no feasible grasp found on object '{obj.name}' in {tries} samples")
