@@ -337,8 +337,9 @@ class TalosWorld:
             return math.nan, f"object width {width * 1000:.0f} mm between the pads > {MAX_GRASP_WIDTH * 1000:.0f} mm"
         if width < MIN_GRASP_WIDTH:
             return math.nan, f"object width {width * 1000:.0f} mm between the pads < {MIN_GRASP_WIDTH * 1000:.0f} mm"
-        if abs(y.max() + y.min()) / 2 > 0.004:
-            return math.nan, "the object is not centered between the pads"
+        offset = abs(y.max() + y.min()) / 2
+        if offset > 0.01:   # the pads close symmetrically: far off-center grasps shove the object
+            return math.nan, f"the object is {offset * 1000:.0f} mm off the center between the pads"
         return width, ""
 
     @staticmethod
