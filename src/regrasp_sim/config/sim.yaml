@@ -1,7 +1,7 @@
 # Parameters of the regrasp_sim node (ros2 run regrasp_sim sim_node --ros-args --params-file ...).
 regrasp_sim:
   ros__parameters:
-    # physics timestep (s); 0.002 with contact solref 0.004 holds objects
+    # physics timestep (s); contact solref follows as 2 x timestep (measured to hold objects)
     timestep: 0.002
     # sim/wall speed when nothing is commanded (saves CPU); <= 0 = unlimited
     idle_real_time_factor: 1.0

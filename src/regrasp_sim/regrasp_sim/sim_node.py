@@ -41,7 +41,7 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability
 
 PARAMETERS = {
     # name: (default, description)
-    "timestep": (0.002, "physics timestep (s); 0.002 with contact solref 0.004 holds objects"),
+    "timestep": (0.002, "physics timestep (s); contact solref follows as 2 x timestep (measured to hold objects)"),
     "idle_real_time_factor": (1.0, "sim/wall speed when nothing is commanded (saves CPU); <= 0 = unlimited"),
     "busy_real_time_factor": (0.0, "sim/wall speed while a trajectory runs; <= 0 = as fast as possible"),
     "joint_state_rate": (50.0, "/joint_states publishing rate (Hz of sim time)"),
@@ -81,7 +81,9 @@ class SimNode(Node):
             self.declare_parameter(name, default, ParameterDescriptor(description=text))
         p = {name: self.get_parameter(name).value for name in PARAMETERS}
         self.p = p
-        physics = PhysicsConfig(timestep=float(p["timestep"]), gripper_effort=float(p["gripper_effort"]))
+        ts = float(p["timestep"])
+        # Measured pairs: 2 ms with solref 0.004, 1 ms with 0.002 (DESIGN.md §3).
+        physics = PhysicsConfig(timestep=ts, contact_solref=(2.0 * ts, 1.0), gripper_effort=float(p["gripper_effort"]))
         sensors = SensorConfig(seed=int(p["sensor_seed"]), joint_noise_std=float(p["joint_noise_std"]),
                                joint_bias_std=float(p["joint_bias_std"]), depth_noise=bool(p["depth_noise"]),
                                depth_sigma_base=float(p["depth_sigma_base"]),
@@ -135,8 +137,11 @@ class SimNode(Node):
     def physics_loop(self) -> None:
         chunk = max(int(round(0.01 / self.world.model.opt.timestep)), 1)   # 10 ms of sim per lock
         wall0, sim0, was_busy = time.monotonic(), self.world.time, None
+        last = sim0
         while self._running and self.context.ok():
             with self.lock:
+                if self.world.time != last:   # a reset or gripper call stepped meanwhile
+                    wall0, sim0 = time.monotonic(), self.world.time
                 self.world.step(chunk)
                 try:
                     self.publish_state()
@@ -145,7 +150,7 @@ class SimNode(Node):
                         raise
                     break
                 busy = self.world.busy
-                now = self.world.time
+                now = last = self.world.time
             rtf = float(self.p["busy_real_time_factor"] if busy else self.p["idle_real_time_factor"])
             if busy != was_busy or now < sim0:
                 wall0, sim0, was_busy = time.monotonic(), now, busy
