@@ -41,6 +41,7 @@ DESCRIPTIONS = {
     "registration.max_translation": "Largest plausible correction of the kinematic pose (m).",
     "registration.max_rotation_deg": "Largest plausible rotation correction (deg).",
     "registration.fallbacks": "On failure try point-to-plane ICP, then the kinematic pose.",
+    "registration.min_expected_points": "A view that should show fewer model voxels is new surface: its kinematic pose is kept.",
     "registration.target_margin": "Model crop around the view for registration (m).",
     "registration.paper_color_weight": "Paper ICP: alpha, weight of RGB in the 6-D distance (m^2).",
     "registration.paper_thresholds": "Paper ICP: distance threshold of each simplex stage (m).",

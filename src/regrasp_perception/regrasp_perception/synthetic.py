@@ -160,3 +160,67 @@ def view_configurations(scene: SyntheticScene, n_views: int = 6, spread: float =
                 out.append(q)
                 break
     return out
+
+
+def synthetic_handover(scene: SyntheticScene, names, q: np.ndarray, seed: int = 0):
+    """The other hand takes the object: both arms move to a handover posture (the
+    planner's dual-arm IK) with the new hand on the far end of the object, turned half a
+    turn. Returns (q_handover, scene held by the other hand) or None when unreachable.
+    Synthetic: no physics, the object simply follows the new hand afterwards."""
+    from regrasp_planner.core.kinematics import Kinematics
+    new_arm = "right" if scene.holding_arm == "left" else "left"
+    rm = scene.robot
+    kin = Kinematics(rm)
+    half = 0.5 * (scene.vertices.max(axis=0) - scene.vertices.min(axis=0))
+    q0 = rm.configuration(names, q)
+    for k, (axis, sign) in enumerate(((2, 1.0), (2, -1.0), (1, 1.0), (1, -1.0), (0, 1.0), (0, -1.0))):
+        flip = from_rotvec_translation(np.pi * np.eye(3)[(axis + 1) % 3], np.zeros(3))
+        shift = np.eye(4)
+        shift[axis, 3] = sign * (half[axis] + 0.02)
+        grasp = shift @ flip @ scene.hand_in_mesh
+        grasps = {scene.holding_arm: scene.hand_in_mesh, new_arm: grasp}
+        res = kin.handover_ik(grasps["left"], grasps["right"], np.zeros(3), q0,
+                              target_center=rm.camera_pose(q0)[:3, 3] + np.array([0.35, 0.0, -0.3]),
+                              seed=seed + k)
+        if res.success:
+            other = SyntheticScene.__new__(SyntheticScene)
+            other.__dict__.update(scene.__dict__)
+            other.holding_arm, other.hand_in_mesh = new_arm, grasp
+            return np.asarray(res.q, float), other
+    return None
+
+
+def look_at(scene: SyntheticScene, q: np.ndarray, point: np.ndarray) -> np.ndarray:
+    """Head pan/tilt so the optical axis passes through point (base frame)."""
+    rm = scene.robot
+    q = np.array(q, float)
+    it, ip = rm.q_index("head_1_joint"), rm.q_index("head_2_joint")
+    for _ in range(30):
+        T = rm.camera_pose(q)
+        d = (point - T[:3, 3]) @ T[:3, :3]          # target in the optical frame
+        ex, ey = np.arctan2(d[0], d[2]), np.arctan2(d[1], d[2])
+        if abs(ex) < 1e-5 and abs(ey) < 1e-5:
+            break
+        q[it] = np.clip(q[it] + ey, rm.lower[it], rm.upper[it])
+        q[ip] = np.clip(q[ip] - ex, rm.lower[ip], rm.upper[ip])
+    return q
+
+
+def wrist_views(scene: SyntheticScene, names, q: np.ndarray, n: int, seed: int = 0, amplitude: float = 0.35):
+    """n configurations around q: the holding arm's wrist turned a little, the head
+    looking at the object, the other arm retreated to its neutral posture (as after a
+    handover) -- other sides of the object without a full view IK."""
+    rng = np.random.default_rng(seed)
+    rm = scene.robot
+    wrist = [rm.q_index(f"arm_{scene.holding_arm}_{j}_joint") for j in (5, 6, 7)]
+    other = "right" if scene.holding_arm == "left" else "left"
+    out = []
+    for _ in range(n):
+        qq = np.array(q, float)
+        for j in range(1, 8):
+            qq[rm.q_index(f"arm_{other}_{j}_joint")] = 0.0
+        for i in wrist:
+            qq[i] = np.clip(qq[i] + rng.uniform(-amplitude, amplitude), rm.lower[i], rm.upper[i])
+        center = scene.object_pose(names, qq)[:3, 3]
+        out.append(look_at(scene, qq, center))
+    return out

@@ -8,7 +8,7 @@ import pytest
 from regrasp_perception.core import evaluation as ev
 from regrasp_perception.core.model_builder import FrameError, ModelBuilder, PerceptionConfig
 from regrasp_perception.core.transforms import invert
-from regrasp_perception.synthetic import SyntheticScene, view_configurations
+from regrasp_perception.synthetic import SyntheticScene, synthetic_handover, view_configurations, wrist_views
 
 CAM = "rgbd_optical_frame"
 BIAS = {"arm_left_2_joint": 0.002, "arm_left_4_joint": -0.0015, "arm_right_2_joint": -0.002,
@@ -109,26 +109,23 @@ def test_handover_carries_the_object_frame(world):
     mb = fresh_builder(world, 5)
     finish = mb.check_finish(0.1)
     assert not finish.finished and finish.update_ratio == 1.0      # first grasp: all new
-    # Handover at the last view posture: the right hand takes the object where it is.
-    q_h = world["qs"][-1].copy()
-    rm = left.robot
-    T_bo = left.object_pose(names, q_h)
-    right_in_mesh = invert(T_bo) @ rm.hand_pose(rm.configuration(names, q_h), "right")
-    right = SyntheticScene(world["urdf"], world["box"].vertices, world["box"].faces, world["box"].vertex_colors,
-                           "right", hand_in_mesh=right_in_mesh)
+    # Handover at the last view posture: the right hand takes the object from the other side.
+    q_h, right = synthetic_handover(left, names, world["qs"][-1])
     with pytest.raises(FrameError):
         mb.commit_grasp(names, measured(names, q_h), "left")     # already holds it
     n_before = len(mb.model)
     msg = mb.commit_grasp(names, measured(names, q_h), "right")
     assert "right hand holds" in msg and mb.holding_arm == "right"
     assert len(mb.P) == n_before and len(mb.P_i) == 0
-    qs = view_configurations(right, 3, seed=1)
-    assert len(qs) == 3
-    for i, q in enumerate(qs):
+    used = []
+    for i, q in enumerate(wrist_views(right, names, q_h, 3, seed=1)):
         cap = right.render(names, q, noise_std=0.0007, seed=10 + i)
         r = mb.add_view(cap.points, cap.colors, CAM, names, measured(names, cap.positions))
         assert r.accepted, r.message
-        assert r.registration in ("colored_icp", "point_to_plane")
+        used.append(r.registration)
+    # The first view after the handover mostly shows new surface (kept at its kinematic
+    # pose); the next ones overlap it and are registered.
+    assert used[1:] == ["colored_icp", "colored_icp"], used
     p, _, _ = mb.model_arrays()
     m = ev.evaluate(p, world["box"].vertices, world["box"].faces, T_object_mesh=mb.test_mesh_in_object)
     assert m.precision > 0.99 and m.accuracy_mm < 1.0, m

@@ -231,14 +231,16 @@ class ModelBuilder:
         timings["prepare"] = time.perf_counter() - t1
         t1 = time.perf_counter()
         # Register against everything modeled so far (P and P_i).
-        method, fit, rmse, delta = "kinematic", 0.0, 0.0, np.eye(4)
+        method, fit, rmse, delta, reg_msg = "kinematic", 0.0, 0.0, np.eye(4), ""
         if len(self.model):
-            reg = self.registrar.register(vp, vc, vn, self.model.points(), self.model.colors(), self.model.normals())
+            cam_obj = transform_points(T_obj_base, T_base_sensor[:3, 3][None])[0]
+            reg = self.registrar.register(vp, vc, vn, self.model.points(), self.model.colors(), self.model.normals(),
+                                          camera_origin=cam_obj)
             timings["registration"] = time.perf_counter() - t1
             if not reg.accepted:
                 return ViewResult(False, "view rejected: " + reg.message, points_in_view=n_view,
                                   registration=reg.method, fitness=reg.fitness, rmse=reg.rmse, timings=timings)
-            method, fit, rmse, delta = reg.method, reg.fitness, reg.rmse, reg.transformation
+            method, fit, rmse, delta, reg_msg = reg.method, reg.fitness, reg.rmse, reg.transformation, reg.message
             vp, vn = transform_points(delta, vp), rotate_vectors(delta, vn)
         else:
             timings["registration"] = 0.0
@@ -250,6 +252,8 @@ class ModelBuilder:
             self.frame.correct(delta)
         self.views_accepted += 1
         timings["merge"] = time.perf_counter() - t1
+        if reg_msg.startswith("kinematic pose kept"):
+            notes.insert(0, reg_msg.split(";")[0])
         msg = (f"view accepted ({method}, correction {np.linalg.norm(delta[:3, 3]) * 1000:.1f} mm / "
                f"{np.degrees(rotation_angle(delta)):.2f} deg)")
         if notes:

@@ -47,6 +47,7 @@ class RegistrationParams:
     max_translation: float = 0.02                 # largest plausible correction (m)
     max_rotation_deg: float = 8.0
     fallbacks: bool = True                        # point-to-plane, then kinematic
+    min_expected_points: int = 150                # fewer model voxels should be in view: new surface
     target_margin: float = 0.02                   # model points farther from the view are ignored (m)
     # Paper variant.
     paper_color_weight: float = 3e-3              # α (m² per unit RGB²); colors in 0..1
@@ -108,6 +109,25 @@ def color_features(src_colors: np.ndarray, tgt_colors: np.ndarray, mode: str, sc
     return f(cs), f(ct)
 
 
+def expected_in_view(view_points: np.ndarray, model_points: np.ndarray, model_normals: np.ndarray,
+                     camera: np.ndarray, margin_deg: float = 2.0, depth_margin: float = 0.05) -> int:
+    """How many model voxels this view should have seen if it is placed right: inside the
+    cone of the view's rays, no deeper than its farthest point, facing the camera. Many
+    such voxels and no agreement = a bad frame; few = new surface (nothing to check)."""
+    if len(view_points) == 0 or len(model_points) == 0:
+        return 0
+    rays = view_points - camera
+    depth = np.linalg.norm(rays, axis=1)
+    axis = (rays / depth[:, None]).mean(axis=0)
+    axis /= np.linalg.norm(axis)
+    half_angle = np.arccos(np.clip((rays / depth[:, None]) @ axis, -1, 1)).max() + np.radians(margin_deg)
+    w = model_points - camera
+    dw = np.linalg.norm(w, axis=1)
+    inside = np.arccos(np.clip((w / dw[:, None]) @ axis, -1, 1)) <= half_angle
+    facing = np.einsum("ij,ij->i", model_normals, -w / dw[:, None]) > 0.2
+    return int(np.sum(inside & facing & (dw <= depth.max() + depth_margin)))
+
+
 def make_cloud(points, colors=None, normals=None) -> o3d.geometry.PointCloud:
     pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.asarray(points, dtype=float)))
     if colors is not None:
@@ -143,8 +163,13 @@ class Registrar:
                              "(use 'colored_icp', 'paper_icp' or 'kinematic')")
 
     # -- public ---------------------------------------------------------------------
-    def register(self, src_points, src_colors, src_normals, tgt_points, tgt_colors, tgt_normals) -> RegistrationResult:
+    def register(self, src_points, src_colors, src_normals, tgt_points, tgt_colors, tgt_normals,
+                 camera_origin=None) -> RegistrationResult:
+        """Correction of the view (object frame) against the model. camera_origin (object
+        frame) lets a view of new surface -- one the model can neither confirm nor refute --
+        keep its kinematic pose instead of being refused."""
         p = self.params
+        model_points, model_normals = np.asarray(tgt_points, float), tgt_normals
         src_colors, tgt_colors = color_features(np.asarray(src_colors, float), np.asarray(tgt_colors, float),
                                                 p.color_mode, scalar=(p.method != "paper_icp"))
         # Only the part of the model the view can overlap matters (within the largest
@@ -156,6 +181,11 @@ class Registrar:
         tgt = make_cloud(tgt_points[near], np.asarray(tgt_colors)[near],
                          None if tgt_normals is None else np.asarray(tgt_normals)[near])
         if len(tgt.points) < 10:
+            if camera_origin is not None and model_normals is not None and expected_in_view(
+                    np.asarray(src_points, float), model_points, np.asarray(model_normals, float),
+                    np.asarray(camera_origin, float)) < p.min_expected_points:
+                return RegistrationResult(True, "kinematic", np.eye(4), 0.0, 0.0,
+                                          "kinematic pose kept: the view shows only new surface")
             return RegistrationResult(False, "none", message="the model has no points near this view")
         ensure_normals(tgt, p.normal_radius_factor * p.voxel_sizes[-1])
         if p.method == "kinematic":   # baseline: trust the kinematics, never reject
@@ -174,6 +204,15 @@ class Registrar:
             if a.accepted:
                 return RegistrationResult(True, method, T, a.fitness, a.rmse,
                                           self._summary(attempts), attempts)
+        if camera_origin is not None and model_normals is not None:
+            n_exp = expected_in_view(np.asarray(src_points, float), model_points, np.asarray(model_normals, float),
+                                     np.asarray(camera_origin, float))
+            if n_exp < max(p.min_expected_points, 0.2 * len(src_points)):
+                fit, rmse = evaluate(src, tgt, np.eye(4), p.eval_distance)
+                return RegistrationResult(True, "kinematic", np.eye(4), fit, rmse,
+                                          f"kinematic pose kept: mostly new surface ({n_exp} model voxels "
+                                          f"expected in view, nothing to check against); " + self._summary(attempts),
+                                          attempts)
         best = max(attempts, key=lambda a: a.fitness)
         return RegistrationResult(False, best.method, best.transformation, best.fitness, best.rmse,
                                   "view disagrees with the model: " + self._summary(attempts), attempts)

@@ -1,0 +1,125 @@
+"""Offline rebuild from a bag of the recording topics reproduces the online model.
+
+The bag is written with rosbags exactly as the node publishes (recording.py contract);
+the integration test (test_node_integration.py) records the live node instead.
+"""
+import numpy as np
+import pytest
+
+from regrasp_perception import recording
+from regrasp_perception.conversions import arrays_to_cloud_bytes, cloud_layout
+from regrasp_perception.core.evaluation import chamfer_l1
+from regrasp_perception.core.model_builder import ModelBuilder, PerceptionConfig
+from regrasp_perception.core.transforms import invert
+from regrasp_perception.synthetic import SyntheticScene, synthetic_handover, view_configurations, wrist_views
+from regrasp_perception.tools.rebuild_model import BagError, main as rebuild_main, rebuild
+
+CAM = "rgbd_optical_frame"
+
+
+@pytest.fixture(scope="module")
+def session():
+    """A two-grasp synthetic session: 3 views in the left hand, handover, 2 in the right."""
+    from regrasp_sim.core.objects import load_object
+    from regrasp_sim.core.robot_description import talos_urdf
+    urdf, box = talos_urdf(), load_object("box")
+    left = SyntheticScene(urdf, box.vertices, box.faces, box.vertex_colors, "left")
+    names = left.robot.joint_names
+    ops = [("reset", "left")]
+    qs = view_configurations(left, 3, seed=2)
+    for i, q in enumerate(qs):
+        c = left.render(names, q, noise_std=0.0007, seed=i)
+        ops.append(("view", c.points, c.colors, names, q + 0.001))
+    q_h, right = synthetic_handover(left, names, qs[-1])
+    ops.append(("commit", names, q_h + 0.001, "right"))
+    for i, q in enumerate(wrist_views(right, names, q_h, 2, seed=1)):
+        c = right.render(names, q, noise_std=0.0007, seed=20 + i)
+        ops.append(("view", c.points, c.colors, names, q + 0.001))
+    return urdf, ops
+
+
+def run_online(urdf, ops, cfg):
+    mb = ModelBuilder(urdf, cfg)
+    for op in ops:
+        if op[0] == "reset":
+            mb.reset(op[1], np.eye(4))
+        elif op[0] == "view":
+            assert mb.add_view(op[1], op[2], CAM, op[3], op[4]).accepted
+        else:
+            mb.commit_grasp(op[1], op[2], op[3])
+    return mb
+
+
+def write_bag(path, urdf, ops, cfg, with_description=True):
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    T = ts.types
+    Header, Time = T["std_msgs/msg/Header"], T["builtin_interfaces/msg/Time"]
+    String, PF = T["std_msgs/msg/String"], T["sensor_msgs/msg/PointField"]
+    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        con = {t: w.add_connection(t, m, typestore=ts) for t, m in (
+            (recording.EVENTS_TOPIC, "std_msgs/msg/String"),
+            (recording.VIEW_CLOUD_TOPIC, "sensor_msgs/msg/PointCloud2"),
+            (recording.VIEW_JOINT_STATE_TOPIC, "sensor_msgs/msg/JointState"),
+            (recording.ROBOT_DESCRIPTION_TOPIC, "std_msgs/msg/String"))}
+        t = 1_000_000_000
+
+        def put(topic, msg, typ):
+            nonlocal t
+            t += 1000
+            w.write(con[topic], t, ts.serialize_cdr(msg, typ))
+
+        if with_description:
+            put(recording.ROBOT_DESCRIPTION_TOPIC, String(data=urdf), "std_msgs/msg/String")
+        seq = view = 0
+        for op in ops:
+            seq += 1
+            if op[0] == "reset":
+                ev = recording.reset_event(seq, op[1], np.eye(4), cfg.to_flat())
+            elif op[0] == "commit":
+                ev = recording.commit_event(seq, op[1], op[2], op[3], True)
+            else:
+                stamp = Time(sec=10 + view, nanosec=500)
+                layout, step = cloud_layout(len(op[1]))
+                cloud = T["sensor_msgs/msg/PointCloud2"](
+                    header=Header(stamp=stamp, frame_id=CAM), height=1, width=len(op[1]),
+                    fields=[PF(name=n, offset=o, datatype=d, count=1) for n, o, d in layout],
+                    is_bigendian=False, point_step=step, row_step=step * len(op[1]),
+                    data=np.frombuffer(arrays_to_cloud_bytes(op[1], op[2]), np.uint8), is_dense=True)
+                js = T["sensor_msgs/msg/JointState"](header=Header(stamp=stamp, frame_id=""), name=list(op[3]),
+                                                     position=np.asarray(op[4], float), velocity=np.empty(0),
+                                                     effort=np.empty(0))
+                put(recording.VIEW_CLOUD_TOPIC, cloud, "sensor_msgs/msg/PointCloud2")
+                put(recording.VIEW_JOINT_STATE_TOPIC, js, "sensor_msgs/msg/JointState")
+                ev = recording.add_view_event(seq, view, (10 + view) * 1_000_000_000 + 500, CAM, None, True, 0)
+                view += 1
+            put(recording.EVENTS_TOPIC, String(data=recording.dumps(ev)), "std_msgs/msg/String")
+
+
+def test_offline_rebuild_matches_online(session, tmp_path):
+    urdf, ops = session
+    cfg = PerceptionConfig()
+    online = run_online(urdf, ops, cfg)
+    bag = tmp_path / "session"
+    write_bag(bag, urdf, ops, cfg)
+    offline, report = rebuild(bag)
+    assert report.views == 5 and report.accepted == 5 and report.commits == 1 and not report.mismatches
+    a, b = online.model.points(), offline.model.points()
+    assert len(a) > 1000
+    assert chamfer_l1(a, b) < 0.0005
+    # The CLI writes the rebuilt cloud.
+    out = tmp_path / "rebuilt.ply"
+    assert rebuild_main(["--bag", str(bag), "--out", str(out), "--ros-args", "-r", "x:=y"]) == 0
+    assert out.is_file()
+
+
+def test_rebuild_errors_are_clear(session, tmp_path):
+    urdf, ops = session
+    with pytest.raises(BagError, match="does not exist"):
+        rebuild(tmp_path / "nope")
+    bag = tmp_path / "no_description"
+    write_bag(bag, urdf, ops[:2], PerceptionConfig(), with_description=False)
+    with pytest.raises(BagError, match="no robot description"):
+        rebuild(bag)
+    assert rebuild_main(["--bag", str(bag), "--out", str(tmp_path / "x.ply")]) == 1
