@@ -60,3 +60,19 @@ def test_bad_input_gives_clear_answers(planner, scene, box_cloud):
         r = planner.plan_next_grasp(pts, c, hist, sel)
         assert not r.success and msg in r.message, r.message
         assert r.plans == []
+
+
+def test_model_cleaning_drops_outliers_and_hand_points(planner, scene, box_cloud):
+    from regrasp_planner.core.planner import clean_model
+    _, cur = scene
+    # A box held by the pads, clear of the palm and the inner finger links.
+    cloud = box_cloud([0.10, 0.05, 0.10]) + planner.grippers["left"].grasp_center_for_width(0.05) + [0, 0, -0.03]
+    hand = planner.hand_in_object(cur)
+    palm = np.mean(hand[0], axis=0)                                   # inside the palm piece
+    stray = np.array([[0.3, 0.3, 0.3], [-0.2, 0.1, 0.4]])             # isolated speckle
+    blob = palm + np.random.default_rng(0).normal(0, 0.002, (20, 3))  # self-filter leftovers on the hand
+    clean = clean_model(np.vstack([cloud, stray, blob]), hand)
+    # The object stays (only what the fingertip pads cover, within the margin, goes).
+    assert len(clean) >= 0.8 * len(cloud)
+    assert all((np.linalg.norm(clean - s, axis=1) > 1e-9).all() for s in stray)
+    assert (np.linalg.norm(clean - palm, axis=1) > 0.005).all()

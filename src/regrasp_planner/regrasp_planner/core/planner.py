@@ -69,6 +69,29 @@ class PlannerInputError(ValueError):
     """A request the planner cannot serve (message says why)."""
 
 
+def clean_model(points: np.ndarray, hand_pieces_in_object: list[np.ndarray], radius: float = 0.01,
+                min_neighbors: int = 4, margin: float = 0.005) -> np.ndarray:
+    """Points the hull may be built from: isolated outliers (sensor speckle, stray
+    self-filter leftovers) and points inside the holding hand (inflated by `margin`)
+    would blow the convex hull up around the hand and block every handover."""
+    from scipy.spatial import ConvexHull, QhullError, cKDTree
+    pts = np.asarray(points, float)
+    if len(pts) >= 50:
+        tree = cKDTree(pts)
+        spacing = float(np.median(tree.query(pts, k=2)[0][:, 1]))
+        r = max(radius, 3.0 * spacing)            # sparse clouds keep their points
+        counts = tree.query_ball_point(pts, r, return_length=True) - 1
+        pts = pts[counts >= min_neighbors]
+    keep = np.ones(len(pts), bool)
+    for v in hand_pieces_in_object:
+        try:
+            eq = ConvexHull(v).equations
+        except (QhullError, ValueError):
+            continue
+        keep &= ~np.all(pts @ eq[:, :3].T + eq[:, 3] <= margin, axis=1)
+    return pts[keep]
+
+
 def valid_pose(T: np.ndarray) -> bool:
     T = np.asarray(T, float)
     if T.shape != (4, 4) or not np.all(np.isfinite(T)):
@@ -111,6 +134,12 @@ class Planner:
         gm = self.grippers[g.arm]
         return float(g.width) if g.width and g.width > 0 else gm.max_width
 
+    def hand_in_object(self, g: HeldGrasp) -> list[np.ndarray]:
+        """Vertex sets of the holding hand's convex pieces, in the object frame."""
+        gm = self.grippers[g.arm]
+        R, t = g.pose[:3, :3], g.pose[:3, 3]
+        return [p.vertices @ R.T + t for p in gm.pieces(gm.position_for_width(self.grasp_width(g)))]
+
     def object_center(self, model_points: np.ndarray | None, grasp: HeldGrasp) -> np.ndarray:
         """Bounding-box center of the model; the grasp center when nothing is known yet."""
         if model_points is not None and len(model_points) >= self.config.min_model_points:
@@ -134,7 +163,11 @@ class Planner:
                    model_points: np.ndarray | None = None, seed: int = 0) -> NodeViews:
         self._check_grasp(grasp, "grasp")
         q = self.q_rest if q is None else np.asarray(q, float)
-        pts = None if model_points is None or len(model_points) < self.config.min_model_points else model_points
+        pts = None
+        if model_points is not None and len(model_points) >= self.config.min_model_points:
+            pts = clean_model(np.asarray(model_points, float).reshape(-1, 3), self.hand_in_object(grasp))
+            if len(pts) < self.config.min_model_points:
+                pts = None
         hull = None
         if pts is not None:
             try:
@@ -167,6 +200,7 @@ class Planner:
             return NextGraspResult(False, str(e), [], None)
         pts = np.asarray(model_points, float).reshape(-1, 3)
         pts = pts[np.all(np.isfinite(pts), axis=1)]
+        pts = clean_model(pts, self.hand_in_object(current))
         if len(pts) < self.config.min_model_points:
             return NextGraspResult(False, f"no candidate: model cloud has {len(pts)} points "
                                           f"(need >= {self.config.min_model_points})", [], None)
