@@ -18,3 +18,5 @@ regrasp_executive:
     record_bag: true
     gripper_effort: 0.0
     grasp_failure_tolerance: 0.05
+    gripper_open_position: 0.0
+    gripper_closed_position: -0.959931088597

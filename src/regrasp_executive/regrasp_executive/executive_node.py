@@ -68,6 +68,8 @@ PARAMS = {
     "record_bag": (True, "record the session to <output_dir>/bag (rosbag2, MCAP)"),
     "gripper_effort": (0.0, "N*m for gripper commands; <= 0 uses the sim default"),
     "grasp_failure_tolerance": (0.05, "rad; fingers this close to fully closed closed on nothing"),
+    "gripper_open_position": (0.0, "rad; gripper joint command that opens the fingers fully"),
+    "gripper_closed_position": (-0.959931088597, "rad; gripper joint command that closes the fingers fully"),
 }
 
 
@@ -335,6 +337,8 @@ class ExecutiveNode(Node):
                 output_dir=os.path.abspath(out),
                 max_regrasps=int(self.p("max_regrasps")),
                 grasp_failure_tolerance=float(self.p("grasp_failure_tolerance")),
+                gripper_open=float(self.p("gripper_open_position")),
+                gripper_closed=float(self.p("gripper_closed_position")),
             )
             try:
                 Path(cfg.output_dir).mkdir(parents=True, exist_ok=True)

@@ -60,7 +60,7 @@ class ScriptedPorts:
 
     def gripper(self, arm, target):
         self._log("gripper", arm, target)
-        if target == 0.0:
+        if target < -0.5:  # the close command
             return GripperResult(True, self.close_positions.pop(0), True)
         return GripperResult(True, target, False)
 
@@ -83,7 +83,7 @@ def states(session):
 
 
 def test_done_after_one_handover():
-    ports = ScriptedPorts([1.0, 0.01], [[plan("right", 1)]], [-0.35])
+    ports = ScriptedPorts([1.0, 0.01], [[plan("right", 1)]], [-0.6])
     s = ModelingSession(SessionConfig("mug", output_dir="/tmp/x"), ports, log=lambda m: None)
     stats = s.run()
     assert stats.state == State.DONE
@@ -95,21 +95,21 @@ def test_done_after_one_handover():
     names = [c[0] for c in ports.calls]
     i = names.index("plan_next_grasp")
     assert names[i + 1:i + 8] == ["gripper", "move", "move", "gripper", "gripper", "commit_grasp", "move"]
-    assert ports.calls[i + 5] == ("gripper", "left", -0.959931088597)
+    assert ports.calls[i + 5] == ("gripper", "left", 0.0)
     assert ports.saved_to == "/tmp/x"
     assert [g["arm"] for g in stats.grasp_sequence] == ["left", "right"]
 
 
 def test_first_grasp_never_finishes_even_with_low_ratio():
     # u is meaningless before any handover (P is empty): the loop must re-grasp.
-    ports = ScriptedPorts([0.0, 0.0], [[plan("right", 1)]], [-0.35])
+    ports = ScriptedPorts([0.0, 0.0], [[plan("right", 1)]], [-0.6])
     stats = ModelingSession(SessionConfig("mug"), ports, log=lambda m: None).run()
     assert stats.state == State.DONE and stats.regrasps == 1
 
 
 def test_grasp_failure_tries_the_next_alternative():
     # First candidate: fingers close fully (on nothing) -> failure; second holds.
-    ports = ScriptedPorts([1.0, 0.01], [[plan("right", 1), plan("right", 2)]], [-0.01, -0.35])
+    ports = ScriptedPorts([1.0, 0.01], [[plan("right", 1), plan("right", 2)]], [-0.95, -0.6])
     stats = ModelingSession(SessionConfig("mug"), ports, log=lambda m: None).run()
     assert stats.state == State.DONE
     assert stats.grasp_failures == 1 and stats.regrasps == 1
@@ -121,7 +121,7 @@ def test_grasp_failure_tries_the_next_alternative():
 
 
 def test_every_alternative_failing_gives_up():
-    ports = ScriptedPorts([1.0], [[plan("right", 1), plan("right", 2)]], [-0.01, 0.0])
+    ports = ScriptedPorts([1.0], [[plan("right", 1), plan("right", 2)]], [-0.95, -0.959931088597])
     stats = ModelingSession(SessionConfig("mug"), ports, log=lambda m: None).run()
     assert stats.state == State.GAVE_UP and stats.grasp_failures == 2
     assert "failed" in stats.detail
@@ -136,7 +136,7 @@ def test_no_candidate_gives_up_with_reason():
 
 
 def test_cancel_aborts_and_saves_partial_model():
-    ports = ScriptedPorts([1.0, 1.0], [[plan("right", 1)]], [-0.35])
+    ports = ScriptedPorts([1.0, 1.0], [[plan("right", 1)]], [-0.6])
     session = ModelingSession(SessionConfig("mug", output_dir="/tmp/z"), ports, log=lambda m: None)
     orig = ports.capture_and_add
 
@@ -152,7 +152,7 @@ def test_cancel_aborts_and_saves_partial_model():
 
 @pytest.mark.parametrize("where", ["plan_views", "capture_and_add", "commit_grasp"])
 def test_a_dead_peer_aborts_with_the_reason(where):
-    ports = ScriptedPorts([1.0, 0.01], [[plan("right", 1)]], [-0.35], fail_on=where)
+    ports = ScriptedPorts([1.0, 0.01], [[plan("right", 1)]], [-0.6], fail_on=where)
     stats = ModelingSession(SessionConfig("mug", output_dir="/tmp/w"), ports, log=lambda m: None).run()
     assert stats.state == State.ABORTED
     assert "regrasp_sim gone" in stats.detail
@@ -160,6 +160,6 @@ def test_a_dead_peer_aborts_with_the_reason(where):
 
 
 def test_regrasp_limit_gives_up():
-    ports = ScriptedPorts([1.0, 1.0], [[plan("right", 1)]], [-0.35])
+    ports = ScriptedPorts([1.0, 1.0], [[plan("right", 1)]], [-0.6])
     stats = ModelingSession(SessionConfig("mug", max_regrasps=1), ports, log=lambda m: None).run()
     assert stats.state == State.GAVE_UP and "limit" in stats.detail

@@ -122,8 +122,9 @@ class SessionConfig:
     initial_arm: str = "left"
     output_dir: str = ""
     max_regrasps: int = 10
-    gripper_open: float = -0.959931088597
-    gripper_closed: float = 0.0
+    # TALOS: 0 rad = fingers open (92 mm), -0.96 rad = fully closed.
+    gripper_open: float = 0.0
+    gripper_closed: float = -0.959931088597
     # Fingers that end this close to the commanded closed position closed on nothing.
     grasp_failure_tolerance: float = 0.05
     min_views_per_grasp: int = 1

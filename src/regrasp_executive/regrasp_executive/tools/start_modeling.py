@@ -49,12 +49,19 @@ def main(argv=None):
         req = StartModeling.Request(object=args.object, selector=args.selector, seed=args.seed,
                                     output_dir=args.out, update_ratio_threshold=args.threshold,
                                     initial_arm=args.arm)
-        future = client.call_async(req)
-        rclpy.spin_until_future_complete(node, future, timeout_sec=args.service_timeout)
-        resp = future.result()
-        if resp is None:
-            print("start_modeling: no answer from the executive", file=sys.stderr)
-            return 2
+        # Right after the graph starts, peers may still be coming up: the executive
+        # refuses with "nodes not running" and we ask again until the service timeout.
+        ready_by = time.monotonic() + args.service_timeout
+        while True:
+            future = client.call_async(req)
+            rclpy.spin_until_future_complete(node, future, timeout_sec=args.service_timeout)
+            resp = future.result()
+            if resp is None:
+                print("start_modeling: no answer from the executive", file=sys.stderr)
+                return 2
+            if resp.accepted or not resp.message.startswith("nodes not running") or time.monotonic() > ready_by:
+                break
+            time.sleep(1.0)
         print(f"accepted={resp.accepted} session_id={resp.session_id} message={resp.message!r}", flush=True)
         if not resp.accepted:
             return 2
