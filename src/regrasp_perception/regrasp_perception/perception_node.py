@@ -210,7 +210,11 @@ class PerceptionNode(Node):
                                                    b.hand_in_object() if b.is_set else None, text))
 
     def _log(self, resp, ok: bool):
-        (self.get_logger().info if ok else self.get_logger().warning)(resp.message)
+        # rclpy forbids two severities at one call site: one line per severity.
+        if ok:
+            self.get_logger().info(resp.message)
+        else:
+            self.get_logger().warning(resp.message)
         return resp
 
 
