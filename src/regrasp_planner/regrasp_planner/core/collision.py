@@ -214,9 +214,10 @@ class PlacementChecker:
     def hand_objects(self, arm: str, pose: np.ndarray, width: float, clearance: float = 0.0):
         """fcl objects of the hand at a grasp pose (object frame), fingers at width+clearance."""
         gm = self.grippers[arm]
-        key = (arm, round(width + clearance, 4))
+        # Hand geometry per 0.5 mm of opening (rounded up: never narrower than asked).
+        key = (arm, int(np.ceil((width + clearance) * 2000 - 1e-9)))
         if key not in self._pieces:
-            g = gm.position_for_width(min(width + clearance, gm.max_width))
+            g = gm.position_for_width(min(key[1] / 2000.0, gm.max_width))
             self._pieces[key] = [(convex(p.vertices, p.faces), p.fingertip,
                                   p.vertices.min(axis=0), p.vertices.max(axis=0)) for p in gm.pieces(g)]
         out = []

@@ -42,6 +42,7 @@ class GripperModel:
                  shapes: list[LinkShape] | None = None):
         self.robot, self.arm = robot, arm
         self._data = robot.full_model.createData()
+        self._center_cache: dict[int, np.ndarray] = {}
         self.hand_frame = HAND_FRAME[arm]
         self.joint = GRIPPER_JOINT[arm]
         urdf = robot.urdf
@@ -182,7 +183,12 @@ class GripperModel:
         return 0.5 * (pads[0] + pads[1])
 
     def grasp_center_for_width(self, width: float) -> np.ndarray:
-        return self.grasp_center(self.position_for_width(width))
+        """Grasp center with the pads at `width` (cached per 0.1 mm: candidates ask often)."""
+        key = int(round(float(width) * 1e4))
+        c = self._center_cache.get(key)
+        if c is None:
+            c = self._center_cache[key] = self.grasp_center(self.position_for_width(key * 1e-4))
+        return c.copy()
 
     def pieces(self, position: float | None = None) -> list[HandPiece]:
         """Convex pieces of the hand (palm, wrist, fingers) in the hand frame."""

@@ -78,10 +78,9 @@ def clean_model(points: np.ndarray, hand_pieces_in_object: list[np.ndarray], rad
     pts = np.asarray(points, float)
     if len(pts) >= 50:
         tree = cKDTree(pts)
-        spacing = float(np.median(tree.query(pts, k=2)[0][:, 1]))
-        r = max(radius, 3.0 * spacing)            # sparse clouds keep their points
-        counts = tree.query_ball_point(pts, r, return_length=True) - 1
-        pts = pts[counts >= min_neighbors]
+        d, _ = tree.query(pts, k=min_neighbors + 1)
+        r = max(radius, 3.0 * float(np.median(d[:, 1])))    # sparse clouds keep their points
+        pts = pts[d[:, min_neighbors] <= r]                 # >= min_neighbors others within r
     keep = np.ones(len(pts), bool)
     for v in hand_pieces_in_object:
         try:
@@ -124,6 +123,7 @@ class Planner:
         self.handover_joint_names = list(ARM_JOINTS["left"]) + list(ARM_JOINTS["right"]) + list(HEAD_JOINTS)
         # Grasp ids this planner issued (candidate id -> pose): ids from FIRST_ID on are ours.
         self._issued: dict[int, np.ndarray] = {}
+        self._clean_cache: dict = {}
         self._next_id = self.FIRST_ID
 
     # -- helpers --------------------------------------------------------------------------
@@ -133,6 +133,18 @@ class Planner:
     def grasp_width(self, g: HeldGrasp) -> float:
         gm = self.grippers[g.arm]
         return float(g.width) if g.width and g.width > 0 else gm.max_width
+
+    def cleaned(self, points: np.ndarray, g: HeldGrasp) -> np.ndarray:
+        """clean_model, cached per (cloud, grasp): both services ask for the same cloud."""
+        pts = np.ascontiguousarray(np.asarray(points, float).reshape(-1, 3))
+        key = (pts.shape, hash(pts.tobytes()), g.arm, hash(np.round(np.asarray(g.pose, float), 6).tobytes()),
+               round(self.grasp_width(g), 5))
+        out = self._clean_cache.get(key)
+        if out is None:
+            if len(self._clean_cache) > 8:
+                self._clean_cache.clear()
+            out = self._clean_cache[key] = clean_model(pts, self.hand_in_object(g))
+        return out
 
     def hand_in_object(self, g: HeldGrasp) -> list[np.ndarray]:
         """Vertex sets of the holding hand's convex pieces, in the object frame."""
@@ -165,7 +177,7 @@ class Planner:
         q = self.q_rest if q is None else np.asarray(q, float)
         pts = None
         if model_points is not None and len(model_points) >= self.config.min_model_points:
-            pts = clean_model(np.asarray(model_points, float).reshape(-1, 3), self.hand_in_object(grasp))
+            pts = self.cleaned(model_points, grasp)
             if len(pts) < self.config.min_model_points:
                 pts = None
         hull = None
@@ -200,7 +212,7 @@ class Planner:
             return NextGraspResult(False, str(e), [], None)
         pts = np.asarray(model_points, float).reshape(-1, 3)
         pts = pts[np.all(np.isfinite(pts), axis=1)]
-        pts = clean_model(pts, self.hand_in_object(current))
+        pts = self.cleaned(pts, current)
         if len(pts) < self.config.min_model_points:
             return NextGraspResult(False, f"no candidate: model cloud has {len(pts)} points "
                                           f"(need >= {self.config.min_model_points})", [], None)
@@ -244,10 +256,8 @@ class Planner:
         if not plans:
             return NextGraspResult(False, "no candidate: no handover has collision-free approach and "
                                           "retreat motions", [], graph, seconds=time.perf_counter() - t0)
-        # Views of the current node and of the chosen ones (cached, cheap) for inspection.
+        # Views of the current node, for inspection of the graph.
         rv = {0: self.plan_views(current, q, pts, seed=seed).count}
-        for p in plans:
-            rv[p.node.index] = self._node_views(p.node, q, pts, hull).count
         return NextGraspResult(True, f"{len(ranked)} candidates, selector '{name}'", plans, graph,
                                seconds=time.perf_counter() - t0, reachable_views=rv)
 
