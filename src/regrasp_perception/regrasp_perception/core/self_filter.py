@@ -94,9 +94,11 @@ class RobotBody:
     """Collision geometry of the robot, posed by forward kinematics from a joint state."""
 
     def __init__(self, urdf: str, links: str = DEFAULT_LINKS, package_dirs: Sequence[str] = (),
-                 visual_links: str | None = VISUAL_LINKS):
-        """visual_links: links whose <visual> geometry is used instead of <collision> -- the
-        fingers, whose collision hulls fill the pads' concavities where the object sits."""
+                 visual_links: str | None = CONTACT_LINKS, hand_links: str = VISUAL_LINKS):
+        """Filter geometry: <collision> of the links matching `links`, except <visual> for
+        `visual_links` (the fingers: their collision hulls fill the pads' concavities where
+        the object sits). Hand geometry (<visual> of `hand_links`) is kept apart, to
+        register the holding hand against its points."""
         self.model = pin.buildModelFromXML(urdf)
         self.data = self.model.createData()
         root = ET.fromstring(urdf)
@@ -108,43 +110,53 @@ class RobotBody:
                                              float(m.get("offset", 0.0)))
         pattern = re.compile(links)
         visual = re.compile(visual_links) if visual_links else None
-        self.geometry: list[_LinkGeometry] = []
+        hand = re.compile(hand_links)
         self.skipped: list[str] = []
+        self.geometry: list[_LinkGeometry] = []
+        self.hand_geometry: list[_LinkGeometry] = []
         for link in root.iter("link"):
             name = link.get("name")
-            if not pattern.fullmatch(name) or not self.model.existFrame(name):
+            if not self.model.existFrame(name):
                 continue
-            kind = "visual" if visual is not None and visual.fullmatch(name) else "collision"
-            for col in link.findall(kind):
-                geom = col.find("geometry")
-                if geom is None:
-                    continue
-                mesh, scale = None, np.ones(3)
-                m = geom.find("mesh")
-                if m is not None:
-                    path = _mesh_file(m.get("filename", ""), package_dirs)
-                    if path is None:
-                        self.skipped.append(f"{name}: mesh '{m.get('filename')}' not found")
-                        continue
-                    mesh = o3d.io.read_triangle_mesh(str(path))
-                    scale = np.array([float(v) for v in m.get("scale", "1 1 1").split()])
-                else:
-                    mesh = _primitive(geom)
-                if mesh is None or len(mesh.triangles) == 0:
-                    continue
-                mesh = _clean(mesh)
-                v = np.asarray(mesh.vertices) * scale
-                tri = np.asarray(mesh.triangles, dtype=np.uint32)
-                if np.prod(np.sign(scale)) < 0:          # a mirrored mesh flips its winding
-                    tri = tri[:, ::-1].copy()
-                v = transform_points(_origin(col), v)
-                self.geometry.append(_LinkGeometry(name, v, tri))
+            if pattern.fullmatch(name):
+                kind = "visual" if visual is not None and visual.fullmatch(name) else "collision"
+                self.geometry += self._load(link, kind, package_dirs)
+            if hand.fullmatch(name):
+                self.hand_geometry += self._load(link, "visual", package_dirs)
         if not self.geometry:
             raise ValueError("no collision geometry found for links matching '%s'" % links)
-        self._frame_ids = {g.link: self.model.getFrameId(g.link) for g in self.geometry}
+        self._frame_ids = {g.link: self.model.getFrameId(g.link) for g in self.geometry + self.hand_geometry}
         self._samples: dict = {}
         self._idx_q = {self.model.names[j]: self.model.joints[j].idx_q
                        for j in range(1, self.model.njoints) if self.model.joints[j].nq == 1}
+
+    def _load(self, link, kind: str, package_dirs) -> list:
+        out = []
+        name = link.get("name")
+        for col in link.findall(kind):
+            geom = col.find("geometry")
+            if geom is None:
+                continue
+            mesh, scale = None, np.ones(3)
+            m = geom.find("mesh")
+            if m is not None:
+                path = _mesh_file(m.get("filename", ""), package_dirs)
+                if path is None:
+                    self.skipped.append(f"{name}: mesh '{m.get('filename')}' not found")
+                    continue
+                mesh = o3d.io.read_triangle_mesh(str(path))
+                scale = np.array([float(v) for v in m.get("scale", "1 1 1").split()])
+            else:
+                mesh = _primitive(geom)
+            if mesh is None or len(mesh.triangles) == 0:
+                continue
+            mesh = _clean(mesh)
+            v = np.asarray(mesh.vertices) * scale
+            tri = np.asarray(mesh.triangles, dtype=np.uint32)
+            if np.prod(np.sign(scale)) < 0:          # a mirrored mesh flips its winding
+                tri = tri[:, ::-1].copy()
+            out.append(_LinkGeometry(name, transform_points(_origin(col), v), tri))
+        return out
 
     @property
     def links(self) -> list[str]:
@@ -182,7 +194,7 @@ class RobotBody:
         poses = self.link_poses(names, positions)
         pat = re.compile(links)
         pts, nrm = [], []
-        for k, g in enumerate(self.geometry):
+        for k, g in enumerate(self.hand_geometry):
             if not pat.fullmatch(g.link):
                 continue
             cache = self._samples.get((k, spacing))
@@ -201,13 +213,15 @@ class RobotBody:
 
     def posed_mesh(self, names: Sequence[str], positions: Sequence[float], links: str | None = None,
                    near: tuple[np.ndarray, float] | None = None,
-                   correction: tuple[str, np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
+                   correction: tuple[str, np.ndarray] | None = None,
+                   hand: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """(vertices, triangles) of the selected links in the base frame; with near =
-        (center, radius) only the geometry whose bounding sphere reaches that sphere."""
+        (center, radius) only the geometry whose bounding sphere reaches that sphere;
+        hand=True: the hands' visual geometry instead of the filter geometry."""
         poses = self.link_poses(names, positions, correction)
         pat = re.compile(links) if links else None
         verts, tris, n = [], [], 0
-        for g in self.geometry:
+        for g in (self.hand_geometry if hand else self.geometry):
             if pat is not None and not pat.fullmatch(g.link):
                 continue
             if near is not None:
@@ -223,7 +237,8 @@ class RobotBody:
 
     def signed_distance(self, points_base: np.ndarray, names: Sequence[str], positions: Sequence[float],
                         links: str | None = None, inside_depth: float = 0.03,
-                        correction: tuple[str, np.ndarray] | None = None, signed: bool = True) -> np.ndarray:
+                        correction: tuple[str, np.ndarray] | None = None, signed: bool = True,
+                        hand: bool = False) -> np.ndarray:
         """Signed distance (m, < 0 inside) of base-frame points to the posed collision geometry.
 
         One scene per capture holds only the geometry near the points (cheaper than
@@ -237,7 +252,7 @@ class RobotBody:
             return np.empty(0)
         lo, hi = points_base.min(axis=0), points_base.max(axis=0)
         near = (0.5 * (lo + hi), 0.5 * float(np.linalg.norm(hi - lo)) + inside_depth)
-        v, t = self.posed_mesh(names, positions, links, near=near, correction=correction)
+        v, t = self.posed_mesh(names, positions, links, near=near, correction=correction, hand=hand)
         if len(t) == 0:
             return np.full(len(points_base), np.inf)
         scene = o3d.t.geometry.RaycastingScene()
@@ -292,18 +307,29 @@ class SelfFilter:
         """Rigid correction (base frame) of the hand's kinematic pose that fits its points."""
         reg = o3d.pipelines.registration
         links = rf"gripper_{arm}_.*"
-        d = self.body.signed_distance(points_base, names, positions, links=links, signed=False)
-        near = points_base[d < 0.012]
+        # Only points near the hand matter: a cheap sphere test first.
+        poses = self.body.link_poses(names, positions)
+        hand = [g for g in self.body.hand_geometry if re.fullmatch(links, g.link)]
+        if not hand:
+            return np.eye(4)
+        centers = np.array([poses[g.link][:3, :3] @ g.center + poses[g.link][:3, 3] for g in hand])
+        c = centers.mean(axis=0)
+        r = max(np.linalg.norm(cc - c) + g.radius for cc, g in zip(centers, hand)) + 0.012
+        cand = points_base[np.einsum("ij,ij->i", points_base - c, points_base - c) <= r * r]
+        if len(cand) < 100:
+            return np.eye(4)
+        d = self.body.signed_distance(cand, names, positions, links=links, signed=False, hand=True)
+        near = cand[d < 0.012]
         if len(near) < 100:
             return np.eye(4)
-        if len(near) > 1500:   # a fixed, even subsample: deterministic and cheap
-            near = near[np.linspace(0, len(near) - 1, 1500).astype(int)]
-        tp, tn = self.body.surface_samples(names, positions, links, spacing=0.003)
+        if len(near) > 1000:   # a fixed, even subsample: deterministic and cheap
+            near = near[np.linspace(0, len(near) - 1, 1000).astype(int)]
+        tp, tn = self.body.surface_samples(names, positions, links, spacing=0.004)
         tgt = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(tp))
         tgt.normals = o3d.utility.Vector3dVector(tn)
         src = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(near))
         est = reg.TransformationEstimationPointToPlane(reg.TukeyLoss(k=0.004))
-        r = reg.registration_icp(src, tgt, 0.01, np.eye(4), est, reg.ICPConvergenceCriteria(max_iteration=30))
+        r = reg.registration_icp(src, tgt, 0.01, np.eye(4), est, reg.ICPConvergenceCriteria(max_iteration=20))
         # ICP moved the points onto the mesh; the hand is the inverse of that motion.
         C = invert(np.asarray(r.transformation))
         angle = np.degrees(np.arccos(np.clip((np.trace(C[:3, :3]) - 1) / 2, -1, 1)))
