@@ -10,7 +10,7 @@ import os
 from pathlib import Path
 from typing import Iterable
 
-from rosbags.rosbag2 import Writer
+from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore, get_types_from_msg
 
 
@@ -44,7 +44,7 @@ class BagWriter:
         if self.path.exists():
             raise FileExistsError(f"bag {self.path} already exists")
         self.store = typestore_with_workspace_types()
-        self.writer = Writer(self.path, version=9, storage_plugin=Writer.StoragePlugin.MCAP)
+        self.writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
         self.writer.open()
         self.connections = {}
         self.count = 0
