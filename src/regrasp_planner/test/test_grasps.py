@@ -38,8 +38,16 @@ def test_box_grasps_are_antipodal_and_fit(planner, box_grasps):
 def test_box_grasps_do_not_enter_the_hull(planner, box_grasps):
     cloud, cands = box_grasps
     hull = Hull.of(cloud)
-    geom = convex(hull.points, hull.faces)
+    # Touching within 2 mm is contact (finger links' hulls bulge); deeper is collision.
+    geom = convex(hull.eroded_points(0.002))
     assert not any(planner.placement.gripper_hits_object("left", c.pose, c.width, geom) for c in cands)
+    # A grasp pushed 4 cm deeper (palm towards the object) enters it.
+    deeper = []
+    for c in cands:
+        T = c.pose.copy()
+        T[:3, 3] += 0.04 * c.approach
+        deeper.append(planner.placement.gripper_hits_object("left", T, c.width, geom))
+    assert sum(deeper) >= 0.8 * len(cands)
 
 
 def test_deduplicated_and_deterministic(planner, box_grasps):

@@ -20,7 +20,7 @@ import numpy as np
 import pinocchio as pin
 
 from .robot_model import RobotModel
-from .urdf_geometry import LinkShape, link_shapes, link_tree
+from .urdf_geometry import LinkShape, link_tree, robot_shapes
 
 
 def convex(vertices: np.ndarray, faces: np.ndarray | None = None) -> fcl.Convex:
@@ -75,7 +75,7 @@ class CollisionModel:
     def __init__(self, robot: RobotModel, srdf: str | None = None,
                  shapes: list[LinkShape] | None = None):
         self.robot = robot
-        shapes = link_shapes(robot.urdf) if shapes is None else shapes
+        shapes = robot_shapes(robot.urdf) if shapes is None else shapes
         full = robot.full_model
         # Own data: the configuration cache below must not be invalidated by others' FK.
         self.data = full.createData()

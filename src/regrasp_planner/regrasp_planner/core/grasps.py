@@ -69,6 +69,17 @@ class Hull:
         areas = 0.5 * np.linalg.norm(n_w, axis=1)
         return cls(pts, faces, eq[:, :3], eq[:, 3], pts.mean(0), areas)
 
+    def eroded_points(self, depth: float) -> np.ndarray:
+        """Vertices of the hull shrunk by `depth` (every face moved inwards): what the
+        hand must not enter. Touching within `depth` is contact, not collision (the
+        finger links' convex hulls bulge by about a millimeter)."""
+        from scipy.spatial import HalfspaceIntersection
+        hs = np.hstack([self.normals, (self.offsets + depth)[:, None]])
+        try:
+            return HalfspaceIntersection(hs, self.centroid).intersections
+        except Exception:  # thinner than 2 * depth somewhere: keep the hull itself
+            return self.points
+
     def exit_point(self, p: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, int]:
         """Where the ray p + t d (p inside/on the hull) leaves it, and the face index."""
         nd = self.normals @ d
@@ -90,16 +101,20 @@ def grasp_candidates(cloud: np.ndarray, grippers: dict, placement: PlacementChec
                      approaches: int = 8, friction: float = 0.4, min_width: float = 0.01,
                      width_margin: float = 0.008, clearance: float = 0.01,
                      dedup_distance: float = 0.012, dedup_angle: float = 0.35,
-                     hull: Hull | None = None, avoid: list = ()) -> list[GraspCandidate]:
+                     hull: Hull | None = None, avoid: list = (),
+                     max_com_offset: float = 0.035, contact_tolerance: float = 0.002) -> list[GraspCandidate]:
     """Antipodal grasps on the cloud's convex hull, best first, spread over the object.
     `avoid`: (arm, pose, width) placements (e.g. the hand holding the object now)
-    that a candidate must not overlap."""
+    that a candidate must not overlap. `max_com_offset`: largest distance (m) from
+    the hull centroid to the contact line: a parallel-jaw grasp lets the object
+    pivot about that line until its center of mass hangs below it, so a far line
+    means the object swings in the hand after the handover."""
     hull = Hull.of(cloud) if hull is None else hull
     gm = grippers["left"]                      # both hands share one geometry
     placement = placement or PlacementChecker(grippers)
     max_w = gm.max_width - width_margin
     rng = np.random.default_rng(seed)
-    hull_geom = convex(hull.points, hull.faces)
+    hull_geom = convex(hull.eroded_points(contact_tolerance))
     cone = np.arctan(friction)
     # Contacts: area-weighted samples on hull faces.
     idx = rng.choice(len(hull.faces), size=samples, p=hull.areas / hull.areas.sum())
@@ -126,6 +141,11 @@ def grasp_candidates(cloud: np.ndarray, grippers: dict, placement: PlacementChec
             narrowest = min(narrowest, w)
             continue
         quality = np.cos(a1) * np.cos(a2)
+        off = (hull.centroid - p2) - ((hull.centroid - p2) @ axis) * axis
+        com_offset = float(np.linalg.norm(off))
+        if com_offset > max_com_offset:
+            continue
+        quality *= 1.0 - 0.5 * com_offset / max(max_com_offset, 1e-6)
         # Approach directions: around the closing axis, phase drawn per contact.
         e1 = np.cross(axis, [1.0, 0, 0])
         if np.linalg.norm(e1) < 0.1:

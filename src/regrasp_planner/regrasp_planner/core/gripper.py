@@ -22,7 +22,7 @@ import numpy as np
 import pinocchio as pin
 
 from .robot_model import GRIPPER_JOINT, HAND_FRAME, RobotModel
-from .urdf_geometry import LinkShape, joint_types, link_shapes, link_tree, subtree
+from .urdf_geometry import LinkShape, joint_types, link_tree, robot_shapes, subtree
 
 
 @dataclasses.dataclass
@@ -48,7 +48,7 @@ class GripperModel:
         urdf = robot.urdf
         parent, children = link_tree(urdf)
         jtypes = joint_types(urdf)
-        shapes = link_shapes(urdf) if shapes is None else shapes
+        shapes = robot_shapes(urdf) if shapes is None else shapes
         by_link: dict[str, list[LinkShape]] = {}
         for s in shapes:
             by_link.setdefault(s.link, []).append(s)
@@ -226,5 +226,5 @@ class GripperModel:
 
 def gripper_models(robot: RobotModel) -> dict[str, GripperModel]:
     """Both grippers, sharing one parse of the URDF collision geometry."""
-    shapes = link_shapes(robot.urdf)
+    shapes = robot_shapes(robot.urdf)
     return {arm: GripperModel(robot, arm, shapes=shapes) for arm in ("left", "right")}

@@ -16,7 +16,7 @@ from .gripper import gripper_models
 from .kinematics import Kinematics
 from .robot_model import ARM_JOINTS, HEAD_JOINTS, RobotModel
 from .selectors import HeldGrasp, SelectionContext, UnknownSelector, make_selector
-from .urdf_geometry import link_shapes
+from .urdf_geometry import robot_shapes
 from .view_sphere import NodeViews, ViewPlanner
 
 # Default posture of an idle arm: elbow bent, upper arm away from the hips (joint
@@ -35,6 +35,7 @@ class PlannerConfig:
     grasp_samples: int = 400
     approaches: int = 8
     friction: float = 0.4
+    max_com_offset: float = 0.035
     approach_distance: float = 0.08
     handover_restarts: int = 2
     handover_center_tolerance: float = 0.08
@@ -108,7 +109,7 @@ class Planner:
         self.config = config or PlannerConfig()
         c = self.config
         self.robot = RobotModel(urdf)
-        shapes = link_shapes(urdf)
+        shapes = robot_shapes(urdf)
         self.grippers = gripper_models(self.robot)
         self.kin = Kinematics(self.robot)
         self.collision = CollisionModel(self.robot, srdf, shapes=shapes)
@@ -193,7 +194,8 @@ class Planner:
     def candidates(self, model_points: np.ndarray, seed: int = 0, avoid: list = ()):
         c = self.config
         return grasp_candidates(model_points, self.grippers, self.placement, c.max_candidates, seed,
-                                c.grasp_samples, c.approaches, c.friction, avoid=avoid)
+                                c.grasp_samples, c.approaches, c.friction, avoid=avoid,
+                                max_com_offset=c.max_com_offset)
 
     def plan_next_grasp(self, model_points: np.ndarray, current: HeldGrasp, history: list[HeldGrasp],
                         selector: str = "", seed: int = 0, q: np.ndarray | None = None,

@@ -52,6 +52,40 @@ def _mesh_hull(filename: str, scale: tuple) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(h.vertices, float), np.asarray(h.faces, np.int64)
 
 
+@functools.lru_cache(maxsize=64)
+def _mesh_slabs(filename: str, scale: tuple, slabs: int) -> tuple[tuple[np.ndarray, np.ndarray], ...]:
+    """Approximate convex decomposition: the surface cut in overlapping slabs along its
+    principal axis, one hull per slab. Angled finger links are far from convex: their
+    single hull fills the space between the fingers, where the object goes."""
+    import trimesh
+    m = trimesh.load(filename, force="mesh")
+    m.apply_scale(scale)
+    pts = np.vstack([m.vertices, trimesh.sample.sample_surface(m, 600, seed=0)[0]])
+    c = pts - pts.mean(0)
+    best, best_volume = [], np.inf
+    # Cut along the principal axis whose slabs hug the surface best (least hull volume).
+    for axis in np.linalg.svd(c, full_matrices=False)[2]:
+        t = c @ axis
+        edges = np.linspace(t.min(), t.max(), slabs + 1)
+        pad = 0.15 * (edges[1] - edges[0])
+        out, volume = [], 0.0
+        for lo, hi in zip(edges[:-1], edges[1:]):
+            sel = pts[(t >= lo - pad) & (t <= hi + pad)]
+            if len(sel) < 4:
+                continue
+            try:
+                h = trimesh.convex.convex_hull(sel)
+            except Exception:
+                continue
+            if h.volume > 0:
+                out.append((np.asarray(h.vertices, float), np.asarray(h.faces, np.int64)))
+                volume += h.volume
+        if out and volume < best_volume:
+            best, best_volume = out, volume
+    out = best
+    return tuple(out) if out else (_mesh_hull(filename, scale),)
+
+
 def _primitive_hull(kind: str, params: tuple) -> tuple[np.ndarray, np.ndarray]:
     import trimesh
     if kind == "box":
@@ -63,8 +97,9 @@ def _primitive_hull(kind: str, params: tuple) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(m.vertices, float), np.asarray(m.faces, np.int64)
 
 
-def link_shapes(urdf: str) -> list[LinkShape]:
-    """Every collision element of every link (links without one are skipped)."""
+def link_shapes(urdf: str, decompose: frozenset = frozenset(), slabs: int = 4) -> list[LinkShape]:
+    """Every collision element of every link (links without one are skipped); the
+    meshes of links in `decompose` are split into `slabs` convex pieces."""
     root = ET.fromstring(urdf)
     out = []
     for link in root.findall("link"):
@@ -77,10 +112,14 @@ def link_shapes(urdf: str) -> list[LinkShape]:
             if g.tag == "mesh":
                 scale = tuple(float(s) for s in g.get("scale", "1 1 1").split())
                 try:
-                    v, f = _mesh_hull(g.get("filename"), scale)
+                    pieces = (_mesh_slabs(g.get("filename"), scale, slabs) if link.get("name") in decompose
+                              else (_mesh_hull(g.get("filename"), scale),))
                 except Exception:  # unreadable mesh: the link keeps its other elements
                     continue
-                kind, params = "mesh", ()
+                for v, f in pieces:
+                    vl = v @ T[:3, :3].T + T[:3, 3]
+                    out.append(LinkShape(link.get("name"), "mesh", T, (), vl, f))
+                continue
             elif g.tag == "box":
                 kind, params = "box", tuple(float(s) for s in g.get("size").split())
                 v, f = _primitive_hull(kind, params)
@@ -119,3 +158,18 @@ def subtree(children: dict[str, list[str]], root: str) -> list[str]:
 def joint_types(urdf: str) -> dict[str, tuple[str, str]]:
     """child link -> (joint name, joint type)."""
     return {j.find("child").get("link"): (j.get("name"), j.get("type")) for j in ET.fromstring(urdf).findall("joint")}
+
+
+def hand_links(urdf: str, hand_frames) -> frozenset:
+    """Links of the hands (the subtrees below the hand frames): decomposed finely."""
+    _, children = link_tree(urdf)
+    out = set()
+    for h in hand_frames:
+        out |= set(subtree(children, h))
+    return frozenset(out)
+
+
+def robot_shapes(urdf: str) -> list[LinkShape]:
+    """The shapes the planner uses: hands decomposed, every other link one hull each."""
+    from .robot_model import HAND_FRAME
+    return link_shapes(urdf, decompose=hand_links(urdf, HAND_FRAME.values()))
