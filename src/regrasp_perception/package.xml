@@ -8,6 +8,8 @@
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
@@ -20,6 +22,8 @@
        mujoco, open3d, python-fcl, pin, example-robot-data, rosbags, trimesh. -->
 
   <test_depend>python3-pytest</test_depend>
+  <!-- Tests and benchmarks use the sim's objects and MuJoCo captures (ground truth for scoring only). -->
+  <test_depend>regrasp_sim</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

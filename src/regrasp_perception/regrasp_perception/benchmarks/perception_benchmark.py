@@ -76,7 +76,12 @@ def run_method(session, method: str, samples_obj: np.ndarray) -> dict:
     A = ev.align_to_mesh(p, vo, session.faces)
     pa = transform_points(A, p)
     out["metrics_aligned"] = ev.evaluate(pa, vo, session.faces, tau=0.005).as_dict()
-    out["surface_rms_mm"] = _mm(ev.surface_rms(pa, vo, session.faces))
+    d = ev.point_to_mesh_distance(pa, vo, session.faces)
+    out["surface_rms_mm"] = _mm(np.sqrt(np.mean(d ** 2)))
+    # Robot remnants (points the self filter missed) are far from the object: report
+    # their share and the RMS of the object points without them.
+    out["outliers_over_5mm"] = round(float(np.mean(d > 0.005)), 4)
+    out["surface_rms_inliers_mm"] = _mm(np.sqrt(np.mean(d[d <= 0.005] ** 2)))
     if session.object_name == "box":
         half = 0.5 * (session.vertices.max(0) - session.vertices.min(0))
         pb = transform_points(invert(T_obj_mesh), pa)         # box (mesh) axes
@@ -116,7 +121,8 @@ def main(argv=None) -> int:
     capture_s = time.perf_counter() - t0
     samples = ev.sample_surface(transform_points(invert(session.hand_in_mesh), session.vertices), session.faces,
                                 0.004, seed=0)
-    result = {"object": args.object, "arm": args.arm, "seed": args.seed, "bias_std_rad": args.bias_std,
+    import os
+    result = {"load_average_1min": round(os.getloadavg()[0], 2), "object": args.object, "arm": args.arm, "seed": args.seed, "bias_std_rad": args.bias_std,
               "resolution": [320, 240], "views_captured": len(session.views), "capture_s": round(capture_s, 2),
               "targets": {"time_per_view_ms_median": 60, "colored_icp_residual_mm": 1.0, "box_side_error_mm": 2.0,
                           "surface_rms_mm": 1.5},
@@ -126,7 +132,8 @@ def main(argv=None) -> int:
         r = result["methods"][m]
         print(f"{m:12s} accepted {r['accepted']}/{r['views']}  time median {r['time_per_view_ms']['median']:.1f} ms  "
               f"residual median {r['residual_mm']['median']} mm  absolute error "
-              f"{r['absolute_error_mm']['median']} mm  surface RMS {r['surface_rms_mm']} mm  "
+              f"{r['absolute_error_mm']['median']} mm  surface RMS {r['surface_rms_mm']} mm "
+              f"(inliers {r['surface_rms_inliers_mm']} mm, {100 * r['outliers_over_5mm']:.1f} % over 5 mm)  "
               f"coverage {r['metrics_object_frame']['coverage']:.3f}"
               + (f"  box sides err {r['box_sides_mm']['abs_error']} mm" if "box_sides_mm" in r else ""))
     out = Path(args.out)
