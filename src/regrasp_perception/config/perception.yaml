@@ -48,7 +48,7 @@ regrasp_perception:
       # Multi-scale ICP correspondence distances (m).
       max_correspondence: [0.015, 0.006]
       # Multi-scale ICP iterations per scale.
-      iterations: [20, 15]
+      iterations: [12, 10]
       # Colored ICP weight of the geometric term (0..1).
       lambda_geometric: 0.995
       # Color used by registration: chromaticity (shading-invariant, default) or rgb.

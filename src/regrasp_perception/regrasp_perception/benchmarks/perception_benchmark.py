@@ -39,7 +39,7 @@ def run_method(session, method: str, samples_obj: np.ndarray) -> dict:
     mb = ModelBuilder(session.urdf, cfg)
     mb.reset(session.arm, np.eye(4))
     T_obj_mesh = invert(session.hand_in_mesh)
-    times, resid, absolute, accepted, methods = [], [], [], [], []
+    times, cpu, resid, absolute, accepted, methods = [], [], [], [], [], []
     E0 = None
     for v in session.views:
         r = mb.add_view(v.points, v.colors, "rgbd_optical_frame", v.joint_names, v.measured, v.camera_pose_measured)
@@ -48,6 +48,7 @@ def run_method(session, method: str, samples_obj: np.ndarray) -> dict:
         if not r.accepted:
             continue
         times.append(r.timings["total"])
+        cpu.append(r.timings["cpu_total"])
         T_true = T_obj_mesh @ invert(v.T_base_object_true) @ v.T_base_camera_true
         E = r.camera_in_object @ invert(T_true)      # true object-frame point -> where it was put
         # The view's own object points (ground truth picks them), at their true place.
@@ -64,6 +65,7 @@ def run_method(session, method: str, samples_obj: np.ndarray) -> dict:
            "registration_used": methods,
            "time_per_view_ms": {"median": _ms(np.median(times)), "max": _ms(np.max(times)),
                                 "all": [_ms(t) for t in times]},
+           "cpu_time_per_view_ms": {"median": _ms(np.median(cpu)), "all": [_ms(t) for t in cpu]},
            "residual_mm": {"median": _mm(np.median(resid)) if resid else None,
                            "max": _mm(np.max(resid)) if resid else None, "all": [_mm(x) for x in resid]},
            "absolute_error_mm": {"median": _mm(np.median(absolute)), "all": [_mm(x) for x in absolute]},
@@ -130,7 +132,8 @@ def main(argv=None) -> int:
     for m in args.methods.split(","):
         result["methods"][m] = run_method(session, m.strip(), samples)
         r = result["methods"][m]
-        print(f"{m:12s} accepted {r['accepted']}/{r['views']}  time median {r['time_per_view_ms']['median']:.1f} ms  "
+        print(f"{m:12s} accepted {r['accepted']}/{r['views']}  time median {r['time_per_view_ms']['median']:.1f} ms "
+              f"(cpu {r['cpu_time_per_view_ms']['median']:.1f} ms)  "
               f"residual median {r['residual_mm']['median']} mm  absolute error "
               f"{r['absolute_error_mm']['median']} mm  surface RMS {r['surface_rms_mm']} mm "
               f"(inliers {r['surface_rms_inliers_mm']} mm, {100 * r['outliers_over_5mm']:.1f} % over 5 mm)  "

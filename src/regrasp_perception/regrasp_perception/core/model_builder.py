@@ -151,7 +151,7 @@ class ModelBuilder:
                  joint_names: Sequence[str], positions: Sequence[float],
                  camera_pose_base: np.ndarray | None = None) -> ViewResult:
         """Filter one captured cloud, place it in the object frame, register, merge into P_i."""
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         try:
             res = self._add_view(points, colors, frame_id, joint_names, positions, camera_pose_base, t0)
         except FrameError as exc:
@@ -160,6 +160,8 @@ class ModelBuilder:
             self.views_rejected += 1
         res.points_in_grasp, res.points_in_model = len(self.P_i), len(self.model)
         res.timings["total"] = time.perf_counter() - t0
+        # CPU time of this process (all threads): the cost without other processes' load.
+        res.timings["cpu_total"] = time.process_time() - c0
         return res
 
     def _add_view(self, points, colors, frame_id, names, positions, camera_pose_base, t0) -> ViewResult:

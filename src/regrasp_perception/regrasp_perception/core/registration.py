@@ -36,7 +36,7 @@ class RegistrationParams:
     method: str = "colored_icp"                  # colored_icp, paper_icp (or kinematic: baseline, no checks)
     voxel_sizes: tuple = (0.006, 0.003)          # coarse to fine (m)
     max_correspondence: tuple = (0.015, 0.006)
-    iterations: tuple = (20, 15)
+    iterations: tuple = (12, 10)
     lambda_geometric: float = 0.995               # Open3D colored ICP weight of geometry vs color
     color_mode: str = "chromaticity"              # rgb, or chromaticity (shading-invariant)
     normal_radius_factor: float = 2.5             # normal estimation radius = factor * voxel

@@ -127,6 +127,7 @@ class RobotBody:
             raise ValueError("no collision geometry found for links matching '%s'" % links)
         self._frame_ids = {g.link: self.model.getFrameId(g.link) for g in self.geometry + self.hand_geometry}
         self._samples: dict = {}
+        self._scene_cache: dict = {}
         self._idx_q = {self.model.names[j]: self.model.joints[j].idx_q
                        for j in range(1, self.model.njoints) if self.model.joints[j].nq == 1}
 
@@ -238,32 +239,96 @@ class RobotBody:
     def signed_distance(self, points_base: np.ndarray, names: Sequence[str], positions: Sequence[float],
                         links: str | None = None, inside_depth: float = 0.03,
                         correction: tuple[str, np.ndarray] | None = None, signed: bool = True,
-                        hand: bool = False) -> np.ndarray:
-        """Signed distance (m, < 0 inside) of base-frame points to the posed collision geometry.
+                        hand: bool = False, inside_from: float = 0.0, anchor: str | None = None) -> np.ndarray:
+        """Signed distance (m, < 0 inside) of base-frame points to the posed geometry.
 
-        One scene per capture holds only the geometry near the points (cheaper than
-        querying static per-link scenes one by one). The inside test (ray parity, 3 rays
-        vote) runs only on points within inside_depth of a surface: observed points are
-        surfaces, so a robot point can only be 'inside' by the sensor noise or the
-        collision mesh's inflation.
+        Without anchor, one scene per call holds the geometry near the points. With an
+        anchor link, the scene is built in that link's frame and reused while the selected
+        links do not move relative to it (the holding hand's parts during a grasp: only the
+        gripper joint moves them), so a capture only moves its points into that frame.
+        The inside test (ray parity, 3 rays vote) runs only on points between inside_from
+        and inside_depth from a surface: observed points are surfaces, so a robot point can
+        only be 'inside' by the sensor noise or the collision mesh's inflation.
         """
         points_base = np.asarray(points_base, dtype=float).reshape(-1, 3)
         if len(points_base) == 0:
             return np.empty(0)
-        lo, hi = points_base.min(axis=0), points_base.max(axis=0)
-        near = (0.5 * (lo + hi), 0.5 * float(np.linalg.norm(hi - lo)) + inside_depth)
-        v, t = self.posed_mesh(names, positions, links, near=near, correction=correction, hand=hand)
-        if len(t) == 0:
-            return np.full(len(points_base), np.inf)
-        scene = o3d.t.geometry.RaycastingScene()
-        scene.add_triangles(o3d.core.Tensor(v.astype(np.float32)), o3d.core.Tensor(t))
-        q = points_base.astype(np.float32)
-        d = scene.compute_distance(o3d.core.Tensor(q)).numpy().astype(float)
-        test = d < inside_depth if signed else np.zeros(len(d), bool)
+        if anchor is None:
+            lo, hi = points_base.min(axis=0), points_base.max(axis=0)
+            near = (0.5 * (lo + hi), 0.5 * float(np.linalg.norm(hi - lo)) + inside_depth)
+            v, t = self.posed_mesh(names, positions, links, near=near, correction=correction, hand=hand)
+            if len(t) == 0:
+                return np.full(len(points_base), np.inf)
+            scene = o3d.t.geometry.RaycastingScene()
+            scene.add_triangles(o3d.core.Tensor(v.astype(np.float32)), o3d.core.Tensor(t))
+            q = points_base.astype(np.float32)
+        else:
+            scene, T_anchor = self._anchored_scene(names, positions, links, correction, hand, anchor)
+            if scene is None:
+                return np.full(len(points_base), np.inf)
+            q = transform_points(invert(T_anchor), points_base).astype(np.float32)
+        # Points outside every selected part's bounding sphere (+ inside_depth) are far:
+        # a numpy test spares them the (much dearer) exact query.
+        spheres = self._spheres(names, positions, links, correction, hand,
+                                None if anchor is None else invert(T_anchor))
+        near_any = np.zeros(len(q), bool)
+        for c, r in spheres:
+            near_any |= np.einsum("ij,ij->i", q - c, q - c) <= (r + inside_depth) ** 2
+        d = np.full(len(q), np.inf)
+        idx = np.flatnonzero(near_any)
+        if len(idx) == 0:
+            return d
+        qn = q[idx]
+        dn = scene.compute_distance(o3d.core.Tensor(qn)).numpy().astype(float)
+        # Points nearer than inside_from are decided without the sign (the caller removes them).
+        test = (dn >= inside_from) & (dn < inside_depth) if signed else np.zeros(len(dn), bool)
         if test.any():
-            inside = scene.compute_occupancy(o3d.core.Tensor(q[test]), nsamples=3).numpy() > 0.5
-            d[np.flatnonzero(test)[inside]] *= -1.0
+            inside = scene.compute_occupancy(o3d.core.Tensor(qn[test]), nsamples=3).numpy() > 0.5
+            dn[np.flatnonzero(test)[inside]] *= -1.0
+        d[idx] = dn
         return d
+
+    def _spheres(self, names, positions, links, correction, hand, to_frame):
+        poses = self.link_poses(names, positions, correction)
+        pat = re.compile(links) if links else None
+        out = []
+        for g in (self.hand_geometry if hand else self.geometry):
+            if pat is not None and not pat.fullmatch(g.link):
+                continue
+            T = poses[g.link] if to_frame is None else to_frame @ poses[g.link]
+            out.append((T[:3, :3] @ g.center + T[:3, 3], g.radius))
+        return out
+
+    def _anchored_scene(self, names, positions, links, correction, hand, anchor):
+        poses = self.link_poses(names, positions, correction)
+        T_anchor = poses.get(anchor)
+        if T_anchor is None:
+            pin.framesForwardKinematics(self.model, self.data, self.configuration(names, positions))
+            T_anchor = self.data.oMf[self.model.getFrameId(anchor)].homogeneous.copy()
+            if correction is not None and re.fullmatch(correction[0], anchor):
+                T_anchor = correction[1] @ T_anchor
+        pat = re.compile(links) if links else None
+        inv_anchor = invert(T_anchor)
+        geoms = [(k, g) for k, g in enumerate(self.hand_geometry if hand else self.geometry)
+                 if pat is None or pat.fullmatch(g.link)]
+        if not geoms:
+            return None, T_anchor
+        rel = [inv_anchor @ poses[g.link] for _, g in geoms]
+        key = (hand, links, anchor, np.round(np.array(rel), 6).tobytes())
+        scene = self._scene_cache.get(key)
+        if scene is None:
+            verts, tris, n = [], [], 0
+            for (_, g), R in zip(geoms, rel):
+                verts.append(transform_points(R, g.vertices))
+                tris.append(g.triangles + n)
+                n += len(g.vertices)
+            scene = o3d.t.geometry.RaycastingScene()
+            scene.add_triangles(o3d.core.Tensor(np.vstack(verts).astype(np.float32)),
+                                o3d.core.Tensor(np.vstack(tris).astype(np.uint32)))
+            if len(self._scene_cache) > 16:
+                self._scene_cache.pop(next(iter(self._scene_cache)))
+            self._scene_cache[key] = scene
+        return scene, T_anchor
 
     def grasp_center_in_hand(self, arm: str, gripper_position: float = 0.0) -> np.ndarray:
         """Point between the fingertips, in the hand frame: where the held object is."""
@@ -318,7 +383,8 @@ class SelfFilter:
         cand = points_base[np.einsum("ij,ij->i", points_base - c, points_base - c) <= r * r]
         if len(cand) < 100:
             return np.eye(4)
-        d = self.body.signed_distance(cand, names, positions, links=links, signed=False, hand=True)
+        d = self.body.signed_distance(cand, names, positions, links=links, signed=False, hand=True,
+                                      anchor=f"gripper_{arm}_base_link")
         near = cand[d < 0.012]
         if len(near) < 100:
             return np.eye(4)
@@ -349,12 +415,27 @@ class SelfFilter:
             C = self.hand_correction(points_base, names, positions, holding_arm)
             self.last_hand_correction = C
             corr = (rf"gripper_{holding_arm}_.*", C)
-        far = self.body.signed_distance(points_base, names, positions, links=self._other_links,
-                                        correction=corr) < self.padding
+        if holding_arm is None:
+            far = self.body.signed_distance(points_base, names, positions, links=self._other_links,
+                                            correction=corr, inside_from=self.padding) < self.padding
+            contact = dict(links=self.contact_links)
+        else:
+            # The holding hand's parts keep their shape during a grasp: cached scenes in the
+            # hand frame. The rest of the robot: one scene per capture, near the points.
+            hand = f"gripper_{holding_arm}_base_link"
+            mine = rf"(?:gripper_{holding_arm}_.*|wrist_{holding_arm}_.*|arm_{holding_arm}_7_link)"
+            far = self.body.signed_distance(points_base, names, positions, links=f"(?!{mine}$).*",
+                                            correction=corr, inside_from=self.padding) < self.padding
+            rest = ~far
+            if rest.any():
+                far[np.flatnonzero(rest)[self.body.signed_distance(
+                    points_base[rest], names, positions, links=f"(?!(?:{self.contact_links})$){mine}",
+                    correction=corr, inside_from=self.padding, anchor=hand) < self.padding]] = True
+            contact = dict(links=self.contact_links, anchor=hand)
         rest = ~far
         if rest.any():
-            near = self.body.signed_distance(points_base[rest], names, positions, links=self.contact_links,
-                                             correction=corr) < self.contact_padding
+            near = self.body.signed_distance(points_base[rest], names, positions, correction=corr,
+                                             inside_from=self.contact_padding, **contact) < self.contact_padding
             far[np.flatnonzero(rest)[near]] = True
         return far
 
