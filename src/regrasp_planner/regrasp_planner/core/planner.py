@@ -220,15 +220,37 @@ class Planner:
                                           f"(need >= {self.config.min_model_points})", [], None)
         try:
             hull = Hull.of(pts)
-            # The next grasp must fit beside the hand holding the object now.
-            cands = self.candidates(pts, seed, avoid=[(current.arm, np.asarray(current.pose, float),
-                                                       self.grasp_width(current))])
         except GraspError as e:
             return NextGraspResult(False, f"no candidate: {e}", [], None)
         q = self.q_rest if q is None else np.asarray(q, float)
         hist = list(history)
         if not any(np.allclose(h.pose, current.pose, atol=1e-6) and h.arm == current.arm for h in hist):
             hist.append(current)
+        # Stable grasps first (contact line near the center of mass); when none can be
+        # handed over, accept grasps farther from it rather than give up.
+        limit = self.config.max_com_offset
+        result = None
+        for relax in (1.0, 2.0, np.inf):
+            result = self._plan_with(pts, hull, current, hist, sel, name, seed, q, max_plans, limit * relax, t0)
+            if result.success or result.graph is None and "too big" in result.message:
+                break
+        if result.success and relax > 1.0:
+            result.message += f" (contact line up to {limit * relax * 1000:.0f} mm from the center)" \
+                if np.isfinite(relax) else " (any contact line: no grasp near the center fits)"
+        result.seconds = time.perf_counter() - t0
+        return result
+
+    def _plan_with(self, pts, hull, current: HeldGrasp, hist, sel, name, seed, q, max_plans, com_limit,
+                   t0) -> NextGraspResult:
+        try:
+            # The next grasp must fit beside the hand holding the object now.
+            c = self.config
+            cands = grasp_candidates(pts, self.grippers, self.placement, c.max_candidates, seed,
+                                     c.grasp_samples, c.approaches, c.friction, hull=hull,
+                                     avoid=[(current.arm, np.asarray(current.pose, float),
+                                             self.grasp_width(current))], max_com_offset=com_limit)
+        except GraspError as e:
+            return NextGraspResult(False, f"no candidate: {e}", [], None)
         cur = Node(0, -1, current.arm, np.asarray(current.pose, float), self.grasp_width(current))
         nodes = [cur]
         for cnd in cands:
