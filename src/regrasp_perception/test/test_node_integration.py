@@ -17,7 +17,7 @@ from std_msgs.msg import String  # noqa: E402
 from regrasp_interfaces.srv import AddView, CheckFinish, CommitGrasp, ResetModel, SaveModel  # noqa: E402
 from regrasp_perception import conversions as conv  # noqa: E402
 from regrasp_perception import recording  # noqa: E402
-from regrasp_testing import call_service, executable, wait_for  # noqa: E402
+from regrasp_testing import call_service, executable, package_config, wait_for  # noqa: E402
 
 CAM = "rgbd_optical_frame"
 SRV = "/regrasp/perception/"
@@ -90,15 +90,22 @@ def view_request(cap, names, stamp_s, frame=CAM, pts=None, cols=SAME):
 
 
 def test_services_over_dds(run_node, ros_node, captures, tmp_path):
-    node = run_node("regrasp_perception", "perception_node")
+    node = run_node("regrasp_perception", "perception_node",
+                    params_file=package_config("regrasp_perception", "perception.yaml"))
     rec = Recorder(ros_node)
     clients = {n: ros_node.create_client(t, SRV + n) for n, t in (
         ("reset", ResetModel), ("add_view", AddView), ("commit_grasp", CommitGrasp),
         ("check_finish", CheckFinish), ("save_model", SaveModel))}
     call = lambda name, req: call_service(ros_node, clients[name], req, timeout=60)
 
-    # Before the robot description: a clear refusal, not a crash.
-    r = call("reset", ResetModel.Request(holding_arm="left"))
+    # Before the robot description: a clear refusal, not a crash. (The first call is
+    # retried: a response sent before DDS has matched the client's reader can be lost.)
+    for _ in range(6):
+        try:
+            r = call_service(ros_node, clients["reset"], ResetModel.Request(holding_arm="left"), timeout=10)
+            break
+        except TimeoutError:
+            continue
     assert not r.success and "robot_description" in r.message
     latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
     desc = ros_node.create_publisher(String, "/robot_description", latched)
