@@ -16,6 +16,7 @@ regrasp_planner:
       samples: 400           # contact samples on the hull
       approaches: 8          # approach directions around each closing axis
       friction: 0.4          # antipodal friction cone: atan(mu)
+      max_com_offset: 0.035  # m, centroid to contact line (the object pivots about it)
     handover:
       approach_distance: 0.08  # m, back-off of receiving / releasing hand
       restarts: 2              # random restarts per handover IK
