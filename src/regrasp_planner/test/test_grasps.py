@@ -68,3 +68,13 @@ def test_bad_clouds(planner, box_cloud):
     with pytest.raises(GraspError, match="degenerate"):
         flat = box_cloud([0.05, 0.07, 0.0])
         grasp_candidates(flat, planner.grippers, planner.placement)
+
+
+def test_contact_lines_pass_near_the_center_of_mass(planner, box_grasps):
+    cloud, cands = box_grasps
+    centroid = Hull.of(cloud).centroid
+    for c in cands:
+        p1, p2 = c.contacts
+        u = (p1 - p2) / np.linalg.norm(p1 - p2)
+        d = (centroid - p2) - ((centroid - p2) @ u) * u
+        assert np.linalg.norm(d) <= 0.035 + 1e-9
