@@ -59,6 +59,10 @@ regrasp_perception:
       eval_distance: 0.006
       # Accept a registration only above this fitness (0..1).
       min_fitness: 0.3
+      # Point-to-plane fallback: fitness gain over the kinematic pose needed to move away from it.
+      min_fitness_gain: 0.05
+      # A correction may not worsen the mean chromaticity difference of matched points by more (L1).
+      max_color_worsening: 0.01
       # Accept a registration only below this inlier RMSE (m).
       max_rmse: 0.0035
       # Largest plausible correction of the kinematic pose (m).

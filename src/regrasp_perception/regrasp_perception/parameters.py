@@ -37,6 +37,8 @@ DESCRIPTIONS = {
     "registration.normal_radius_factor": "Normal estimation radius in voxels.",
     "registration.eval_distance": "Distance for the fitness/RMSE acceptance check (m).",
     "registration.min_fitness": "Accept a registration only above this fitness (0..1).",
+    "registration.min_fitness_gain": "Point-to-plane fallback: fitness gain over the kinematic pose needed to move away from it.",
+    "registration.max_color_worsening": "A correction may not worsen the mean chromaticity difference of matched points by more (L1).",
     "registration.max_rmse": "Accept a registration only below this inlier RMSE (m).",
     "registration.max_translation": "Largest plausible correction of the kinematic pose (m).",
     "registration.max_rotation_deg": "Largest plausible rotation correction (deg).",

@@ -235,7 +235,10 @@ class ModelBuilder:
         # Register against everything modeled so far (P and P_i).
         method, fit, rmse, delta, reg_msg = "kinematic", 0.0, 0.0, np.eye(4), ""
         if len(self.model):
-            cam_obj = transform_points(T_obj_base, T_base_sensor[:3, 3][None])[0]
+            # Only the first view of a new grasp may show mostly unseen surface (the side the
+            # previous hand hid); later views overlap what this grasp has seen and must agree.
+            first_after_handover = len(self.P_i) == 0 and len(self.P) > 0
+            cam_obj = transform_points(T_obj_base, T_base_sensor[:3, 3][None])[0] if first_after_handover else None
             reg = self.registrar.register(vp, vc, vn, self.model.points(), self.model.colors(), self.model.normals(),
                                           camera_origin=cam_obj)
             timings["registration"] = time.perf_counter() - t1
@@ -256,6 +259,8 @@ class ModelBuilder:
         timings["merge"] = time.perf_counter() - t1
         if reg_msg.startswith("kinematic pose kept"):
             notes.insert(0, reg_msg.split(";")[0])
+        elif reg_msg and method != cfg.registration.method:
+            notes.insert(0, "fallback after " + reg_msg.split(";")[0])
         msg = (f"view accepted ({method}, correction {np.linalg.norm(delta[:3, 3]) * 1000:.1f} mm / "
                f"{np.degrees(rotation_angle(delta)):.2f} deg)")
         if notes:

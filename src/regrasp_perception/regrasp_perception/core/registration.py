@@ -43,6 +43,8 @@ class RegistrationParams:
     # Acceptance (evaluated at eval_distance for every method, kinematic included).
     eval_distance: float = 0.006
     min_fitness: float = 0.3
+    min_fitness_gain: float = 0.05                # point-to-plane must beat the kinematic pose by this
+    max_color_worsening: float = 0.01             # chromaticity L1 a correction may worsen the colors by
     max_rmse: float = 0.0035
     max_translation: float = 0.02                 # largest plausible correction (m)
     max_rotation_deg: float = 8.0
@@ -65,6 +67,7 @@ class Attempt:
     rmse: float
     accepted: bool
     reason: str = ""
+    color_residual: float = 0.0   # mean chromaticity difference of the inlier pairs
 
 
 @dataclass
@@ -170,7 +173,8 @@ class Registrar:
         keep its kinematic pose instead of being refused."""
         p = self.params
         model_points, model_normals = np.asarray(tgt_points, float), tgt_normals
-        src_colors, tgt_colors = color_features(np.asarray(src_colors, float), np.asarray(tgt_colors, float),
+        raw_src_colors, raw_tgt_colors = np.asarray(src_colors, float), np.asarray(tgt_colors, float)
+        src_colors, tgt_colors = color_features(raw_src_colors, raw_tgt_colors,
                                                 p.color_mode, scalar=(p.method != "paper_icp"))
         # Only the part of the model the view can overlap matters (within the largest
         # correspondence distance): the cost per view then does not grow with the model.
@@ -180,6 +184,9 @@ class Registrar:
         src = make_cloud(src_points, src_colors, src_normals)
         tgt = make_cloud(tgt_points[near], np.asarray(tgt_colors)[near],
                          None if tgt_normals is None else np.asarray(tgt_normals)[near])
+        # What the acceptance checks compare: positions, and the measured colors' chromaticity.
+        self._agree = (cKDTree(tgt_points[near]) if near.any() else None, np.asarray(src_points, float),
+                       chromaticity(raw_src_colors), chromaticity(raw_tgt_colors[near]))
         if len(tgt.points) < 10:
             if camera_origin is not None and model_normals is not None and expected_in_view(
                     np.asarray(src_points, float), model_points, np.asarray(model_normals, float),
@@ -191,7 +198,15 @@ class Registrar:
         if p.method == "kinematic":   # baseline: trust the kinematics, never reject
             fit, rmse = evaluate(src, tgt, np.eye(4), p.eval_distance)
             return RegistrationResult(True, "kinematic", np.eye(4), fit, rmse, "kinematic pose (no registration)")
-        order = [p.method] + (["point_to_plane", "kinematic"] if p.fallbacks else [])
+        # A view of mostly new surface (possible for the first view after a handover) gives
+        # registration little to hold on to: a geometric fallback would slide along it.
+        new_surface = None
+        if camera_origin is not None and model_normals is not None:
+            n_exp = expected_in_view(np.asarray(src_points, float), model_points, np.asarray(model_normals, float),
+                                     np.asarray(camera_origin, float))
+            if n_exp < max(p.min_expected_points, 0.2 * len(src_points)):
+                new_surface = n_exp
+        order = [p.method] + (["point_to_plane", "kinematic"] if p.fallbacks and new_surface is None else [])
         attempts = []
         for method in order:
             try:
@@ -200,19 +215,29 @@ class Registrar:
                 attempts.append(Attempt(method, np.eye(4), 0.0, 0.0, False, f"failed: {exc}"))
                 continue
             a = self._check(method, src, tgt, T)
+            if a.accepted and method != "kinematic":
+                # ICP can slide along flat or symmetric surfaces onto a wrong overlap (more
+                # overlap, not the right one): the colors then disagree. A move away from
+                # the kinematic pose must not make colors worse, and a purely geometric one
+                # must also clearly improve the overlap.
+                kin = self._check("kinematic", src, tgt, np.eye(4))
+                if kin.fitness > 0 and a.color_residual > kin.color_residual + p.max_color_worsening:
+                    a.accepted = False
+                    a.reason = (f"colors agree worse than at the kinematic pose ({a.color_residual:.3f} vs "
+                                f"{kin.color_residual:.3f})")
+                elif method == "point_to_plane" and kin.accepted and a.fitness < kin.fitness + p.min_fitness_gain:
+                    a.accepted = False
+                    a.reason = f"fitness {a.fitness:.2f} not better than the kinematic pose's {kin.fitness:.2f}"
             attempts.append(a)
             if a.accepted:
                 return RegistrationResult(True, method, T, a.fitness, a.rmse,
                                           self._summary(attempts), attempts)
-        if camera_origin is not None and model_normals is not None:
-            n_exp = expected_in_view(np.asarray(src_points, float), model_points, np.asarray(model_normals, float),
-                                     np.asarray(camera_origin, float))
-            if n_exp < max(p.min_expected_points, 0.2 * len(src_points)):
-                fit, rmse = evaluate(src, tgt, np.eye(4), p.eval_distance)
-                return RegistrationResult(True, "kinematic", np.eye(4), fit, rmse,
-                                          f"kinematic pose kept: mostly new surface ({n_exp} model voxels "
-                                          f"expected in view, nothing to check against); " + self._summary(attempts),
-                                          attempts)
+        if new_surface is not None:
+            fit, rmse = evaluate(src, tgt, np.eye(4), p.eval_distance)
+            return RegistrationResult(True, "kinematic", np.eye(4), fit, rmse,
+                                      f"kinematic pose kept: mostly new surface ({new_surface} model voxels "
+                                      f"expected in view, nothing to check against); " + self._summary(attempts),
+                                      attempts)
         best = max(attempts, key=lambda a: a.fitness)
         return RegistrationResult(False, best.method, best.transformation, best.fitness, best.rmse,
                                   "view disagrees with the model: " + self._summary(attempts), attempts)
@@ -285,9 +310,9 @@ class Registrar:
     # -- acceptance -----------------------------------------------------------------
     def _check(self, method: str, src, tgt, T: np.ndarray) -> Attempt:
         p = self.params
-        fit, rmse = evaluate(src, tgt, T, p.eval_distance)
         if not np.all(np.isfinite(T)):
-            return Attempt(method, T, fit, rmse, False, "non-finite transformation")
+            return Attempt(method, T, 0.0, 0.0, False, "non-finite transformation")
+        fit, rmse, cres = self._agreement(src, tgt, T)
         dt, dr = translation_norm(T), np.degrees(rotation_angle(T))
         reasons = []
         if dt > p.max_translation:
@@ -298,7 +323,20 @@ class Registrar:
             reasons.append(f"fitness {fit:.2f} < {p.min_fitness:.2f}")
         if fit > 0 and rmse > p.max_rmse:
             reasons.append(f"rmse {rmse * 1000:.2f} mm > {p.max_rmse * 1000:.2f} mm")
-        return Attempt(method, T, fit, rmse, not reasons, "; ".join(reasons))
+        return Attempt(method, T, fit, rmse, not reasons, "; ".join(reasons), cres)
+
+    def _agreement(self, src, tgt, T: np.ndarray) -> tuple[float, float, float]:
+        """(fitness, inlier RMSE, mean chromaticity L1 difference of the inlier pairs) at T."""
+        tree, sp, sc, tc = self._agree
+        if tree is None:
+            return 0.0, 0.0, 0.0
+        d, idx = tree.query(transform_points(T, sp), distance_upper_bound=self.params.eval_distance)
+        ok = np.isfinite(d)
+        if not ok.any():
+            return 0.0, 0.0, 0.0
+        fit, rmse = float(ok.mean()), float(np.sqrt(np.mean(d[ok] ** 2)))
+        cres = float(np.abs(sc[ok] - tc[idx[ok]]).sum(axis=1).mean())
+        return fit, rmse, cres
 
     @staticmethod
     def _summary(attempts) -> str:

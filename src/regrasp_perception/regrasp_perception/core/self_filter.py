@@ -330,8 +330,9 @@ class RobotBody:
             self._scene_cache[key] = scene
         return scene, T_anchor
 
-    def grasp_center_in_hand(self, arm: str, gripper_position: float = 0.0) -> np.ndarray:
-        """Point between the fingertips, in the hand frame: where the held object is."""
+    def grasp_center_in_hand(self, arm: str, gripper_position: float = -0.48) -> np.ndarray:
+        """Point between the fingertips, in the hand frame: where the held object is
+        (default: gripper half closed -- 0 rad is open, -0.96 rad closed)."""
         hand = f"gripper_{arm}_base_link"
         tips = [g for g in self.geometry if re.fullmatch(rf"gripper_{arm}_fingertip_\d_link", g.link)]
         names = [f"gripper_{arm}_joint"]

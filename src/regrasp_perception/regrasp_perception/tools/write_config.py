@@ -38,8 +38,9 @@ def main(argv=None) -> int:
     if len(argv) != 1:
         print(__doc__, file=sys.stderr)
         return 2
+    text = render()               # before opening: a failure must not truncate the file
     with open(argv[0], "w") as f:
-        f.write(render())
+        f.write(text)
     return 0
 
 
