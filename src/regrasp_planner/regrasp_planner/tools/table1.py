@@ -217,6 +217,9 @@ def write_markdown(results: list[dict], path: Path) -> str:
              "| shape ratio (heuristic) | " + " | ".join(fmt(x, True) for x in cov) + f" | {fmt(avg(cov), True)} |",
              "| shape ratio of the coverable part | " + " | ".join(fmt(x, True) for x in covv)
              + f" | {fmt(avg(covv), True)} |",
+             "| never-visible samples (of all) | "
+             + " | ".join(f"{r['rows'][0]['never_visible']}/{r['rows'][0]['samples']}" if r["rows"] else "–"
+                          for r in results) + " | |",
              "| graph nodes / edges | " + " | ".join(f"{r['graph_nodes']}/{r['graph_edges']}" for r in results)
              + " | |",
              "| graph build (s) | " + " | ".join(f"{r['graph_build_seconds']:.1f}" for r in results) + " | |",
@@ -232,7 +235,8 @@ def write_markdown(results: list[dict], path: Path) -> str:
     if gap2:
         lines.append(f"Gap heuristic - optimum at the heuristic's coverage: {np.mean(gap2):+.2f} re-grasps.")
     lines.append("Optimum: BFS until every sample some node can see is observed within thr "
-                 "(never-visible samples excluded); heuristic: on line, finish by update ratio.")
+                 "(never-visible samples excluded; means over the starts where a sequence exists "
+                 "within 8 re-grasps); heuristic: on line, finish by update ratio.")
     lines.append(f"Starts per object: {', '.join(str(r['starts']) for r in results)}.")
     text = "\n".join(lines) + "\n"
     path.write_text(text)
