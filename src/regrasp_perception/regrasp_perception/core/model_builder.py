@@ -238,9 +238,9 @@ class ModelBuilder:
             # Only the first view of a new grasp may show mostly unseen surface (the side the
             # previous hand hid); later views overlap what this grasp has seen and must agree.
             first_after_handover = len(self.P_i) == 0 and len(self.P) > 0
-            cam_obj = transform_points(T_obj_base, T_base_sensor[:3, 3][None])[0] if first_after_handover else None
+            cam_obj = transform_points(T_obj_base, T_base_sensor[:3, 3][None])[0]
             reg = self.registrar.register(vp, vc, vn, self.model.points(), self.model.colors(), self.model.normals(),
-                                          camera_origin=cam_obj)
+                                          camera_origin=cam_obj, allow_new_surface=first_after_handover)
             timings["registration"] = time.perf_counter() - t1
             if not reg.accepted:
                 return ViewResult(False, "view rejected: " + reg.message, points_in_view=n_view,

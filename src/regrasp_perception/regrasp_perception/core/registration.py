@@ -167,10 +167,14 @@ class Registrar:
 
     # -- public ---------------------------------------------------------------------
     def register(self, src_points, src_colors, src_normals, tgt_points, tgt_colors, tgt_normals,
-                 camera_origin=None) -> RegistrationResult:
-        """Correction of the view (object frame) against the model. camera_origin (object
-        frame) lets a view of new surface -- one the model can neither confirm nor refute --
-        keep its kinematic pose instead of being refused."""
+                 camera_origin=None, allow_new_surface: bool = False) -> RegistrationResult:
+        """Correction of the view (object frame) against the model.
+
+        camera_origin (object frame): the model's back side (normals facing away from the
+        camera) is left out -- the view cannot have seen it. allow_new_surface: a view of
+        mostly unseen surface, which the model can neither confirm nor refute, keeps its
+        kinematic pose instead of being refused.
+        """
         p = self.params
         model_points, model_normals = np.asarray(tgt_points, float), tgt_normals
         raw_src_colors, raw_tgt_colors = np.asarray(src_colors, float), np.asarray(tgt_colors, float)
@@ -181,6 +185,10 @@ class Registrar:
         tgt_points = np.asarray(tgt_points, float)
         d, _ = cKDTree(np.asarray(src_points, float)).query(tgt_points, distance_upper_bound=p.target_margin)
         near = np.isfinite(d)
+        if camera_origin is not None and tgt_normals is not None:
+            n = np.asarray(tgt_normals, float)
+            to_cam = np.asarray(camera_origin, float) - tgt_points
+            near &= np.einsum("ij,ij->i", n, to_cam) > -0.3 * np.linalg.norm(to_cam, axis=1)
         src = make_cloud(src_points, src_colors, src_normals)
         tgt = make_cloud(tgt_points[near], np.asarray(tgt_colors)[near],
                          None if tgt_normals is None else np.asarray(tgt_normals)[near])
@@ -188,7 +196,7 @@ class Registrar:
         self._agree = (cKDTree(tgt_points[near]) if near.any() else None, np.asarray(src_points, float),
                        chromaticity(raw_src_colors), chromaticity(raw_tgt_colors[near]))
         if len(tgt.points) < 10:
-            if camera_origin is not None and model_normals is not None and expected_in_view(
+            if allow_new_surface and camera_origin is not None and model_normals is not None and expected_in_view(
                     np.asarray(src_points, float), model_points, np.asarray(model_normals, float),
                     np.asarray(camera_origin, float)) < p.min_expected_points:
                 return RegistrationResult(True, "kinematic", np.eye(4), 0.0, 0.0,
@@ -201,7 +209,7 @@ class Registrar:
         # A view of mostly new surface (possible for the first view after a handover) gives
         # registration little to hold on to: a geometric fallback would slide along it.
         new_surface = None
-        if camera_origin is not None and model_normals is not None:
+        if allow_new_surface and camera_origin is not None and model_normals is not None:
             n_exp = expected_in_view(np.asarray(src_points, float), model_points, np.asarray(model_normals, float),
                                      np.asarray(camera_origin, float))
             if n_exp < max(p.min_expected_points, 0.2 * len(src_points)):
