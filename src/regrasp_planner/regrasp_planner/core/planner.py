@@ -303,6 +303,9 @@ class Planner:
             back-offs and other IK branches (the arm is redundant) when needed."""
             gm = self.grippers[arm]
             T = self.robot.hand_pose(q, arm)
+            # This hand moves open: the receiver before closing, the giver after opening.
+            q = q.copy()
+            q[self.robot.q_index(gm.joint)] = gm.open_position
             holder = self.grippers[attached_arm]
             att = [self.collision.attach(holder.hand_frame, hull_points, holder.hand_links,
                                          np.linalg.inv(attached_pose))]
