@@ -1,7 +1,7 @@
 regrasp_executive:
   ros__parameters:
     default_selector: paper
-    update_ratio_threshold: 0.05
+    update_ratio_threshold: 0.1
     max_regrasps: 10
     default_seed: 0
     default_arm: left

@@ -51,7 +51,7 @@ RECORDED_TOPICS = [
 PARAMS = {
     # name: (default, description)
     "default_selector": ("paper", "next-grasp selector when the request names none"),
-    "update_ratio_threshold": (0.05, "Algorithm 3 threshold r used when the request gives <= 0"),
+    "update_ratio_threshold": (0.1, "Algorithm 3 threshold r used when the request gives <= 0"),
     "max_regrasps": (10, "give up after this many successful handovers"),
     "default_seed": (0, "seed when the request gives < 0"),
     "default_arm": ("left", "arm holding the object at the start when the request names none"),

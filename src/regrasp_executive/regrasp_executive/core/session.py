@@ -117,7 +117,7 @@ class Ports(Protocol):
 class SessionConfig:
     object: str
     selector: str = "paper"
-    update_ratio_threshold: float = 0.05
+    update_ratio_threshold: float = 0.1
     seed: int = 0
     initial_arm: str = "left"
     output_dir: str = ""
