@@ -11,6 +11,7 @@ regrasp_executive:
     max_joint_speed: 0.8
     min_motion_time: 0.6
     motion_timeout_margin: 10.0
+    peer_wait: 5.0
     watchdog_period: 1.0
     peer_missing_timeout: 3.0
     joint_states_timeout: 5.0

@@ -43,7 +43,7 @@ from regrasp_executive.core.session import (Cancelled, FinishCheck, GripperResul
 
 PEERS = {"regrasp_sim": "sim", "regrasp_perception": "perception", "regrasp_planner": "planner"}
 RECORDED_TOPICS = [
-    "/robot_description", "/joint_states", "/regrasp/status", "/regrasp/result",
+    "/robot_description", "/joint_states", "/regrasp/status",
     "/regrasp/perception/model", "/regrasp/perception/view_cloud", "/regrasp/perception/view_joint_state",
     "/regrasp/perception/events", "/regrasp/planner/observation_graph",
 ]
@@ -61,6 +61,7 @@ PARAMS = {
     "max_joint_speed": (0.8, "rad/s; trajectories are timed so no joint moves faster"),
     "min_motion_time": (0.6, "s; shortest trajectory duration"),
     "motion_timeout_margin": (10.0, "s (sim time) allowed beyond a trajectory's duration"),
+    "peer_wait": (5.0, "s; a start request waits this long for missing peers before it is refused"),
     "watchdog_period": (1.0, "s; how often the peers' liveness is checked"),
     "peer_missing_timeout": (3.0, "s; a peer absent from the graph this long aborts the session"),
     "joint_states_timeout": (5.0, "s; no /joint_states this long means the sim is gone"),
@@ -376,7 +377,12 @@ class ExecutiveNode(Node):
             return f"initial_arm must be 'left' or 'right', not '{req.initial_arm}'"
         if not 0.0 <= req.update_ratio_threshold < 1.0:
             return f"update_ratio_threshold {req.update_ratio_threshold} is outside [0, 1)"
+        # Right after a graph starts, discovery may lag by a second or two.
+        deadline = time.monotonic() + float(self.p("peer_wait"))
         peers = self._missing_peers()
+        while peers and time.monotonic() < deadline:
+            time.sleep(0.2)
+            peers = self._missing_peers()
         if peers:
             return f"nodes not running: {', '.join(peers)}"
         return ""
@@ -421,10 +427,12 @@ class ExecutiveNode(Node):
             except Exception as e:
                 summary["evaluation_error"] = f"{type(e).__name__}: {e}"
                 self.get_logger().error(f"evaluation failed: {e}")
-        self._publish_status()
-        self._stop_recorder()
         summary["bag"] = str(Path(cfg.output_dir) / "bag") if self.p("record_bag") else None
         results.write_summary(cfg.output_dir, summary)
+        self._publish_status()
+        # The bag is closed before the result goes out: whoever reacts to the result
+        # finds every output complete (the bag holds the final status, not the result).
+        self._stop_recorder()
         self.pub_result.publish(conv.result_to_msg(summary, self.session_id, self.get_clock().now().to_msg()))
         self.get_logger().info(
             f"session {self.session_id} {summary['status']}: {summary['regrasps']} re-grasps, "

@@ -15,7 +15,7 @@ pytestmark = [pytest.mark.e2e, pytest.mark.integration]
 NODES = [("regrasp_sim", "sim_node", "sim.yaml"), ("regrasp_perception", "perception_node", "perception.yaml"),
          ("regrasp_planner", "planner_node", "planner.yaml"),
          ("regrasp_executive", "executive_node", "executive.yaml")]
-E2E_OBJECT = os.environ.get("REGRASP_E2E_OBJECT", "box")
+E2E_OBJECT = os.environ.get("REGRASP_E2E_OBJECT", "mug")
 
 
 def start_graph(run_node, results_root):
@@ -66,6 +66,10 @@ class Client:
         wait_for(seen, timeout, what=f"session {session_id} in {states}")
         return found[0]
 
+    def wait_for_views(self, session_id, n, timeout):
+        wait_for(lambda: (self.spin(), any(s.session_id == session_id and s.views_captured >= n
+                                           for s in self.statuses))[1], timeout, what=f"{n} captured view(s)")
+
     def wait_result(self, session_id, timeout):
         found = []
 
@@ -82,6 +86,9 @@ def graph(run_node, ros_node, tmp_path):
     procs = start_graph(run_node, tmp_path / "results")
     client = Client(ros_node)
     assert client.start_cli.wait_for_service(timeout_sec=90), "executive not up"
+    want = {pkg for pkg, _, _ in NODES}
+    wait_for(lambda: (client.spin(0.2), want <= set(ros_node.get_node_names()))[1], 120,
+             what=f"nodes {sorted(want)}")
     return procs, client
 
 
@@ -92,7 +99,7 @@ def test_models_an_object_through_a_handover_and_rejects_bad_requests(graph, tmp
     assert not bad.accepted and "does not exist" in bad.message
 
     out = tmp_path / "session"
-    first = c.start(E2E_OBJECT, out, seed=1)
+    first = c.start(E2E_OBJECT, out, seed=0)
     assert first.accepted, first.message
     busy = c.start(E2E_OBJECT, tmp_path / "second")
     assert not busy.accepted and "busy" in busy.message
@@ -123,7 +130,7 @@ def test_cancel_aborts_then_a_new_session_runs(graph, tmp_path):
     procs, c = graph
     r = c.start(E2E_OBJECT, tmp_path / "cancelled")
     assert r.accepted, r.message
-    c.wait_state(r.session_id, {"OBSERVE"}, timeout=120)
+    c.wait_for_views(r.session_id, 1, timeout=120)  # something to save
     cancel = c.cancel()
     assert cancel.success, cancel.message
     res = c.wait_result(r.session_id, timeout=60)
@@ -143,8 +150,7 @@ def test_killing_the_sim_aborts_within_10_s_with_a_partial_model(graph, tmp_path
     out = tmp_path / "killed"
     r = c.start(E2E_OBJECT, out)
     assert r.accepted, r.message
-    wait_for(lambda: (c.spin(), any(s.session_id == r.session_id and s.views_captured >= 1
-                                    for s in c.statuses))[1], 180, what="a first captured view")
+    c.wait_for_views(r.session_id, 1, timeout=180)
     os.killpg(procs["regrasp_sim"].pid, signal.SIGKILL)
     killed_at = time.monotonic()
     aborted = c.wait_state(r.session_id, {"ABORTED"}, timeout=30)

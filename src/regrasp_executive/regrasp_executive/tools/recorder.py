@@ -45,6 +45,11 @@ def main(argv=None):
         for topic in args.topics:
             if topic in subs or topic not in known:
                 continue
+            pubs = node.get_publishers_info_by_topic(topic)
+            if not pubs:
+                # Seen only through subscribers so far: wait for a publisher, or we
+                # could not tell whether it is latched (and would miss its history).
+                continue
             type_name = known[topic][0]
             try:
                 cls = _message_class(type_name)
@@ -52,7 +57,6 @@ def main(argv=None):
                 node.get_logger().warning(f"cannot record {topic}: type {type_name} not importable")
                 subs[topic] = None
                 continue
-            pubs = node.get_publishers_info_by_topic(topic)
             latched = any(p.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in pubs)
             qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
