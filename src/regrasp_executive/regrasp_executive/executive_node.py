@@ -7,6 +7,7 @@ The loop itself is regrasp_executive.core.session.ModelingSession.
 from __future__ import annotations
 
 import os
+import queue
 import shutil
 import signal
 import subprocess
@@ -20,7 +21,7 @@ import numpy as np
 import rclpy
 from action_msgs.msg import GoalStatus
 from rclpy.action import ActionClient
-from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -159,23 +160,24 @@ class RosPorts:
         client = self.n.cli_trajectory
         if not client.wait_for_server(timeout_sec=5.0):
             raise PortError("trajectory action server not available")
-        handle = self._wait(client.send_goal_async(goal), self.quick, "sending a trajectory")
+        handle = self._wait(self.n.in_action_group(lambda: client.send_goal_async(goal)), self.quick,
+                            "sending a trajectory")
         if not handle.accepted:
             return Motion(False, "trajectory rejected by the sim")
         # The sim runs at least at real time: duration + margin in wall time is generous.
         wall = duration + float(self.n.p("motion_timeout_margin")) + self.quick
-        result_future = handle.get_result_async()
+        result_future = self.n.in_action_group(handle.get_result_async)
         deadline = time.monotonic() + wall
         while not result_future.done():
             if (self.cancel_event is not None and self.cancel_event.is_set()) or self.n.fault:
                 # Stop the arm where it is rather than finishing the move.
-                handle.cancel_goal_async()
+                self.n.in_action_group(handle.cancel_goal_async)
                 why = self.n.fault or "cancelled by request"
                 if not self.n.fault:
                     raise Cancelled(why)
                 raise PortError(f"trajectory execution: {why}")
             if time.monotonic() > deadline:
-                handle.cancel_goal_async()
+                self.n.in_action_group(handle.cancel_goal_async)
                 raise PortError(f"trajectory execution: no result within {wall:.0f} s")
             time.sleep(0.01)
         res = result_future.result()
@@ -250,8 +252,15 @@ class ExecutiveNode(Node):
         self.cli_reset_sim = self.create_client(ResetSim, "/regrasp/sim/reset", callback_group=cb)
         self.cli_capture = self.create_client(Capture, "/regrasp/sim/capture", callback_group=cb)
         self.cli_gripper = self.create_client(Gripper, "/regrasp/sim/gripper", callback_group=cb)
+        # rclpy's ActionClient registers a request only after sending it: a response handled
+        # meanwhile by another executor thread is dropped ("unexpected goal response").
+        # Requests are therefore sent from a callback of the client's own mutually exclusive
+        # group, so its responses cannot be processed until the request is registered.
+        self.action_group = MutuallyExclusiveCallbackGroup()
         self.cli_trajectory = ActionClient(self, ExecuteTrajectory, "/regrasp/sim/execute_trajectory",
-                                           callback_group=cb)
+                                           callback_group=self.action_group)
+        self._action_calls: queue.Queue = queue.Queue()
+        self._action_gc = self.create_guard_condition(self._drain_action_calls, callback_group=self.action_group)
         self.cli_reset_model = self.create_client(ResetModel, "/regrasp/perception/reset", callback_group=cb)
         self.cli_add_view = self.create_client(AddView, "/regrasp/perception/add_view", callback_group=cb)
         self.cli_commit = self.create_client(CommitGrasp, "/regrasp/perception/commit_grasp", callback_group=cb)
@@ -295,6 +304,29 @@ class ExecutiveNode(Node):
 
     def p(self, name):
         return self.get_parameter(name).value
+
+    def in_action_group(self, fn, timeout: float = 10.0):
+        """Run fn (an ActionClient request) in the action client's callback group."""
+        box, done = {}, threading.Event()
+        self._action_calls.put((fn, box, done))
+        self._action_gc.trigger()
+        if not done.wait(timeout):
+            raise PortError("the executor did not run an action request in time")
+        if "error" in box:
+            raise PortError(f"action request failed: {box['error']}")
+        return box["value"]
+
+    def _drain_action_calls(self):
+        while True:
+            try:
+                fn, box, done = self._action_calls.get_nowait()
+            except queue.Empty:
+                return
+            try:
+                box["value"] = fn()
+            except Exception as e:  # handed to the waiting thread
+                box["error"] = e
+            done.set()
 
     # -- subscriptions -------------------------------------------------------------------
     def _on_joint_state(self, msg):

@@ -18,10 +18,11 @@ NODES = [("regrasp_sim", "sim_node", "sim.yaml"), ("regrasp_perception", "percep
 E2E_OBJECT = os.environ.get("REGRASP_E2E_OBJECT", "mug")
 
 
-def start_graph(run_node, results_root):
+def start_graph(run_node, results_root, sim_params=None):
     procs = {}
     for pkg, exe, cfg in NODES:
-        params = {"results_root": str(results_root)} if pkg == "regrasp_executive" else None
+        params = {"results_root": str(results_root)} if pkg == "regrasp_executive" else sim_params \
+            if pkg == "regrasp_sim" else None
         cfg_path = package_config(pkg, cfg)
         procs[pkg] = run_node(pkg, exe, params_file=cfg_path if cfg_path.exists() else None, params=params)
     return procs
@@ -81,15 +82,18 @@ class Client:
         return found[0]
 
 
-@pytest.fixture
-def graph(run_node, ros_node, tmp_path):
-    procs = start_graph(run_node, tmp_path / "results")
+def connect(procs, ros_node):
     client = Client(ros_node)
     assert client.start_cli.wait_for_service(timeout_sec=90), "executive not up"
     want = {pkg for pkg, _, _ in NODES}
     wait_for(lambda: (client.spin(0.2), want <= set(ros_node.get_node_names()))[1], 120,
              what=f"nodes {sorted(want)}")
     return procs, client
+
+
+@pytest.fixture
+def graph(run_node, ros_node, tmp_path):
+    return connect(start_graph(run_node, tmp_path / "results"), ros_node)
 
 
 def test_models_an_object_through_a_handover_and_rejects_bad_requests(graph, tmp_path):
@@ -160,3 +164,20 @@ def test_killing_the_sim_aborts_within_10_s_with_a_partial_model(graph, tmp_path
     assert res.status == "ABORTED"
     assert (out / "model.ply").exists(), "partial model not saved"
     assert procs["regrasp_executive"].alive() and procs["regrasp_perception"].alive()
+
+
+def test_grasp_failures_are_detected_and_the_session_completes(run_node, ros_node, tmp_path):
+    """Paper Fig. 7: some handover closings fail (the sim's failure injection makes the
+    fingers slide off); the executive sees the fingers close on nothing, opens, backs off,
+    tries the next candidate, and still finishes."""
+    procs, c = connect(start_graph(run_node, tmp_path / "results",
+                                   sim_params={"grasp_failure_rate": 0.6, "grasp_failure_seed": 1}), ros_node)
+    out = tmp_path / "failures"
+    r = c.start(E2E_OBJECT, out, seed=0)
+    assert r.accepted, r.message
+    res = c.wait_result(r.session_id, timeout=900)
+    summary = json.loads((out / "summary.json").read_text())
+    assert res.status == "DONE", f"{res.status}: {res.detail}"
+    assert summary["grasp_failures"] >= 1 and summary["regrasps"] >= 1
+    assert summary["coverage"] >= 0.85
+    assert any("grasp failure" in t["detail"] or t["to"] == "HANDOVER" for t in summary["transitions"])

@@ -49,6 +49,10 @@ regrasp_sim:
     rgb_noise_std: 3.0
     # default gripper effort limit (N*m; the URDF limit)
     gripper_effort: 1.0
+    # fraction of handover closings whose fingers slide off the object (paper Fig. 7 failure injection; 0 = off)
+    grasp_failure_rate: 0.0
+    # seed of the grasp-failure draws
+    grasp_failure_seed: 0
     # default gripper settle time limit (s sim)
     gripper_timeout: 2.0
     # default time allowed after a trajectory's end to reach the goal (s sim)

@@ -65,6 +65,9 @@ PARAMETERS = {
     "depth_dropout": (0.002, "fraction of randomly missing depth pixels"),
     "rgb_noise_std": (3.0, "color noise std (0..255)"),
     "gripper_effort": (1.0, "default gripper effort limit (N*m; the URDF limit)"),
+    "grasp_failure_rate": (0.0, "fraction of handover closings whose fingers slide off the object (paper Fig. 7 "
+                                "failure injection; 0 = off)"),
+    "grasp_failure_seed": (0, "seed of the grasp-failure draws"),
     "gripper_timeout": (2.0, "default gripper settle time limit (s sim)"),
     "trajectory_timeout": (1.0, "default time allowed after a trajectory's end to reach the goal (s sim)"),
     "initial_object": ("", "object loaded at start-up (built-in name or mesh path); empty = none"),
@@ -95,6 +98,7 @@ class SimNode(Node):
                                height=int(p["capture_height"]), max_range=float(p["max_range"]))
         self.lock = threading.RLock()
         self.world = TalosWorld(rd.talos_urdf(), physics, sensors)
+        self.world.set_grasp_failure(float(p["grasp_failure_rate"]), int(p["grasp_failure_seed"]))
         self.gt_dir = Path(p["ground_truth_dir"])
         self.reset_count = 0
 

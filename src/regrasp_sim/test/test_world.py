@@ -310,9 +310,8 @@ def test_reset_preempts_a_running_trajectory_and_keeps_time_monotonic(world):
     assert world.time > t and not world.busy
 
 
-def test_handover_from_left_to_right_hand(world):
-    """Both hands on the object (the planner's dual-arm IK), then the giver opens: the taker
-    holds it and the object barely moves.  The physics a re-grasp relies on."""
+def _both_hands_on_the_mug(world):
+    """Left hand holds the mug; right hand brought to a handover grasp (planner's dual-arm IK)."""
     from regrasp_planner.core.kinematics import Kinematics
     from regrasp_planner.core.robot_model import RobotModel
     robot = RobotModel(world.urdf)
@@ -342,6 +341,12 @@ def test_handover_from_left_to_right_hand(world):
     assert f.status == TrajectoryStatus.SUCCESSFUL, f.message
     f = world.run_trajectory(right, [1.5], [robot.positions(handover.q, right)])
     assert f.status == TrajectoryStatus.SUCCESSFUL, f.message
+
+
+def test_handover_from_left_to_right_hand(world):
+    """Both hands on the object, then the giver opens: the taker holds it and the object
+    barely moves.  The physics a re-grasp relies on."""
+    _both_hands_on_the_mug(world)
     p0 = world.object_pose()[:3, 3]
     assert world.run_gripper("right", rd.GRIPPER_CLOSED).stalled
     assert world.object_in_hand("left") and world.object_in_hand("right")
@@ -349,3 +354,23 @@ def test_handover_from_left_to_right_hand(world):
     world.step_for(0.5)
     assert world.object_in_hand("right") and not world.object_in_hand("left")
     assert np.linalg.norm(world.object_pose()[:3, 3] - p0) < 0.005
+
+
+def test_injected_grasp_failure_closes_on_nothing_and_heals_on_open(world):
+    """With failure injection the taker's fingers slide off: they end near fully closed
+    (what the executive detects); after opening, the next closing holds again."""
+    world.set_grasp_failure(1.0, seed=0)
+    try:
+        _both_hands_on_the_mug(world)
+        failed = world.run_gripper("right", rd.GRIPPER_CLOSED)
+        assert not failed.stalled and abs(failed.measured_position - rd.GRIPPER_CLOSED) < 0.05
+        assert world.object_in_hand("left") and not world.object_in_hand("right")
+        assert world.injected_grasp_failures == 1
+        world.run_gripper("right", rd.GRIPPER_OPEN)
+        world.set_grasp_failure(0.0)
+        held = world.run_gripper("right", rd.GRIPPER_CLOSED)
+        assert held.stalled and world.object_in_hand("right")
+    finally:
+        world.set_grasp_failure(0.0)
+    with pytest.raises(SimError):
+        world.set_grasp_failure(1.5)

@@ -18,7 +18,7 @@ import numpy as np
 
 from regrasp_sim.core import kinematics as kin
 from regrasp_sim.core import robot_description as rd
-from regrasp_sim.core.model_builder import (CAMERA_NAME, OBJECT_BODY, RENDER_GROUPS, PhysicsConfig,
+from regrasp_sim.core.model_builder import (CAMERA_NAME, OBJECT_BODY, PAD_BIT, RENDER_GROUPS, PhysicsConfig,
                                             build_spec)
 from regrasp_sim.core.objects import MAX_GRASP_WIDTH, ObjectError, ObjectModel, load_object  # noqa: F401 (re-export)
 from regrasp_sim.core.sensors import JointEncoders, SensorConfig, corrupt_depth, corrupt_rgb
@@ -167,6 +167,10 @@ class TalosWorld:
         self.grasp: HeldGrasp | None = None
         self.follower: TrajectoryFollower | None = None
         self._gripper_target = {arm: rd.GRIPPER_OPEN for arm in rd.ARMS}
+        # Grasp-failure injection (paper Fig. 7), off unless set_grasp_failure() is called.
+        self.grasp_failure_rate = 0.0
+        self._failure_rng = np.random.default_rng(0)
+        self.injected_grasp_failures = 0
         self._install(build_spec(self.urdf, None, self.physics, self.srdf).compile())
         self._postures = self._presentation_postures()
         self._set_posture(self.data, self._rest_configuration(), open_grippers=True)
@@ -200,6 +204,7 @@ class TalosWorld:
         self.pad_geoms = {arm: np.array([g for g in range(model.ngeom) if model.geom_group[g] == 0 and
                                          mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, model.geom_bodyid[g])
                                          .startswith(f"gripper_{arm}_fingertip")]) for arm in rd.ARMS}
+        self._slipping = set()   # a new model has every pad contact on
         self.object_qadr = (int(model.jnt_qposadr[model.body_jntadr[self.object_body]])
                             if self.object_body >= 0 else None)
         self.object_dadr = (int(model.jnt_dofadr[model.body_jntadr[self.object_body]])
@@ -614,9 +619,33 @@ class TalosWorld:
     def gripper_stalled(self, arm: str, tolerance: float = 0.05) -> bool:
         return abs(self.gripper_position(arm) - self._gripper_target[arm]) > tolerance
 
+    def set_grasp_failure(self, rate: float, seed: int = 0) -> None:
+        """Make a fraction `rate` of handover closings fail, seeded.
+
+        In a failed closing the receiving fingertips slide off the object (their contacts
+        are off until that gripper opens again), so the fingers close fully on nothing —
+        the failure the executive must detect from the finger position (paper Fig. 7)."""
+        if not 0.0 <= rate <= 1.0:
+            raise SimError(f"grasp failure rate {rate} outside [0, 1]")
+        self.grasp_failure_rate = float(rate)
+        self._failure_rng = np.random.default_rng(seed)
+
+    def _set_pad_contacts(self, arm: str, enabled: bool) -> None:
+        for gid in self.pad_geoms[arm]:
+            bits = PAD_BIT if enabled else 0
+            self.model.geom_contype[gid] = self.model.geom_conaffinity[gid] = bits
+        (self._slipping.discard if enabled else self._slipping.add)(arm)
+
     def run_gripper(self, arm: str, target: float, effort: float | None = None, timeout: float = 2.0,
                     step_hook: Callable[[], None] | None = None) -> GripperResult:
         """Command the gripper and step until the fingers stop (or timeout, sim time)."""
+        current = self.gripper_position(arm)
+        closing, opening = target < current - 0.05, target > current + 0.05
+        other = "right" if arm == "left" else "left"
+        if (closing and self.grasp_failure_rate > 0 and self.obj is not None and arm not in self._slipping
+                and self.object_in_hand(other) and self._failure_rng.random() < self.grasp_failure_rate):
+            self._set_pad_contacts(arm, False)
+            self.injected_grasp_failures += 1
         self.command_gripper(arm, target, effort)
         j = self.dadr[rd.GRIPPER_JOINT[arm]]
         t0, still = self.time, 0.0
@@ -630,6 +659,8 @@ class TalosWorld:
             if still >= 0.1 and self.time - t0 > 0.1:
                 settled = True
                 break
+        if opening and arm in self._slipping:
+            self._set_pad_contacts(arm, True)   # fingers are clear of the object again
         measured = float(self.encoders.measure(self.true_positions())[JOINT_NAMES.index(rd.GRIPPER_JOINT[arm])])
         return GripperResult(measured, self.gripper_stalled(arm), settled, self.time - t0)
 
