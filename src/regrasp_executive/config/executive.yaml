@@ -21,3 +21,5 @@ regrasp_executive:
     grasp_failure_tolerance: 0.05
     gripper_open_position: 0.0
     gripper_closed_position: -0.959931088597
+    rest_posture_left: [0.0, 0.45, 0.0, -0.6, 0.0, 0.0, 0.0]
+    rest_posture_right: [0.0, -0.45, 0.0, -0.6, 0.0, 0.0, 0.0]

@@ -70,6 +70,10 @@ PARAMS = {
     "record_bag": (True, "record the session to <output_dir>/bag (rosbag2, MCAP)"),
     "gripper_effort": (0.0, "N*m for gripper commands; <= 0 uses the sim default"),
     "grasp_failure_tolerance": (0.05, "rad; fingers this close to fully closed closed on nothing"),
+    "rest_posture_left": ([0.0, 0.45, 0.0, -0.6, 0.0, 0.0, 0.0],
+                          "rad, arm_left_1..7: where the free left arm waits, clear of the held object"),
+    "rest_posture_right": ([0.0, -0.45, 0.0, -0.6, 0.0, 0.0, 0.0],
+                           "rad, arm_right_1..7: where the free right arm waits"),
     "gripper_open_position": (0.0, "rad; gripper joint command that opens the fingers fully"),
     "gripper_closed_position": (-0.959931088597, "rad; gripper joint command that closes the fingers fully"),
 }
@@ -142,7 +146,7 @@ class RosPorts:
             raise PortError(f"view planning: {r.message}")
         return [conv.view_from_msg(v) for v in r.views]
 
-    def move(self, joint_names, positions):
+    def move(self, joint_names, positions, allow_contact=False):
         names, current = self.joint_state()
         pos = dict(zip(names, current))
         missing = [j for j in joint_names if j not in pos]
@@ -156,7 +160,7 @@ class RosPorts:
         pt.time_from_start = Duration(sec=int(duration), nanosec=int((duration % 1) * 1e9))
         traj.points = [pt]
         goal = ExecuteTrajectory.Goal(trajectory=traj, timeout=float(self.n.p("motion_timeout_margin")),
-                                      abort_on_collision=True)
+                                      abort_on_collision=not allow_contact)
         client = self.n.cli_trajectory
         if not client.wait_for_server(timeout_sec=5.0):
             raise PortError("trajectory action server not available")
@@ -372,6 +376,7 @@ class ExecutiveNode(Node):
                 grasp_failure_tolerance=float(self.p("grasp_failure_tolerance")),
                 gripper_open=float(self.p("gripper_open_position")),
                 gripper_closed=float(self.p("gripper_closed_position")),
+                rest_postures={arm: [float(v) for v in self.p(f"rest_posture_{arm}")] for arm in ("left", "right")},
             )
             try:
                 Path(cfg.output_dir).mkdir(parents=True, exist_ok=True)
@@ -407,6 +412,9 @@ class ExecutiveNode(Node):
             return f"mesh file '{req.object}' is not readable"
         if req.initial_arm and req.initial_arm not in ("left", "right"):
             return f"initial_arm must be 'left' or 'right', not '{req.initial_arm}'"
+        for arm in ("left", "right"):
+            if len(self.p(f"rest_posture_{arm}")) != 7:
+                return f"parameter rest_posture_{arm} needs 7 joint positions"
         if not 0.0 <= req.update_ratio_threshold < 1.0:
             return f"update_ratio_threshold {req.update_ratio_threshold} is outside [0, 1)"
         # Right after a graph starts, discovery may lag by a second or two.

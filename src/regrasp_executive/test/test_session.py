@@ -40,8 +40,8 @@ class ScriptedPorts:
         self._log("plan_views", grasp.arm)
         return [View(i, ["a"], [0.1 * i]) for i in range(3)]
 
-    def move(self, names, positions):
-        self._log("move", tuple(positions))
+    def move(self, names, positions, allow_contact=False):
+        self._log("move", tuple(names), tuple(positions), allow_contact)
         return Motion(True)
 
     def capture_and_add(self):
@@ -74,8 +74,13 @@ class ScriptedPorts:
         return out_dir + "/model.ply", out_dir + "/mesh.ply", self.model
 
 
+JOINTS = ["arm_left_1_joint", "arm_right_1_joint", "head_1_joint"]
+
+
 def plan(arm, k):
-    return Handover(GraspSpec(arm=arm, pose=np.eye(4), id=k), ["a"], [1.0 + k], [2.0 + k], [3.0 + k], -0.4)
+    # postures: approach = 1 + k, handover = 2 + k, retreat = 3 + k (every joint)
+    return Handover(GraspSpec(arm=arm, pose=np.eye(4), id=k), JOINTS, [1.0 + k] * 3, [2.0 + k] * 3,
+                    [3.0 + k] * 3, -0.4)
 
 
 def states(session):
@@ -91,11 +96,18 @@ def test_done_after_one_handover():
     assert stats.active_arm == "right"
     assert states(s) == ["RESETTING", "OBSERVE", "CHECK_FINISH", "PLAN_NEXT_GRASP", "HANDOVER", "OBSERVE",
                          "CHECK_FINISH", "DONE"]
-    # Handover order: receiving gripper opens, approach, handover, close, giver opens, commit, retreat.
+    # Handover order: receiving gripper opens, giver + head to the handover, taker approaches,
+    # taker reaches, close, giver opens, commit, giver retreats, giver parks.
     names = [c[0] for c in ports.calls]
     i = names.index("plan_next_grasp")
-    assert names[i + 1:i + 8] == ["gripper", "move", "move", "gripper", "gripper", "commit_grasp", "move"]
-    assert ports.calls[i + 5] == ("gripper", "left", 0.0)
+    assert names[i + 1:i + 10] == ["gripper", "move", "move", "move", "gripper", "gripper", "commit_grasp",
+                                   "move", "move"]
+    assert ports.calls[i + 2][1:3] == (("arm_left_1_joint", "head_1_joint"), (3.0, 3.0))
+    assert ports.calls[i + 3][1:3] == (("arm_right_1_joint",), (2.0,))
+    assert ports.calls[i + 4][1:3] == (("arm_right_1_joint",), (3.0,))
+    assert ports.calls[i + 6] == ("gripper", "left", 0.0)
+    assert ports.calls[i + 8][1:] == (("arm_left_1_joint",), (4.0,), True)
+    assert ports.calls[i + 9][1][0] == "arm_left_1_joint" and len(ports.calls[i + 9][1]) == 7
     assert ports.saved_to == "/tmp/x"
     assert [g["arm"] for g in stats.grasp_sequence] == ["left", "right"]
 
@@ -115,9 +127,11 @@ def test_grasp_failure_tries_the_next_alternative():
     assert stats.grasp_failures == 1 and stats.regrasps == 1
     assert stats.grasp_sequence[-1]["id"] == 2
     # After the failure the taker opened and backed off to the approach posture.
-    moves = [c[1][0] for c in ports.calls if c[0] == "move"]
-    # candidate 1: approach 2, handover 3, back to approach 2; candidate 2: 3, 4, retreat 5
-    assert moves[3:9] == [2.0, 3.0, 2.0, 3.0, 4.0, 5.0]
+    taker = [(c[2][0], c[3]) for c in ports.calls if c[0] == "move" and c[1] == ("arm_right_1_joint",)]
+    # candidate 1: approach 2, grasp 3, back off to 2 (contact allowed); candidate 2: 3, 4
+    assert taker == [(2.0, False), (3.0, False), (2.0, True), (3.0, False), (4.0, False)]
+    parks = [c for c in ports.calls if c[0] == "move" and len(c[1]) == 7]
+    assert [c[1][0] for c in parks] == ["arm_right_1_joint", "arm_left_1_joint"]  # failed taker, then giver
 
 
 def test_every_alternative_failing_gives_up():

@@ -103,7 +103,8 @@ class Ports(Protocol):
     def reset_model(self, arm: str) -> None: ...
     def joint_state(self) -> tuple[list[str], list[float]]: ...
     def plan_views(self, grasp: GraspSpec) -> list[View]: ...
-    def move(self, joint_names: Sequence[str], positions: Sequence[float]) -> Motion: ...
+    def move(self, joint_names: Sequence[str], positions: Sequence[float],
+             allow_contact: bool = False) -> Motion: ...
     def capture_and_add(self) -> int: ...
     def check_finish(self, threshold: float) -> FinishCheck: ...
     def plan_next_grasp(self, current: GraspSpec, history: Sequence[GraspSpec], selector: str,
@@ -128,6 +129,9 @@ class SessionConfig:
     # Fingers that end this close to the commanded closed position closed on nothing.
     grasp_failure_tolerance: float = 0.05
     min_views_per_grasp: int = 1
+    # Where a free arm waits (arm joints 1..7, rad): out of the way of the held object.
+    rest_postures: dict = field(default_factory=lambda: {
+        "left": [0.0, 0.45, 0.0, -0.6, 0.0, 0.0, 0.0], "right": [0.0, -0.45, 0.0, -0.6, 0.0, 0.0, 0.0]})
 
 
 @dataclass
@@ -261,8 +265,24 @@ class ModelingSession:
         if captured == 0:
             raise PortError(f"no view of the {grasp.arm} hand could be captured")
 
+    @staticmethod
+    def _subset(plan: Handover, positions: Sequence[float], prefixes: Sequence[str]):
+        """The joints of a plan posture whose names start with one of prefixes."""
+        pairs = [(n, p) for n, p in zip(plan.joint_names, positions) if n.startswith(tuple(prefixes))]
+        return [n for n, _ in pairs], [p for _, p in pairs]
+
+    def park(self, arm: str) -> None:
+        """Move a free arm to its rest posture; a failure here is logged, not fatal."""
+        names = [f"arm_{arm}_{i}_joint" for i in range(1, 8)]
+        m = self.ports.move(names, self.cfg.rest_postures[arm], allow_contact=True)
+        if not m.ok:
+            self.log(f"parking the {arm} arm failed: {m.message}")
+
     def _handover(self, current: GraspSpec, plans: Sequence[Handover]) -> Optional[GraspSpec]:
-        """Try the ranked handovers in order; a grasp failure moves on to the next."""
+        """Try the ranked handovers in order; a grasp failure moves on to the next.
+
+        Motions go one arm at a time (giver with the head, then taker), so two arms never
+        sweep through each other on the way; backing off after a failure may touch."""
         cfg, s = self.cfg, self.stats
         giver = current.arm
         for k, plan in enumerate(plans):
@@ -273,14 +293,23 @@ class ModelingSession:
                 continue
             self._enter(State.HANDOVER, f"candidate {k + 1}/{len(plans)}: {giver} -> {taker}")
             self._must(self.ports.gripper(taker, cfg.gripper_open), f"opening the {taker} gripper")
-            m = self.ports.move(plan.joint_names, plan.approach)
+            giver_part = self._subset(plan, plan.handover, (f"arm_{giver}_", "head_"))
+            taker_approach = self._subset(plan, plan.approach, (f"arm_{taker}_",))
+            taker_grasp = self._subset(plan, plan.handover, (f"arm_{taker}_",))
+            m = self.ports.move(*giver_part)
+            if not m.ok:
+                self.log(f"bringing the object to handover {k} failed: {m.message}")
+                continue
+            m = self.ports.move(*taker_approach)
             if not m.ok:
                 self.log(f"approach of candidate {k} failed: {m.message}")
+                self.park(taker)
                 continue
-            m = self.ports.move(plan.joint_names, plan.handover)
+            m = self.ports.move(*taker_grasp)
             if not m.ok:
-                self.log(f"handover posture of candidate {k} failed: {m.message}")
-                self.ports.move(plan.joint_names, plan.approach)
+                self.log(f"reaching grasp {k} failed: {m.message}")
+                self.ports.move(*taker_approach, allow_contact=True)
+                self.park(taker)
                 continue
             # Paper Sec. V: command the fingers fully closed; ending near the command
             # means nothing is between them.
@@ -291,13 +320,15 @@ class ModelingSession:
                 self._detail(f"grasp failure with candidate {k + 1} (fingers at {g.measured_position:.3f} rad)")
                 self.log(f"grasp failure: {taker} fingers at {g.measured_position:.3f} rad")
                 self.ports.gripper(taker, cfg.gripper_open)
-                self.ports.move(plan.joint_names, plan.approach)
+                self.ports.move(*taker_approach, allow_contact=True)
+                self.park(taker)
                 continue
             self._must(self.ports.gripper(giver, cfg.gripper_open), f"opening the {giver} gripper")
             self.stats.points_in_model = self.ports.commit_grasp(taker)
-            m = self.ports.move(plan.joint_names, plan.retreat)
+            m = self.ports.move(*self._subset(plan, plan.retreat, (f"arm_{giver}_",)), allow_contact=True)
             if not m.ok:
                 self.log(f"retreat after handover failed: {m.message}")
+            self.park(giver)
             s.regrasps += 1
             s.active_arm = taker
             self._detail(f"handover {s.regrasps} done: {taker} hand holds the object")

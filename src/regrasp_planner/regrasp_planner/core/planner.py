@@ -128,6 +128,12 @@ class Planner:
         self._next_id = self.FIRST_ID
 
     # -- helpers --------------------------------------------------------------------------
+    def _within_limits(self, q) -> np.ndarray:
+        """A measured configuration clipped into the joint limits: encoder bias can put a
+        joint resting at its limit just outside it, and every posture we return starts
+        from this one (the sim refuses targets outside the limits)."""
+        return np.clip(np.asarray(q, float), self.robot.lower, self.robot.upper)
+
     def rest_configuration(self) -> np.ndarray:
         return self.q_rest.copy()
 
@@ -175,7 +181,7 @@ class Planner:
     def plan_views(self, grasp: HeldGrasp, q: np.ndarray | None = None,
                    model_points: np.ndarray | None = None, seed: int = 0) -> NodeViews:
         self._check_grasp(grasp, "grasp")
-        q = self.q_rest if q is None else np.asarray(q, float)
+        q = self.q_rest if q is None else self._within_limits(q)
         pts = None
         if model_points is not None and len(model_points) >= self.config.min_model_points:
             pts = self.cleaned(model_points, grasp)
@@ -222,7 +228,7 @@ class Planner:
             hull = Hull.of(pts)
         except GraspError as e:
             return NextGraspResult(False, f"no candidate: {e}", [], None)
-        q = self.q_rest if q is None else np.asarray(q, float)
+        q = self.q_rest if q is None else self._within_limits(q)
         hist = list(history)
         if not any(np.allclose(h.pose, current.pose, atol=1e-6) and h.arm == current.arm for h in hist):
             hist.append(current)
