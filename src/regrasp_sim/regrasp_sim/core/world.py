@@ -639,6 +639,7 @@ class TalosWorld:
     def run_gripper(self, arm: str, target: float, effort: float | None = None, timeout: float = 2.0,
                     step_hook: Callable[[], None] | None = None) -> GripperResult:
         """Command the gripper and step until the fingers stop (or timeout, sim time)."""
+        self.command_gripper(arm, target, effort)   # validates; the fingers move on the next step
         current = self.gripper_position(arm)
         closing, opening = target < current - 0.05, target > current + 0.05
         other = "right" if arm == "left" else "left"
@@ -646,7 +647,6 @@ class TalosWorld:
                 and self.object_in_hand(other) and self._failure_rng.random() < self.grasp_failure_rate):
             self._set_pad_contacts(arm, False)
             self.injected_grasp_failures += 1
-        self.command_gripper(arm, target, effort)
         j = self.dadr[rd.GRIPPER_JOINT[arm]]
         t0, still = self.time, 0.0
         settled = False
