@@ -65,10 +65,16 @@ regrasp_perception:
       max_color_worsening: 0.01
       # Accept a registration only below this inlier RMSE (m).
       max_rmse: 0.0035
-      # Largest plausible correction of the kinematic pose (m).
+      # Largest plausible correction of the kinematic pose, measured at the view's centroid (m).
       max_translation: 0.02
       # Largest plausible rotation correction (deg).
       max_rotation_deg: 8.0
+      # Same, until a view of a new grasp has confirmed the handover pose (m).
+      handover_max_translation: 0.04
+      # Same for the rotation (deg): the object can pivot in the taking hand.
+      handover_max_rotation_deg: 40.0
+      # Fitness needed to accept a correction within the wider handover bounds.
+      handover_min_fitness: 0.6
       # On failure try point-to-plane ICP, then the kinematic pose.
       fallbacks: true
       # A view that should show fewer model voxels is new surface: its kinematic pose is kept.

@@ -117,6 +117,7 @@ def test_handover_carries_the_object_frame(world):
     msg = mb.commit_grasp(names, measured(names, q_h), "right")
     assert "right hand holds" in msg and mb.holding_arm == "right"
     assert len(mb.P) == n_before and len(mb.P_i) == 0
+    assert mb.handover_unverified      # the handover pose is unconfirmed: wide bounds next
     used = []
     for i, q in enumerate(wrist_views(right, names, q_h, 3, seed=1)):
         cap = right.render(names, q, noise_std=0.0007, seed=10 + i)
@@ -126,6 +127,7 @@ def test_handover_carries_the_object_frame(world):
     # The first view after the handover mostly shows new surface (kept at its kinematic
     # pose); the next ones overlap it and are registered.
     assert used[1:] == ["colored_icp", "colored_icp"], used
+    assert not mb.handover_unverified  # a registered view confirmed (and corrected) it
     p, _, _ = mb.model_arrays()
     m = ev.evaluate(p, world["box"].vertices, world["box"].faces, T_object_mesh=mb.test_mesh_in_object)
     assert m.precision > 0.99 and m.accuracy_mm < 1.0, m

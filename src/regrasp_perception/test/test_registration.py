@@ -59,3 +59,51 @@ def test_implausible_correction_is_rejected(box_views):
 def test_unknown_method_is_an_error():
     with pytest.raises(ValueError, match="unknown registration method"):
         Registrar(RegistrationParams(method="magic"))
+
+
+def test_correction_size_is_measured_at_the_view():
+    """A rotation about the view's own center moves the view's points little, however far
+    the frame's origin is (the object frame's origin is the first hand, ~16 cm away)."""
+    from regrasp_perception.core.registration import centroid_shift
+    c = np.array([0.0, 0.0, -0.25])
+    C, Ci = np.eye(4), np.eye(4)
+    C[:3, 3], Ci[:3, 3] = c, -c
+    T = C @ from_rotvec_translation([np.radians(5.0), 0, 0], [0, 0, 0]) @ Ci
+    assert np.linalg.norm(T[:3, 3]) > 0.02            # at the origin: looks like 2 cm
+    assert centroid_shift(T, c) < 1e-9
+    assert abs(centroid_shift(from_rotvec_translation([0, 0, 0], [0.003, 0.004, 0]), c) - 0.005) < 1e-12
+
+
+def _about(centroid, rotvec, t=(0, 0, 0)):
+    C, Ci = np.eye(4), np.eye(4)
+    C[:3, 3], Ci[:3, 3] = centroid, -centroid
+    return from_rotvec_translation([0, 0, 0], t) @ C @ from_rotvec_translation(rotvec, [0, 0, 0]) @ Ci
+
+
+def test_rotation_about_a_far_object_is_recovered(box_views):
+    """Regression: the box 25 cm from the frame origin, view off by 5 deg about the box
+    (the can after a handover): the origin moves 2.2 cm, the view 0 -- must be accepted."""
+    (tp, tc, tn), (sp, sc, sn) = box_views
+    off = np.array([0.0, 0.0, -0.25])
+    tp, sp = tp + off, sp + off
+    E = _about(sp.mean(axis=0), [0, np.radians(5.0), 0], [0.002, 0, 0])
+    assert np.linalg.norm(E[:3, 3]) > 0.02
+    res = Registrar(RegistrationParams()).register(transform_points(E, sp), sc, sn @ E[:3, :3].T, tp, tc, tn)
+    assert res.accepted and res.method == "colored_icp", res.message
+    residual = res.transformation @ E
+    assert np.sqrt(np.mean(np.sum((transform_points(residual, sp) - sp) ** 2, axis=1))) < 0.001
+
+
+def test_unverified_handover_allows_a_pivot(box_views):
+    """Regression: the object pivots ~15 deg in the taking hand when the giver opens. Beyond
+    the normal bounds the correction is refused; right after a handover it is recovered."""
+    (tp, tc, tn), (sp, sc, sn) = box_views
+    E = _about(sp.mean(axis=0), [0, 0, np.radians(14.0)])
+    src, srn = transform_points(E, sp), sn @ E[:3, :3].T
+    normal = Registrar(RegistrationParams()).register(src, sc, srn, tp, tc, tn)
+    assert not (normal.accepted and normal.method != "kinematic") or \
+        np.degrees(rotation_angle(normal.transformation)) <= 8.0
+    res = Registrar(RegistrationParams()).register(src, sc, srn, tp, tc, tn, unverified_handover=True)
+    assert res.accepted and res.method == "colored_icp", res.message
+    residual = res.transformation @ E
+    assert np.sqrt(np.mean(np.sum((transform_points(residual, sp) - sp) ** 2, axis=1))) < 0.001

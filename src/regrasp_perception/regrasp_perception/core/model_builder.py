@@ -128,6 +128,9 @@ class ModelBuilder:
         self.views_accepted = 0
         self.views_rejected = 0
         self.grasp_index = 0
+        # The hand's pose in the object frame rests on handover kinematics no view has
+        # confirmed yet (set at commit_grasp, cleared by the first registered view).
+        self.handover_unverified = False
 
     # -- session --------------------------------------------------------------------
     def reset(self, holding_arm: str, hand_in_object: np.ndarray | None = None) -> str:
@@ -141,6 +144,7 @@ class ModelBuilder:
         # The object sits between the fingertips: crop around that point, fixed in the object frame.
         self.crop_center = transform_points(H, self.body.grasp_center_in_hand(arm)[None])[0]
         self.views_accepted = self.views_rejected = self.grasp_index = 0
+        self.handover_unverified = False
         return f"model cleared; object frame fixed at the {arm} hand"
 
     @property
@@ -240,7 +244,8 @@ class ModelBuilder:
             first_after_handover = len(self.P_i) == 0 and len(self.P) > 0
             cam_obj = transform_points(T_obj_base, T_base_sensor[:3, 3][None])[0]
             reg = self.registrar.register(vp, vc, vn, self.model.points(), self.model.colors(), self.model.normals(),
-                                          camera_origin=cam_obj, allow_new_surface=first_after_handover)
+                                          camera_origin=cam_obj, allow_new_surface=first_after_handover,
+                                          unverified_handover=self.handover_unverified)
             timings["registration"] = time.perf_counter() - t1
             if not reg.accepted:
                 return ViewResult(False, "view rejected: " + reg.message, points_in_view=n_view,
@@ -253,8 +258,10 @@ class ModelBuilder:
         self.P_i.insert(vp, vc, vn)
         self.model.insert(vp, vc, vn)
         camera_in_object = delta @ T_obj_base @ T_base_sensor
-        if cfg.update_hand_from_registration and method != "kinematic":
-            self.frame.correct(delta)
+        if method != "kinematic":
+            if cfg.update_hand_from_registration:
+                self.frame.correct(delta)
+            self.handover_unverified = False
         self.views_accepted += 1
         timings["merge"] = time.perf_counter() - t1
         if reg_msg.startswith("kinematic pose kept"):
@@ -281,6 +288,7 @@ class ModelBuilder:
         self.P.merge(self.P_i)
         self.P_i.clear()
         self.grasp_index += 1
+        self.handover_unverified = True
         return f"grasp {self.grasp_index - 1} committed ({len(self.P)} voxels); the {arm} hand holds the object"
 
     def check_finish(self, threshold: float) -> FinishResult:

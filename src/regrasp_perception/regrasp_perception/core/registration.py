@@ -24,7 +24,7 @@ import open3d as o3d
 from scipy.optimize import minimize
 from scipy.spatial import cKDTree
 
-from .transforms import from_rotvec_translation, rotation_angle, transform_points, translation_norm
+from .transforms import from_rotvec_translation, rotation_angle, transform_points
 
 METHODS = ("colored_icp", "paper_icp", "point_to_plane", "kinematic")
 
@@ -46,8 +46,14 @@ class RegistrationParams:
     min_fitness_gain: float = 0.05                # point-to-plane must beat the kinematic pose by this
     max_color_worsening: float = 0.01             # chromaticity L1 a correction may worsen the colors by
     max_rmse: float = 0.0035
-    max_translation: float = 0.02                 # largest plausible correction (m)
+    max_translation: float = 0.02                 # largest plausible move of the view's centroid (m)
     max_rotation_deg: float = 8.0
+    # Until a view of a new grasp is registered, the hand's pose in the object frame comes
+    # from the handover kinematics, and the object can pivot or slip in the taking hand when
+    # the giver opens (measured on the can: up to 30 deg / 18 mm): wider bounds, then.
+    handover_max_translation: float = 0.04
+    handover_max_rotation_deg: float = 40.0
+    handover_min_fitness: float = 0.6             # ... and a stricter overlap for the wide bounds
     fallbacks: bool = True                        # point-to-plane, then kinematic
     min_expected_points: int = 150                # fewer model voxels should be in view: new surface
     target_margin: float = 0.02                   # model points farther from the view are ignored (m)
@@ -131,6 +137,13 @@ def expected_in_view(view_points: np.ndarray, model_points: np.ndarray, model_no
     return int(np.sum(inside & facing & (dw <= depth.max() + depth_margin)))
 
 
+def centroid_shift(T: np.ndarray, centroid: np.ndarray) -> float:
+    """How far T moves the point `centroid` (the view's center): the size of a correction
+    independent of where the frame's origin is."""
+    c = np.asarray(centroid, float)
+    return float(np.linalg.norm(T[:3, :3] @ c + T[:3, 3] - c))
+
+
 def make_cloud(points, colors=None, normals=None) -> o3d.geometry.PointCloud:
     pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.asarray(points, dtype=float)))
     if colors is not None:
@@ -167,15 +180,26 @@ class Registrar:
 
     # -- public ---------------------------------------------------------------------
     def register(self, src_points, src_colors, src_normals, tgt_points, tgt_colors, tgt_normals,
-                 camera_origin=None, allow_new_surface: bool = False) -> RegistrationResult:
+                 camera_origin=None, allow_new_surface: bool = False,
+                 unverified_handover: bool = False) -> RegistrationResult:
         """Correction of the view (object frame) against the model.
 
         camera_origin (object frame): the model's back side (normals facing away from the
         camera) is left out -- the view cannot have seen it. allow_new_surface: a view of
         mostly unseen surface, which the model can neither confirm nor refute, keeps its
-        kinematic pose instead of being refused.
+        kinematic pose instead of being refused. unverified_handover: the kinematic pose
+        rests on a handover no view has confirmed yet (the object may have pivoted in the
+        hand): the handover bounds apply to the correction.
         """
         p = self.params
+        if unverified_handover:
+            self._bounds = (p.handover_max_translation, p.handover_max_rotation_deg,
+                            max(p.min_fitness, p.handover_min_fitness))
+        else:
+            self._bounds = (p.max_translation, p.max_rotation_deg, p.min_fitness)
+        # Corrections are measured where the view is: a small rotation about the object
+        # moves the object frame's origin (the first hand, ~16 cm away) by centimeters.
+        self._centroid = np.asarray(src_points, float).reshape(-1, 3).mean(axis=0)
         model_points, model_normals = np.asarray(tgt_points, float), tgt_normals
         raw_src_colors, raw_tgt_colors = np.asarray(src_colors, float), np.asarray(tgt_colors, float)
         src_colors, tgt_colors = color_features(raw_src_colors, raw_tgt_colors,
@@ -320,15 +344,19 @@ class Registrar:
         p = self.params
         if not np.all(np.isfinite(T)):
             return Attempt(method, T, 0.0, 0.0, False, "non-finite transformation")
+        max_t, max_r, min_fit = getattr(self, "_bounds", (p.max_translation, p.max_rotation_deg, p.min_fitness))
+        if method == "kinematic":
+            min_fit = p.min_fitness
         fit, rmse, cres = self._agreement(src, tgt, T)
-        dt, dr = translation_norm(T), np.degrees(rotation_angle(T))
+        dt = centroid_shift(T, getattr(self, "_centroid", np.zeros(3)))
+        dr = np.degrees(rotation_angle(T))
         reasons = []
-        if dt > p.max_translation:
-            reasons.append(f"correction {dt * 1000:.1f} mm > {p.max_translation * 1000:.1f} mm")
-        if dr > p.max_rotation_deg:
-            reasons.append(f"rotation {dr:.1f} deg > {p.max_rotation_deg:.1f} deg")
-        if fit < p.min_fitness:
-            reasons.append(f"fitness {fit:.2f} < {p.min_fitness:.2f}")
+        if dt > max_t:
+            reasons.append(f"correction {dt * 1000:.1f} mm > {max_t * 1000:.1f} mm")
+        if dr > max_r:
+            reasons.append(f"rotation {dr:.1f} deg > {max_r:.1f} deg")
+        if fit < min_fit:
+            reasons.append(f"fitness {fit:.2f} < {min_fit:.2f}")
         if fit > 0 and rmse > p.max_rmse:
             reasons.append(f"rmse {rmse * 1000:.2f} mm > {p.max_rmse * 1000:.2f} mm")
         return Attempt(method, T, fit, rmse, not reasons, "; ".join(reasons), cres)
