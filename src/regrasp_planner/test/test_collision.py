@@ -73,3 +73,20 @@ def test_gripper_placements(planner):
     deep = box.copy()
     deep[:, 2] = np.where(deep[:, 2] > c[2], 0.0, deep[:, 2])                   # reaches the palm
     assert pc.gripper_hits_object("left", T, 0.05, convex(deep))
+
+
+def test_closed_grippers_are_not_self_collisions(planner):
+    """Closed on nothing the fingers interleave by design (the sim closes to -0.96 rad after
+    an object slipped out): the gripper's own links must not count as colliding, or every
+    view of the other hand is rejected. Collisions with other links still count."""
+    cm, robot = planner.collision, planner.robot
+    q = planner.rest_configuration()
+    for arm in ("left", "right"):
+        g = planner.grippers[arm]
+        for pos in (g.closed_position, -0.8, g.position_for_width(0.0)):
+            qq = q.copy()
+            qq[robot.q_index(g.joint)] = pos
+            assert cm.self_collisions(qq) == [] and cm.self_collisions_brute_force(qq) == [], (arm, pos)
+    qn = robot.neutral()
+    qn[robot.q_index(planner.grippers["left"].joint)] = planner.grippers["left"].closed_position
+    assert ("arm_left_7_link", "leg_left_3_link") in cm.self_collisions(qn)   # hand in the thigh

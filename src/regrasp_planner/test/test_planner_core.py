@@ -4,6 +4,7 @@ import time
 import numpy as np
 import pytest
 
+from regrasp_planner.core.planner import PlannerInputError
 from regrasp_planner.core.selectors import HeldGrasp
 
 
@@ -76,3 +77,54 @@ def test_model_cleaning_drops_outliers_and_hand_points(planner, scene, box_cloud
     assert len(clean) >= 0.8 * len(cloud)
     assert all((np.linalg.norm(clean - s, axis=1) > 1e-9).all() for s in stray)
     assert (np.linalg.norm(clean - palm, axis=1) > 0.005).all()
+
+
+def test_plan_views_after_the_object_slipped_out(planner, scene):
+    """Regression (box session, seed 0): after a handover whose taker lost the object its
+    fingers closed fully (-0.96 rad). That measured posture was flagged as a self collision
+    of the closed hand, so plan_views answered "no view reachable". Views do not depend on
+    how far the other (free) hand is closed, and an empty holding hand is reported as such."""
+    cloud, cur = scene
+    robot = planner.robot
+    q = planner.rest_configuration()
+    gl, gr = planner.grippers["left"], planner.grippers["right"]
+    q[robot.q_index(gl.joint)] = gl.position_for_width(cur.width)     # holding the object
+    base = planner.plan_views(cur, q, cloud, seed=3)
+    assert base.count >= 5
+    q_free_closed = q.copy()
+    q_free_closed[robot.q_index(gr.joint)] = gr.closed_position      # free hand closed on nothing
+    nv = planner.plan_views(cur, q_free_closed, cloud, seed=3)
+    assert nv.count == base.count
+    q_empty = q.copy()
+    q_empty[robot.q_index(gl.joint)] = gl.closed_position             # holding hand closed on nothing
+    with pytest.raises(PlannerInputError, match="not in the left hand"):
+        planner.plan_views(cur, q_empty, cloud, seed=3)
+
+
+def test_graph_views_are_the_views_after_the_handover(planner, scene):
+    """The views a node promises at selection time are planned for the configuration
+    plan_views sees after the handover (receiver at the handover posture holding at the
+    grasp width, giver open and parked), not for the posture before it."""
+    from regrasp_planner.core.grasps import Hull
+    from regrasp_planner.core.planner import PARKED
+    cloud, cur = scene
+    robot = planner.robot
+    q = planner.rest_configuration()
+    q[robot.q_index("arm_left_4_joint")] = robot.upper[robot.q_index("arm_left_4_joint")] + 0.004  # encoder bias
+    r = planner.plan_next_grasp(cloud, cur, [cur], "paper", seed=2, q=q)
+    assert r.success, r.message
+    pts = planner.cleaned(cloud, cur)
+    hull = Hull.of(pts)
+    for p in r.plans[:2]:
+        # Every posture the executive will command is inside the joint limits.
+        for posture in (p.handover, p.approach, p.retreat):
+            assert robot.within_limits(robot.configuration(p.joint_names, list(posture)))
+        qa = planner.after_handover(p.q_handover, p.node)
+        giver = "left"
+        assert all(qa[robot.q_index(f"arm_{giver}_{k}_joint")] == pytest.approx(PARKED.get(f"arm_{giver}_{k}_joint", 0))
+                   for k in range(1, 8))
+        assert qa[robot.q_index(planner.grippers["right"].joint)] == pytest.approx(
+            planner.grippers["right"].position_for_width(p.node.width))
+        promised = planner._node_views(r.graph, p.node.index, q, pts, hull)
+        got = planner.plan_views(HeldGrasp(p.node.pose, p.node.arm, p.node.width, p.node.grasp_id), qa, cloud)
+        assert promised.count > 0 and got.count == promised.count

@@ -19,8 +19,8 @@ import fcl
 import numpy as np
 import pinocchio as pin
 
-from .robot_model import RobotModel
-from .urdf_geometry import LinkShape, link_tree, robot_shapes
+from .robot_model import HAND_FRAME, RobotModel
+from .urdf_geometry import LinkShape, link_tree, robot_shapes, subtree
 
 
 def convex(vertices: np.ndarray, faces: np.ndarray | None = None) -> fcl.Convex:
@@ -92,8 +92,15 @@ class CollisionModel:
             self.links.append(s.link)
             self._frame_ids.append(full.getFrameId(s.link))
         self._link_of_geom = {id(g): l for g, l in zip(self.geoms, self.links)}
-        parent, _ = link_tree(robot.urdf)
+        parent, children = link_tree(robot.urdf)
         self.allowed = disabled_pairs(srdf) | {frozenset((c, p)) for c, p in parent.items()}
+        # The links of one gripper (its finger linkage, driven by one joint) never collide
+        # with each other: closed on nothing the fingers interleave by design (-0.96 rad),
+        # which the SRDF does not list, and every configuration would be "in collision".
+        for frame in HAND_FRAME.values():
+            if frame in parent or frame in children:
+                grip = subtree(children, frame)
+                self.allowed |= {frozenset((a, b)) for a in grip for b in grip if a != b}
         self.manager = fcl.DynamicAABBTreeCollisionManager()
         self.manager.registerObjects(self.objects)
         self.manager.setup()

@@ -24,6 +24,11 @@ from .view_sphere import NodeViews, ViewPlanner
 DEFAULT_REST = {"arm_left_2_joint": 0.35, "arm_left_4_joint": -1.3,
                 "arm_right_2_joint": -0.35, "arm_right_4_joint": -1.3}
 
+# Where the executive parks a free arm after a handover (its SessionConfig.rest_postures;
+# the other joints 0): the views of a new grasp are planned with the giver there.
+PARKED = {"arm_left_2_joint": 0.45, "arm_left_4_joint": -0.6,
+          "arm_right_2_joint": -0.45, "arm_right_4_joint": -0.6}
+
 
 @dataclasses.dataclass
 class PlannerConfig:
@@ -166,6 +171,22 @@ class Planner:
         gm = self.grippers[grasp.arm]
         return grasp.pose[:3, :3] @ gm.grasp_center_for_width(self.grasp_width(grasp)) + grasp.pose[:3, 3]
 
+    # Pads this far past each other (negative gap): nothing can be between them.
+    EMPTY_HAND_GAP = -0.005
+
+    def _check_holding(self, g: HeldGrasp, q: np.ndarray) -> None:
+        """The measured fingers of the holding hand must be able to hold something: when the
+        pads have closed past each other the object is not in that hand (it slipped out in
+        the handover, or was dropped), and views of an empty hand would be meaningless."""
+        gm = self.grippers[g.arm]
+        pos = float(np.asarray(q, float)[self.robot.q_index(gm.joint)])
+        gap = gm.width(pos)
+        if gap < self.EMPTY_HAND_GAP:
+            raise PlannerInputError(
+                f"grasp: the {g.arm} fingers are closed on nothing (measured {pos:.2f} rad, pads "
+                f"{gap * 1000:.0f} mm apart; a {self.grasp_width(g) * 1000:.0f} mm grasp stops at "
+                f"{gm.position_for_width(self.grasp_width(g)):.2f} rad): the object is not in the {g.arm} hand")
+
     def _check_grasp(self, g: HeldGrasp, what: str) -> None:
         if g.arm not in ARMS:
             raise PlannerInputError(f"{what}: unknown arm '{g.arm}' (use 'left' or 'right')")
@@ -181,6 +202,8 @@ class Planner:
     def plan_views(self, grasp: HeldGrasp, q: np.ndarray | None = None,
                    model_points: np.ndarray | None = None, seed: int = 0) -> NodeViews:
         self._check_grasp(grasp, "grasp")
+        if q is not None:
+            self._check_holding(grasp, q)
         q = self.q_rest if q is None else self._within_limits(q)
         pts = None
         if model_points is not None and len(model_points) >= self.config.min_model_points:
@@ -269,7 +292,7 @@ class Planner:
         graph = self.builder.build(nodes, hull.points, hull.centroid, only_from=only, seed=seed, q0=q)
         rng = np.random.default_rng(seed)
         ctx = SelectionContext(graph, 0, hist, rng, self.placement,
-                               node_views=lambda i: self._node_views(graph.nodes[i], q, pts, hull),
+                               node_views=lambda i: self._node_views(graph, i, q, pts, hull),
                                model_points=pts)
         ranked = sel.rank(ctx)
         if not ranked:
@@ -291,8 +314,26 @@ class Planner:
         return NextGraspResult(True, f"{len(ranked)} candidates, selector '{name}'", plans, graph,
                                seconds=time.perf_counter() - t0, reachable_views=rv)
 
-    def _node_views(self, node: Node, q, pts, hull) -> NodeViews:
-        return self.views.plan(node.arm, node.pose, node.width, 0.5 * (pts.min(0) + pts.max(0)), q,
+    def after_handover(self, q_handover: np.ndarray, receiver: Node) -> np.ndarray:
+        """The configuration plan_views will be asked about after this handover: the
+        receiver holds the object at the handover posture (fingers at the grasp width), the
+        giver is open and parked."""
+        q = np.array(q_handover, float)
+        giver = other_arm(receiver.arm)
+        for j in ARM_JOINTS[giver]:
+            q[self.robot.q_index(j)] = PARKED.get(j, 0.0)
+        gg, gr = self.grippers[giver], self.grippers[receiver.arm]
+        q[self.robot.q_index(gg.joint)] = gg.open_position
+        q[self.robot.q_index(gr.joint)] = gr.position_for_width(receiver.width)
+        return self._within_limits(q)
+
+    def _node_views(self, graph: ObservationGraph, i: int, q, pts, hull) -> NodeViews:
+        """Views of node i as plan_views will see them once the handover to it is done
+        (the measured q for the current node and nodes without a handover from it)."""
+        node = graph.nodes[i]
+        e = graph.edge(0, i) if i != 0 else None
+        q_views = self.after_handover(e.q, node) if e is not None else q
+        return self.views.plan(node.arm, node.pose, node.width, 0.5 * (pts.min(0) + pts.max(0)), q_views,
                                hull.points, pts)
 
     def _handover_plan(self, graph: ObservationGraph, giver: Node, receiver: Node,
