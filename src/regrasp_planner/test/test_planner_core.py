@@ -128,3 +128,45 @@ def test_graph_views_are_the_views_after_the_handover(planner, scene):
         promised = planner._node_views(r.graph, p.node.index, q, pts, hull)
         got = planner.plan_views(HeldGrasp(p.node.pose, p.node.arm, p.node.width, p.node.grasp_id), qa, cloud)
         assert promised.count > 0 and got.count == promised.count
+
+
+def _leftovers(planner, grasp, cloud, n=300, seed=0):
+    """Self-filter leftovers: points of the hand that held the object at `grasp`, outside
+    the object (the cloud's bounding box), in the object frame."""
+    from scipy.spatial import Delaunay
+    rng = np.random.default_rng(seed)
+    lo, hi = cloud.min(0), cloud.max(0)
+    out = []
+    for v in planner.hand_in_object(grasp):
+        tri = Delaunay(v)
+        p = rng.uniform(v.min(0), v.max(0), (4000, 3))
+        p = p[(tri.find_simplex(p) >= 0) & ~np.all((p > lo - 0.004) & (p < hi + 0.004), axis=1)]
+        out.append(p)
+    p = np.concatenate(out)
+    return p[rng.choice(len(p), size=min(n, len(p)), replace=False)]
+
+
+def test_earlier_hands_are_cleaned_from_the_model(planner, scene):
+    """Regression (can session): after handovers the model keeps the self-filter leftovers
+    of every hand that held it, at that hand's old placement; only the current hand's were
+    removed, so the hull grew with each handover (wider, fewer candidates, then none)."""
+    cloud, first = scene
+    r = planner.plan_next_grasp(cloud, first, [first], "paper", seed=1)
+    assert r.success, r.message
+    n = r.plans[0].node
+    cur = HeldGrasp(n.pose, n.arm, n.width, n.grasp_id)          # the right hand holds it now
+    junk = _leftovers(planner, first, cloud)
+    assert len(junk) > 100
+    model = np.vstack([cloud, junk])
+    kept = planner.cleaned(model, cur, [first, cur])
+    assert len(kept) >= 0.85 * len(planner.cleaned(cloud, cur))     # the surface the old hand touched stays
+    lo, hi = cloud.min(0) - 0.004, cloud.max(0) + 0.004
+    assert np.all((kept > lo) & (kept < hi))                      # nothing of the old hand is left
+    r2 = planner.plan_next_grasp(model, cur, [first, cur], "paper", seed=2)
+    assert r2.success, r2.message
+    # The hull is the box's: the only graspable width is its 50 mm side.
+    assert all(abs(nd.width - 0.05) < 0.006 for nd in r2.graph.nodes[1:]), sorted(nd.width for nd in r2.graph.nodes)
+    # plan_views of the grasp just issued sees the same cleaned model as the graph did.
+    p = r2.plans[0]
+    g = HeldGrasp(p.node.pose, p.node.arm, p.node.width, p.node.grasp_id)
+    assert planner.plan_views(g, planner.after_handover(p.q_handover, p.node), model).count > 0

@@ -76,10 +76,13 @@ class PlannerInputError(ValueError):
 
 
 def clean_model(points: np.ndarray, hand_pieces_in_object: list[np.ndarray], radius: float = 0.01,
-                min_neighbors: int = 4, margin: float = 0.005) -> np.ndarray:
+                min_neighbors: int = 4, margin: float = 0.005,
+                earlier_pieces_in_object: list[np.ndarray] = (), earlier_margin: float = 0.0) -> np.ndarray:
     """Points the hull may be built from: isolated outliers (sensor speckle, stray
     self-filter leftovers) and points inside the holding hand (inflated by `margin`)
-    would blow the convex hull up around the hand and block every handover."""
+    would blow the convex hull up around the hand and block every handover. Points
+    inside the hands of earlier grasps (inflated by `earlier_margin` only: the object
+    surface they touched has been seen since) are that hand's leftovers."""
     from scipy.spatial import ConvexHull, QhullError, cKDTree
     pts = np.asarray(points, float)
     if len(pts) >= 50:
@@ -88,12 +91,13 @@ def clean_model(points: np.ndarray, hand_pieces_in_object: list[np.ndarray], rad
         r = max(radius, 3.0 * float(np.median(d[:, 1])))    # sparse clouds keep their points
         pts = pts[d[:, min_neighbors] <= r]                 # >= min_neighbors others within r
     keep = np.ones(len(pts), bool)
-    for v in hand_pieces_in_object:
-        try:
-            eq = ConvexHull(v).equations
-        except (QhullError, ValueError):
-            continue
-        keep &= ~np.all(pts @ eq[:, :3].T + eq[:, 3] <= margin, axis=1)
+    for pieces, m in ((hand_pieces_in_object, margin), (earlier_pieces_in_object, earlier_margin)):
+        for v in pieces:
+            try:
+                eq = ConvexHull(v).equations
+            except (QhullError, ValueError):
+                continue
+            keep &= ~np.all(pts @ eq[:, :3].T + eq[:, 3] <= m, axis=1)
     return pts[keep]
 
 
@@ -130,6 +134,7 @@ class Planner:
         # Grasp ids this planner issued (candidate id -> pose): ids from FIRST_ID on are ours.
         self._issued: dict[int, np.ndarray] = {}
         self._clean_cache: dict = {}
+        self._last_call: tuple[int, list[HeldGrasp]] = (self.FIRST_ID, [])   # (first id issued, history)
         self._next_id = self.FIRST_ID
 
     # -- helpers --------------------------------------------------------------------------
@@ -146,16 +151,26 @@ class Planner:
         gm = self.grippers[g.arm]
         return float(g.width) if g.width and g.width > 0 else gm.max_width
 
-    def cleaned(self, points: np.ndarray, g: HeldGrasp) -> np.ndarray:
-        """clean_model, cached per (cloud, grasp): both services ask for the same cloud."""
+    def cleaned(self, points: np.ndarray, g: HeldGrasp, history: list[HeldGrasp] = ()) -> np.ndarray:
+        """clean_model, cached per (cloud, grasps): both services ask for the same cloud.
+
+        Points inside the hands of earlier grasps (`history`) go too: the model keeps the
+        self-filter leftovers of every hand that held the object, at that hand's placement
+        in the object frame, and they blow the hull up as the model grows (wider, fewer
+        and worse grasp candidates after each handover, then none)."""
         pts = np.ascontiguousarray(np.asarray(points, float).reshape(-1, 3))
-        key = (pts.shape, hash(pts.tobytes()), g.arm, hash(np.round(np.asarray(g.pose, float), 6).tobytes()),
-               round(self.grasp_width(g), 5))
+        hands = [g] + [h for h in history
+                       if not (h.arm == g.arm and np.allclose(h.pose, g.pose, atol=1e-6))]
+        key = (pts.shape, hash(pts.tobytes()),
+               tuple((h.arm, hash(np.round(np.asarray(h.pose, float), 6).tobytes()), round(self.grasp_width(h), 5))
+                     for h in hands))
         out = self._clean_cache.get(key)
         if out is None:
             if len(self._clean_cache) > 8:
                 self._clean_cache.clear()
-            out = self._clean_cache[key] = clean_model(pts, self.hand_in_object(g))
+            earlier = [p for h in hands[1:] for p in self.hand_in_object(h)]
+            out = self._clean_cache[key] = clean_model(pts, self.hand_in_object(g), earlier_pieces_in_object=earlier,
+                                                       earlier_margin=self.EARLIER_HAND_MARGIN)
         return out
 
     def hand_in_object(self, g: HeldGrasp) -> list[np.ndarray]:
@@ -170,6 +185,9 @@ class Planner:
             return 0.5 * (model_points.min(0) + model_points.max(0))
         gm = self.grippers[grasp.arm]
         return grasp.pose[:3, :3] @ gm.grasp_center_for_width(self.grasp_width(grasp)) + grasp.pose[:3, 3]
+
+    # Inflation of earlier hands when cleaning the model of their leftovers (m).
+    EARLIER_HAND_MARGIN = 0.002
 
     # Pads this far past each other (negative gap): nothing can be between them.
     EMPTY_HAND_GAP = -0.005
@@ -206,8 +224,10 @@ class Planner:
             self._check_holding(grasp, q)
         q = self.q_rest if q is None else self._within_limits(q)
         pts = None
+        first_id, hist = self._last_call
+        hist = hist if first_id <= grasp.id < self._next_id else []
         if model_points is not None and len(model_points) >= self.config.min_model_points:
-            pts = self.cleaned(model_points, grasp)
+            pts = self.cleaned(model_points, grasp, hist)
             if len(pts) < self.config.min_model_points:
                 pts = None
         hull = None
@@ -243,7 +263,12 @@ class Planner:
             return NextGraspResult(False, str(e), [], None)
         pts = np.asarray(model_points, float).reshape(-1, 3)
         pts = pts[np.all(np.isfinite(pts), axis=1)]
-        pts = self.cleaned(pts, current)
+        hist = list(history)
+        if not any(np.allclose(h.pose, current.pose, atol=1e-6) and h.arm == current.arm for h in hist):
+            hist.append(current)
+        pts = self.cleaned(pts, current, hist)
+        # plan_views of a grasp issued now cleans the model of these hands too (views as promised).
+        self._last_call = (self._next_id, hist)
         if len(pts) < self.config.min_model_points:
             return NextGraspResult(False, f"no candidate: model cloud has {len(pts)} points "
                                           f"(need >= {self.config.min_model_points})", [], None)
@@ -252,9 +277,6 @@ class Planner:
         except GraspError as e:
             return NextGraspResult(False, f"no candidate: {e}", [], None)
         q = self.q_rest if q is None else self._within_limits(q)
-        hist = list(history)
-        if not any(np.allclose(h.pose, current.pose, atol=1e-6) and h.arm == current.arm for h in hist):
-            hist.append(current)
         # Stable grasps first (contact line near the center of mass); when none can be
         # handed over, accept grasps farther from it rather than give up.
         limit = self.config.max_com_offset
