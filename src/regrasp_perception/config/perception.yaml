@@ -46,11 +46,11 @@ regrasp_perception:
       # Multi-scale ICP voxel sizes, coarse to fine (m).
       voxel_sizes: [0.006, 0.003]
       # Multi-scale ICP correspondence distances (m).
-      max_correspondence: [0.015, 0.006]
+      max_correspondence: [0.015, 0.004]
       # Multi-scale ICP iterations per scale.
       iterations: [12, 10]
       # Colored ICP weight of the geometric term (0..1).
-      lambda_geometric: 0.995
+      lambda_geometric: 0.999
       # Color used by registration: chromaticity (shading-invariant, default) or rgb.
       color_mode: "chromaticity"
       # Normal estimation radius in voxels.

@@ -35,9 +35,9 @@ class RegistrationParams:
 
     method: str = "colored_icp"                  # colored_icp, paper_icp (or kinematic: baseline, no checks)
     voxel_sizes: tuple = (0.006, 0.003)          # coarse to fine (m)
-    max_correspondence: tuple = (0.015, 0.006)
+    max_correspondence: tuple = (0.015, 0.004)    # fine: ~1.3 voxel (6 mm let mismatched pairs drag a slide)
     iterations: tuple = (12, 10)
-    lambda_geometric: float = 0.995               # Open3D colored ICP weight of geometry vs color
+    lambda_geometric: float = 0.999               # Open3D colored ICP weight of geometry vs color (0.995: slides on the box)
     color_mode: str = "chromaticity"              # rgb, or chromaticity (shading-invariant)
     normal_radius_factor: float = 2.5             # normal estimation radius = factor * voxel
     # Acceptance (evaluated at eval_distance for every method, kinematic included).
