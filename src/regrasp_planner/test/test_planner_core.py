@@ -159,7 +159,7 @@ def test_earlier_hands_are_cleaned_from_the_model(planner, scene):
     assert len(junk) > 100
     model = np.vstack([cloud, junk])
     kept = planner.cleaned(model, cur, [first, cur])
-    assert len(kept) >= 0.85 * len(planner.cleaned(cloud, cur))     # the surface the old hand touched stays
+    assert len(kept) >= 0.8 * len(planner.cleaned(cloud, cur))      # most of the surface it touched stays
     lo, hi = cloud.min(0) - 0.004, cloud.max(0) + 0.004
     assert np.all((kept > lo) & (kept < hi))                      # nothing of the old hand is left
     r2 = planner.plan_next_grasp(model, cur, [first, cur], "paper", seed=2)

@@ -77,12 +77,13 @@ class PlannerInputError(ValueError):
 
 def clean_model(points: np.ndarray, hand_pieces_in_object: list[np.ndarray], radius: float = 0.01,
                 min_neighbors: int = 4, margin: float = 0.005,
-                earlier_pieces_in_object: list[np.ndarray] = (), earlier_margin: float = 0.0) -> np.ndarray:
+                earlier_pieces_in_object: list[np.ndarray] = (), earlier_margin: float = 0.005) -> np.ndarray:
     """Points the hull may be built from: isolated outliers (sensor speckle, stray
     self-filter leftovers) and points inside the holding hand (inflated by `margin`)
     would blow the convex hull up around the hand and block every handover. Points
-    inside the hands of earlier grasps (inflated by `earlier_margin` only: the object
-    surface they touched has been seen since) are that hand's leftovers."""
+    inside the hands of earlier grasps (inflated by `earlier_margin`) are those hands'
+    leftovers: the self filter leaves a few millimeters of finger surface (measured on
+    the can: 2 mm keeps clusters 35-50 mm off the object, enough for "too big")."""
     from scipy.spatial import ConvexHull, QhullError, cKDTree
     pts = np.asarray(points, float)
     if len(pts) >= 50:
@@ -187,7 +188,7 @@ class Planner:
         return grasp.pose[:3, :3] @ gm.grasp_center_for_width(self.grasp_width(grasp)) + grasp.pose[:3, 3]
 
     # Inflation of earlier hands when cleaning the model of their leftovers (m).
-    EARLIER_HAND_MARGIN = 0.002
+    EARLIER_HAND_MARGIN = 0.005
 
     # Pads this far past each other (negative gap): nothing can be between them.
     EMPTY_HAND_GAP = -0.005
