@@ -99,6 +99,8 @@ def test_plan_views_after_the_object_slipped_out(planner, scene):
     q_empty[robot.q_index(gl.joint)] = gl.closed_position             # holding hand closed on nothing
     with pytest.raises(PlannerInputError, match="not in the left hand"):
         planner.plan_views(cur, q_empty, cloud, seed=3)
+    r = planner.plan_next_grasp(cloud, cur, [cur], "paper", seed=1, q=q_empty)   # an answer, not a raise
+    assert not r.success and "not in the left hand" in r.message and r.plans == []
 
 
 def test_graph_views_are_the_views_after_the_handover(planner, scene):

@@ -260,6 +260,8 @@ class Planner:
             self._check_grasp(current, "current")
             for i, h in enumerate(history):
                 self._check_grasp(h, f"history[{i}]")
+            if q is not None:
+                self._check_holding(current, q)
         except PlannerInputError as e:
             return NextGraspResult(False, str(e), [], None)
         pts = np.asarray(model_points, float).reshape(-1, 3)
