@@ -28,6 +28,8 @@ regrasp_perception:
     min_view_points: 50
     # Update ratio: a P_i voxel with a P voxel this near (voxels) is not new.
     novelty_radius_voxels: 1
+    # After a handover, view points this near the holding hand that no earlier grasp saw are dropped as robot remnants (m, 0 = off).
+    hand_remnant_radius: 0.008
     # Warn when AddView's camera_pose differs more from kinematics (m).
     camera_pose_tolerance: 0.01
     # Apply each accepted registration correction to the hand-in-object pose.

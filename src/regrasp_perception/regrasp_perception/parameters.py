@@ -24,6 +24,7 @@ DESCRIPTIONS = {
     "outlier_radius_factor": "Radius outlier removal: radius in voxels.",
     "min_view_points": "A view with fewer object points after filtering is rejected.",
     "novelty_radius_voxels": "Update ratio: a P_i voxel with a P voxel this near (voxels) is not new.",
+    "hand_remnant_radius": "After a handover, view points this near the holding hand that no earlier grasp saw are dropped as robot remnants (m, 0 = off).",
     "camera_pose_tolerance": "Warn when AddView's camera_pose differs more from kinematics (m).",
     "update_hand_from_registration": "Apply each accepted registration correction to the hand-in-object pose.",
     "mesh_method": "Surface reconstruction for SaveModel: poisson or ball_pivoting.",

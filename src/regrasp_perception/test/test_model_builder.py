@@ -183,3 +183,51 @@ def test_config_round_trip():
     assert back == cfg
     with pytest.raises(KeyError):
         PerceptionConfig.from_flat({"voxel_sise": 0.003})
+
+
+@pytest.mark.parametrize("radius", [0.0, None])
+def test_hand_remnants_after_a_handover_stay_out(world, radius):
+    """Regression: finger points a few mm off the pads survive the 2 mm contact padding;
+    after a handover they were merged ~cm off the object and counted as new surface."""
+    left, names = world["left"], world["names"]
+    cfg = PerceptionConfig()
+    if radius is not None:
+        assert cfg.hand_remnant_radius > 0.005
+    else:
+        radius = cfg.hand_remnant_radius
+    cfg.hand_remnant_radius = radius
+    mb = ModelBuilder(world["urdf"], cfg)
+    mb.reset("left", np.eye(4))
+    for cap in world["caps"][:5]:
+        assert mb.add_view(cap.points, cap.colors, CAM, names, measured(names, cap.positions)).accepted
+    q_h, right = synthetic_handover(left, names, world["qs"][-1])
+    mb.commit_grasp(names, measured(names, q_h), "right")
+    q = wrist_views(right, names, q_h, 2, seed=1)[1]
+    cap = right.render(names, q, noise_std=0.0007, seed=11)
+    pos = measured(names, cap.positions)
+    # Remnants: 4 mm outside the right fingertips, away from the object.
+    p, n = mb.body.surface_samples(names, pos, r"gripper_right_fingertip_\d_link", spacing=0.002)
+    rem = p + 0.004 * n
+    T_base_obj = mb.frame.object_in_base(mb.frame.configuration(names, pos, ("right",)))
+    from regrasp_perception.core.transforms import transform_points
+    from scipy.spatial import cKDTree
+    far = cKDTree(transform_points(T_base_obj, mb.model.points())).query(rem)[0] > 0.02
+    rem = rem[far]
+    rem = rem[~mb.self_filter.robot_mask(rem, names, pos, "right")]     # what the self filter lets through
+    assert len(rem) > 100
+    rem = rem[np.linspace(0, len(rem) - 1, min(len(rem), 200)).astype(int)]   # a few % of the view
+    T_base_cam = mb.robot.frame_pose(mb.frame.configuration(names, pos, ("right",)), CAM)
+    pts = np.vstack([cap.points, transform_points(invert(T_base_cam), rem)])
+    cols = np.vstack([cap.colors, np.full((len(rem), 3), 0.3)])
+    r = mb.add_view(pts, cols, CAM, names, pos)
+    assert r.accepted, r.message
+    # Remnant voxels in the model: points within 3 mm of the injected ones (object frame).
+    rem_obj = transform_points(invert(mb.frame.object_in_base(mb.frame.configuration(names, pos, ("right",)))), rem)
+    d = cKDTree(rem_obj).query(mb.P_i.points())[0]
+    n_rem = int(np.sum(d < 0.003))
+    if radius == 0.0:
+        assert n_rem > 30          # the filter off: the remnants do get in (the test can fail)
+    else:
+        assert n_rem == 0
+        # ... while the object's points of the view are kept.
+        assert len(mb.P_i) > 300

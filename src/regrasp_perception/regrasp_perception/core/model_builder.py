@@ -22,7 +22,7 @@ from .object_frame import FrameError, ObjectFrame, check_arm
 from .registration import Registrar, RegistrationParams, make_cloud
 from .self_filter import CONTACT_LINKS, DEFAULT_LINKS, RobotBody, SelfFilter
 from .transforms import invert, rotate_vectors, rotation_angle, transform_points
-from .voxel_map import VoxelMap, update_ratio, voxel_downsample
+from .voxel_map import VoxelMap, pack, update_ratio, voxel_coords, voxel_downsample
 
 
 @dataclass
@@ -42,6 +42,7 @@ class PerceptionConfig:
     outlier_radius_factor: float = 2.5        # ...within this many voxels
     min_view_points: int = 50                 # fewer surviving points: the view is rejected
     novelty_radius_voxels: int = 1            # update ratio: P voxels this near count as seen
+    hand_remnant_radius: float = 0.008        # after a handover: unseen points this near the holding hand go (m, 0 = off)
     camera_pose_tolerance: float = 0.01       # warn when the given camera pose differs more (m)
     update_hand_from_registration: bool = True
     mesh_method: str = "poisson"
@@ -255,6 +256,10 @@ class ModelBuilder:
         else:
             timings["registration"] = 0.0
         t1 = time.perf_counter()
+        if cfg.hand_remnant_radius > 0 and len(self.P):
+            keep = ~self._hand_remnants(vp, np.asarray(pcd.points), names, positions)
+            vp, vc, vn = vp[keep], vc[keep], vn[keep]
+            timings["remnants"] = time.perf_counter() - t1
         self.P_i.insert(vp, vc, vn)
         self.model.insert(vp, vc, vn)
         camera_in_object = delta @ T_obj_base @ T_base_sensor
@@ -274,6 +279,30 @@ class ModelBuilder:
             msg += "; " + "; ".join(notes)
         return ViewResult(True, msg, points_in_view=n_view, registration=method, fitness=fit, rmse=rmse,
                           correction=delta, camera_in_object=camera_in_object, timings=timings)
+
+    def _hand_remnants(self, points_obj, points_base, names, positions) -> np.ndarray:
+        """Mask of robot remnants: points near the holding hand that no earlier grasp saw.
+
+        The self filter pads the fingers touching the object by only 2 mm (more would eat
+        the object at the pads), and a few of their points get through (sensor noise at
+        their edges). After a handover the earlier grasps have seen the object around the
+        new hand's fingers (the previous hand was elsewhere), so a point within
+        `hand_remnant_radius` of the holding hand that is also new to P is a remnant: it
+        would be merged ~4 cm off the object and counted as new surface by the update ratio.
+        """
+        cfg = self.config
+        keys = pack(voxel_coords(points_obj, cfg.voxel_size))
+        new = ~self.P.near_keys(keys, cfg.novelty_radius_voxels + 1)
+        out = np.zeros(len(points_obj), bool)
+        if not new.any():
+            return out
+        arm = self.frame.holding_arm
+        links = rf"gripper_{arm}_.*"
+        d = self.body.signed_distance(points_base[new], names, positions, links=links, signed=False, hand=True,
+                                      anchor=f"gripper_{arm}_base_link",
+                                      correction=(links, self.self_filter.last_hand_correction))
+        out[np.flatnonzero(new)[d < cfg.hand_remnant_radius]] = True
+        return out
 
     def commit_grasp(self, joint_names: Sequence[str], positions: Sequence[float], new_arm: str) -> str:
         """End grasp i: P <- P + P_i; the new hand's pose in the object frame from both
