@@ -8,7 +8,7 @@ regrasp_executive:
     results_root: results
     service_timeout: 8.0
     planning_timeout: 60.0
-    max_joint_speed: 0.8
+    max_joint_speed: 0.4
     min_motion_time: 0.6
     motion_timeout_margin: 10.0
     peer_wait: 5.0
@@ -23,3 +23,4 @@ regrasp_executive:
     gripper_closed_position: -0.959931088597
     rest_posture_left: [0.0, 0.45, 0.0, -0.6, 0.0, 0.0, 0.0]
     rest_posture_right: [0.0, -0.45, 0.0, -0.6, 0.0, 0.0, 0.0]
+    grasp_width_margin: 0.2

@@ -60,8 +60,9 @@ class ScriptedPorts:
 
     def gripper(self, arm, target):
         self._log("gripper", arm, target)
-        if target < -0.5:  # the close command
-            return GripperResult(True, self.close_positions.pop(0), True)
+        if target < -0.5:  # the close command; the holding hand's re-check repeats the last
+            self.last_close = self.close_positions.pop(0) if self.close_positions else self.last_close
+            return GripperResult(True, self.last_close, True)
         return GripperResult(True, target, False)
 
     def commit_grasp(self, new_arm):
@@ -100,14 +101,15 @@ def test_done_after_one_handover():
     # taker reaches, close, giver opens, commit, giver retreats, giver parks.
     names = [c[0] for c in ports.calls]
     i = names.index("plan_next_grasp")
-    assert names[i + 1:i + 10] == ["gripper", "move", "move", "move", "gripper", "gripper", "commit_grasp",
-                                   "move", "move"]
+    assert names[i + 1:i + 11] == ["gripper", "move", "move", "move", "gripper", "gripper", "gripper",
+                                   "commit_grasp", "move", "move"]
     assert ports.calls[i + 2][1:3] == (("arm_left_1_joint", "head_1_joint"), (3.0, 3.0))
     assert ports.calls[i + 3][1:3] == (("arm_right_1_joint",), (2.0,))
     assert ports.calls[i + 4][1:3] == (("arm_right_1_joint",), (3.0,))
     assert ports.calls[i + 6] == ("gripper", "left", 0.0)
-    assert ports.calls[i + 8][1:] == (("arm_left_1_joint",), (4.0,), True)
-    assert ports.calls[i + 9][1][0] == "arm_left_1_joint" and len(ports.calls[i + 9][1]) == 7
+    assert ports.calls[i + 7][1] == "right"  # the taker's hold is checked once the giver let go
+    assert ports.calls[i + 9][1:] == (("arm_left_1_joint",), (4.0,), True)
+    assert ports.calls[i + 10][1][0] == "arm_left_1_joint" and len(ports.calls[i + 10][1]) == 7
     assert ports.saved_to == "/tmp/x"
     assert [g["arm"] for g in stats.grasp_sequence] == ["left", "right"]
 
@@ -177,3 +179,20 @@ def test_regrasp_limit_gives_up():
     ports = ScriptedPorts([1.0, 1.0], [[plan("right", 1)]], [-0.6])
     stats = ModelingSession(SessionConfig("mug", max_regrasps=1), ports, log=lambda m: None).run()
     assert stats.state == State.GAVE_UP and "limit" in stats.detail
+
+
+def test_closing_far_past_the_grasp_width_is_a_failure():
+    # Expected position -0.4 rad for the grasp width; the fingers end at -0.75: they caught
+    # at most an edge. The next candidate closes at -0.45 and holds.
+    ports = ScriptedPorts([1.0, 0.01], [[plan("right", 1), plan("right", 2)]], [-0.75, -0.45])
+    stats = ModelingSession(SessionConfig("mug"), ports, log=lambda m: None).run()
+    assert stats.state == State.DONE and stats.grasp_failures == 1 and stats.regrasps == 1
+
+
+def test_object_slipping_out_after_the_giver_opens_aborts_with_the_reason():
+    # The taker's fingers first stop on the object (-0.6) but close fully (-0.96) once the
+    # giver has let go: the object fell.
+    ports = ScriptedPorts([1.0], [[plan("right", 1)]], [-0.6, -0.959931088597])
+    stats = ModelingSession(SessionConfig("mug", output_dir="/tmp/v"), ports, log=lambda m: None).run()
+    assert stats.state == State.ABORTED and "slipped out of the right hand" in stats.detail
+    assert stats.regrasps == 0 and ports.saved_to == "/tmp/v"

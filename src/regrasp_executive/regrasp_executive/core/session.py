@@ -41,6 +41,10 @@ class PortError(RuntimeError):
     """A call to another node failed, timed out, or its node is gone."""
 
 
+class ObjectLost(RuntimeError):
+    """The object is no longer in a hand: nothing more can be observed."""
+
+
 @dataclass
 class GraspSpec:
     """A grasp (hand pose in the object frame, arm) as the executive tracks it."""
@@ -128,6 +132,9 @@ class SessionConfig:
     gripper_closed: float = -0.959931088597
     # Fingers that end this close to the commanded closed position closed on nothing.
     grasp_failure_tolerance: float = 0.05
+    # Fingers that close this much further than the grasp width allows missed the object
+    # (or caught a thin edge): also a grasp failure.
+    grasp_width_margin: float = 0.2
     min_views_per_grasp: int = 1
     # Where a free arm waits (arm joints 1..7, rad): out of the way of the held object.
     rest_postures: dict = field(default_factory=lambda: {
@@ -236,6 +243,8 @@ class ModelingSession:
             self._enter(State.ABORTED, str(e))
         except PortError as e:
             self._enter(State.ABORTED, f"fault: {e}")
+        except ObjectLost as e:
+            self._enter(State.ABORTED, f"object lost: {e}")
         except Exception as e:  # a bug must still end the session cleanly
             self._enter(State.ABORTED, f"internal error: {type(e).__name__}: {e}")
         finally:
@@ -315,7 +324,9 @@ class ModelingSession:
             # means nothing is between them.
             g = self.ports.gripper(taker, cfg.gripper_closed)
             closed_on_nothing = abs(g.measured_position - cfg.gripper_closed) < cfg.grasp_failure_tolerance
-            if closed_on_nothing or not g.ok:
+            closing_sign = 1.0 if cfg.gripper_closed > cfg.gripper_open else -1.0
+            past_width = closing_sign * (g.measured_position - plan.expected_gripper_position) > cfg.grasp_width_margin
+            if closed_on_nothing or past_width or not g.ok:
                 s.grasp_failures += 1
                 self._detail(f"grasp failure with candidate {k + 1} (fingers at {g.measured_position:.3f} rad)")
                 self.log(f"grasp failure: {taker} fingers at {g.measured_position:.3f} rad")
@@ -324,6 +335,10 @@ class ModelingSession:
                 self.park(taker)
                 continue
             self._must(self.ports.gripper(giver, cfg.gripper_open), f"opening the {giver} gripper")
+            # The taker alone holds it now: fingers that close further let it go.
+            hold = self.ports.gripper(taker, cfg.gripper_closed)
+            if abs(hold.measured_position - cfg.gripper_closed) < cfg.grasp_failure_tolerance:
+                raise ObjectLost(f"the object slipped out of the {taker} hand when the {giver} hand let go")
             self.stats.points_in_model = self.ports.commit_grasp(taker)
             m = self.ports.move(*self._subset(plan, plan.retreat, (f"arm_{giver}_",)), allow_contact=True)
             if not m.ok:

@@ -418,6 +418,10 @@ class TalosWorld:
                 self.data = mujoco.MjData(model)
                 self.data.time = old[1].time   # sim time (/clock) never runs backwards
                 ok, why = self._place_and_close(model_obj, arm, G, close_time, settle_time)
+                if ok and hand_in_object is None:
+                    # A person handing the robot an object would not leave it wobbling:
+                    # seeded grasps must also survive arm motion like the views'.
+                    ok, why = self._hold_test(arm)
                 if ok:
                     break
             else:
@@ -467,6 +471,33 @@ class TalosWorld:
             return False, f"no pad contact on both sides after settling, moved {moved * 1000:.0f} mm"
         if moved > 0.015:
             return False, f"moved {moved * 1000:.0f} mm while settling"
+        return True, ""
+
+    HOLD_TEST_SWING = np.array([0.3, 0.25, 0.4, 0.3, 0.5, 0.3, 0.5])   # rad, arm joints 1..7
+
+    def _hold_test(self, arm: str, duration: float = 1.2, max_slip: float = 0.003,
+                   max_turn_deg: float = 3.0) -> tuple[bool, str]:
+        """Swing the holding arm out and back (about 0.5-0.8 rad/s per joint, as the
+        executive's view tours) and measure how far the object moved in the hand."""
+        names = list(rd.ARM_JOINTS[arm])
+        idx = [JOINT_NAMES.index(n) for n in names]
+        q0 = self.true_positions()[idx]
+        lo, hi = self.lower[idx], self.upper[idx]
+        out = np.clip(q0 + self.HOLD_TEST_SWING, lo, hi)
+        out = np.where(np.abs(out - q0) < 0.05, np.clip(q0 - self.HOLD_TEST_SWING, lo, hi), out)
+        hand = rd.HAND_FRAME[arm]
+        before = kin.inv(self.frame_pose(hand)) @ self.object_pose()
+        f = self.run_trajectory(names, [duration / 2, duration], [out.tolist(), q0.tolist()],
+                                abort_on_collision=False)
+        self.step_for(0.2)
+        after = kin.inv(self.frame_pose(hand)) @ self.object_pose()
+        delta = kin.inv(before) @ after
+        slip = float(np.linalg.norm(after[:3, 3] - before[:3, 3]))
+        turn = math.degrees(math.acos(np.clip((np.trace(delta[:3, :3]) - 1) / 2, -1.0, 1.0)))
+        if f.status != TrajectoryStatus.SUCCESSFUL:
+            return False, f"hold test motion failed: {f.message}"
+        if not self.object_in_hand(arm) or slip > max_slip or turn > max_turn_deg:
+            return False, f"moved {slip * 1000:.1f} mm / {turn:.1f} deg in the hand during the hold test"
         return True, ""
 
     def look_at_angles(self, point: np.ndarray) -> tuple[float, float]:
