@@ -215,8 +215,8 @@ class RosPorts:
         r = self._call(self.n.cli_plan_next, req, self.slow, "next-grasp planning")
         if not r.success:
             self.n.get_logger().warning(f"no next grasp: {r.message}")
-            return []
-        return [conv.handover_from_msg(h) for h in r.plans]
+            return [], r.message
+        return [conv.handover_from_msg(h) for h in r.plans], ""
 
     def gripper(self, arm, target):
         req = Gripper.Request(arm=arm, target=float(target), effort=float(self.n.p("gripper_effort")))

@@ -12,7 +12,9 @@ from regrasp_executive.core.session import (FinishCheck, GraspSpec, GripperResul
 
 
 class ScriptedPorts:
-    def __init__(self, update_ratios, plans_per_call, gripper_close_positions, fail_on=None):
+    def __init__(self, update_ratios, plans_per_call, gripper_close_positions, fail_on=None,
+                 drop_on_release=False):
+        self.drop_on_release = drop_on_release
         self.update_ratios = list(update_ratios)
         self.plans_per_call = list(plans_per_call)
         self.close_positions = list(gripper_close_positions)
@@ -28,6 +30,7 @@ class ScriptedPorts:
 
     def reset_sim(self, obj, arm, seed):
         self._log("reset_sim", obj, arm)
+        self.closed = {arm: -0.6}  # the sim closed this hand on the object
         return GraspSpec(arm=arm, pose=np.eye(4), width=0.06)
 
     def reset_model(self, arm):
@@ -56,13 +59,21 @@ class ScriptedPorts:
 
     def plan_next_grasp(self, current, history, selector, seed):
         self._log("plan_next_grasp", current.arm, len(history))
-        return self.plans_per_call.pop(0)
+        plans = self.plans_per_call.pop(0)
+        return plans, "" if plans else "no candidate: every antipodal grasp overlaps the hand"
 
     def gripper(self, arm, target):
         self._log("gripper", arm, target)
-        if target < -0.5:  # the close command; the holding hand's re-check repeats the last
-            self.last_close = self.close_positions.pop(0) if self.close_positions else self.last_close
-            return GripperResult(True, self.last_close, True)
+        if target < -0.5:  # the close command: a closed hand re-checked reads the same again
+            if self.closed.get(arm) is None:
+                self.closed[arm] = self.close_positions.pop(0)
+            return GripperResult(True, self.closed[arm], True)
+        was_holding = self.closed.get(arm) is not None
+        self.closed[arm] = None
+        if self.drop_on_release and was_holding:  # the other hand alone cannot hold it
+            for other, value in self.closed.items():
+                if value is not None:
+                    self.closed[other] = -0.959931088597
         return GripperResult(True, target, False)
 
     def commit_grasp(self, new_arm):
@@ -147,7 +158,7 @@ def test_no_candidate_gives_up_with_reason():
     ports = ScriptedPorts([1.0], [[]], [])
     stats = ModelingSession(SessionConfig("mug", output_dir="/tmp/y"), ports, log=lambda m: None).run()
     assert stats.state == State.GAVE_UP
-    assert "no grasp candidate" in stats.detail
+    assert "no grasp candidate" in stats.detail and "overlaps the hand" in stats.detail
     assert ports.saved_to == "/tmp/y"
 
 
@@ -192,7 +203,7 @@ def test_closing_far_past_the_grasp_width_is_a_failure():
 def test_object_slipping_out_after_the_giver_opens_aborts_with_the_reason():
     # The taker's fingers first stop on the object (-0.6) but close fully (-0.96) once the
     # giver has let go: the object fell.
-    ports = ScriptedPorts([1.0], [[plan("right", 1)]], [-0.6, -0.959931088597])
+    ports = ScriptedPorts([1.0], [[plan("right", 1)]], [-0.6], drop_on_release=True)
     stats = ModelingSession(SessionConfig("mug", output_dir="/tmp/v"), ports, log=lambda m: None).run()
     assert stats.state == State.ABORTED and "slipped out of the right hand" in stats.detail
     assert stats.regrasps == 0 and ports.saved_to == "/tmp/v"

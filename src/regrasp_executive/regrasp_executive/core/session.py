@@ -112,7 +112,7 @@ class Ports(Protocol):
     def capture_and_add(self) -> int: ...
     def check_finish(self, threshold: float) -> FinishCheck: ...
     def plan_next_grasp(self, current: GraspSpec, history: Sequence[GraspSpec], selector: str,
-                        seed: int) -> list[Handover]: ...
+                        seed: int) -> tuple[list[Handover], str]: ...
     def gripper(self, arm: str, target: float) -> GripperResult: ...
     def commit_grasp(self, new_arm: str) -> int: ...
     def save_model(self, out_dir: str) -> tuple[str, str, int]: ...
@@ -226,10 +226,10 @@ class ModelingSession:
                 self._check_cancel()
                 self._enter(State.PLAN_NEXT_GRASP, f"u = {fc.update_ratio:.4f}; selecting the next grasp "
                                                    f"({cfg.selector})")
-                plans = self.ports.plan_next_grasp(current, history, cfg.selector,
-                                                   cfg.seed + 1000 * len(history))
+                plans, reason = self.ports.plan_next_grasp(current, history, cfg.selector,
+                                                           cfg.seed + 1000 * len(history))
                 if not plans:
-                    self._enter(State.GAVE_UP, "no grasp candidate left on the observation graph")
+                    self._enter(State.GAVE_UP, f"no grasp candidate left on the observation graph: {reason}")
                     break
                 new = self._handover(current, plans)
                 if new is None:
@@ -273,6 +273,13 @@ class ModelingSession:
             self.on_status(s)
         if captured == 0:
             raise PortError(f"no view of the {grasp.arm} hand could be captured")
+        self._check_hold(grasp.arm, "during the view tour")
+
+    def _check_hold(self, arm: str, when: str) -> None:
+        """Re-command the holding fingers closed: ending fully closed means the object fell."""
+        hold = self.ports.gripper(arm, self.cfg.gripper_closed)
+        if abs(hold.measured_position - self.cfg.gripper_closed) < self.cfg.grasp_failure_tolerance:
+            raise ObjectLost(f"the object slipped out of the {arm} hand {when}")
 
     @staticmethod
     def _subset(plan: Handover, positions: Sequence[float], prefixes: Sequence[str]):
@@ -336,9 +343,7 @@ class ModelingSession:
                 continue
             self._must(self.ports.gripper(giver, cfg.gripper_open), f"opening the {giver} gripper")
             # The taker alone holds it now: fingers that close further let it go.
-            hold = self.ports.gripper(taker, cfg.gripper_closed)
-            if abs(hold.measured_position - cfg.gripper_closed) < cfg.grasp_failure_tolerance:
-                raise ObjectLost(f"the object slipped out of the {taker} hand when the {giver} hand let go")
+            self._check_hold(taker, f"when the {giver} hand let go")
             self.stats.points_in_model = self.ports.commit_grasp(taker)
             m = self.ports.move(*self._subset(plan, plan.retreat, (f"arm_{giver}_",)), allow_contact=True)
             if not m.ok:
