@@ -473,9 +473,11 @@ class TalosWorld:
             return False, f"moved {moved * 1000:.0f} mm while settling"
         return True, ""
 
-    HOLD_TEST_SWING = np.array([0.3, 0.25, 0.4, 0.3, 0.5, 0.3, 0.5])   # rad, arm joints 1..7
+    # rad, arm joints 1..7: the wrist turns far, so gravity pulls the object along new
+    # directions in the hand, as on a view tour.
+    HOLD_TEST_SWING = np.array([0.3, 0.25, 0.4, 0.3, 1.2, 0.6, 1.5])
 
-    def _hold_test(self, arm: str, duration: float = 1.2, max_slip: float = 0.003,
+    def _hold_test(self, arm: str, duration: float = 3.0, max_slip: float = 0.003,
                    max_turn_deg: float = 3.0) -> tuple[bool, str]:
         """Swing the holding arm out and back (about 0.5-0.8 rad/s per joint, as the
         executive's view tours) and measure how far the object moved in the hand."""
