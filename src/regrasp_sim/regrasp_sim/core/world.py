@@ -419,8 +419,17 @@ class TalosWorld:
                 self.data.time = old[1].time   # sim time (/clock) never runs backwards
                 ok, why = self._place_and_close(model_obj, arm, G, close_time, settle_time)
                 if ok and hand_in_object is None:
-                    # A person handing the robot an object would not leave it wobbling:
-                    # seeded grasps must also survive arm motion like the views'.
+                    # The grasp reset reports must itself be a valid given grasp (the object
+                    # may have settled towards the palm) ...
+                    settled = kin.inv(self.object_pose()) @ self.frame_pose(rd.HAND_FRAME[arm])
+                    probe = settled.copy()   # 2 mm of clearance to the palm, whatever the sampling
+                    probe[:3, 3] -= 0.002 * settled[:3, 2]
+                    width_ok, why_not = self.grasp_width(surface, probe)
+                    if not np.isfinite(width_ok):
+                        ok, why = False, f"settled grasp infeasible: {why_not}"
+                if ok and hand_in_object is None:
+                    # ... and, as a person handing the robot an object would not leave it
+                    # wobbling, survive arm motion like the views'.
                     ok, why = self._hold_test(arm)
                 if ok:
                     break
@@ -489,6 +498,10 @@ class TalosWorld:
         out = np.where(np.abs(out - q0) < 0.05, np.clip(q0 - self.HOLD_TEST_SWING, lo, hi), out)
         hand = rd.HAND_FRAME[arm]
         before = kin.inv(self.frame_pose(hand)) @ self.object_pose()
+        # The test only probes the grasp: afterwards the state is put back as it was
+        # (sim time excepted), so the grasp returned by reset is the one placed.
+        saved = [a.copy() for a in (self.data.qpos, self.data.qvel, self.data.act, self.data.ctrl,
+                                    self.data.qacc_warmstart)]
         f = self.run_trajectory(names, [duration / 2, duration], [out.tolist(), q0.tolist()],
                                 abort_on_collision=False)
         self.step_for(0.2)
@@ -496,9 +509,15 @@ class TalosWorld:
         delta = kin.inv(before) @ after
         slip = float(np.linalg.norm(after[:3, 3] - before[:3, 3]))
         turn = math.degrees(math.acos(np.clip((np.trace(delta[:3, :3]) - 1) / 2, -1.0, 1.0)))
+        held = self.object_in_hand(arm)
+        for dst, src in zip((self.data.qpos, self.data.qvel, self.data.act, self.data.ctrl,
+                             self.data.qacc_warmstart), saved):
+            dst[:] = src
+        self.follower = None
+        mujoco.mj_forward(self.model, self.data)
         if f.status != TrajectoryStatus.SUCCESSFUL:
             return False, f"hold test motion failed: {f.message}"
-        if not self.object_in_hand(arm) or slip > max_slip or turn > max_turn_deg:
+        if not held or slip > max_slip or turn > max_turn_deg:
             return False, f"moved {slip * 1000:.1f} mm / {turn:.1f} deg in the hand during the hold test"
         return True, ""
 
