@@ -254,6 +254,7 @@ class ModelingSession:
     def _observe(self, grasp: GraspSpec) -> None:
         s = self.stats
         self._enter(State.OBSERVE, f"planning views for the {grasp.arm} hand")
+        self._check_hold(grasp.arm, "before the view tour")  # the giver's retreat may knock it out
         views = self.ports.plan_views(grasp)
         if len(views) < self.cfg.min_views_per_grasp:
             raise PortError(f"only {len(views)} reachable views for the {grasp.arm} hand")
