@@ -123,6 +123,21 @@ def test_models_an_object_through_a_handover_and_rejects_bad_requests(graph, tmp
     for f in ("model.ply", "mesh.ply"):
         assert (out / f).stat().st_size > 1000, f
     assert (out / "bag" / "metadata.yaml").exists(), "no bag recorded"
+    # The recorded session replays into the same model offline (same code path as online).
+    import subprocess
+
+    import numpy as np
+    import open3d as o3d
+    from scipy.spatial import cKDTree
+
+    from regrasp_testing import executable
+    rebuilt = out / "rebuilt.ply"
+    subprocess.run([str(executable("regrasp_perception", "rebuild_model")), "--bag", str(out / "bag"),
+                    "--out", str(rebuilt)], check=True, timeout=300)
+    a = np.asarray(o3d.io.read_point_cloud(str(out / "model.ply")).points)
+    b = np.asarray(o3d.io.read_point_cloud(str(rebuilt)).points)
+    chamfer = 0.5 * (cKDTree(b).query(a)[0].mean() + cKDTree(a).query(b)[0].mean())
+    assert chamfer < 0.0005, f"offline rebuild differs: Chamfer {chamfer * 1000:.2f} mm"
     # Status was published on every transition, in order.
     names = [s.state_name for s in c.statuses if s.session_id == first.session_id]
     for state in ("RESETTING", "OBSERVE", "CHECK_FINISH", "PLAN_NEXT_GRASP", "HANDOVER", "DONE"):
