@@ -36,9 +36,6 @@ class ScriptedPorts:
     def reset_model(self, arm):
         self._log("reset_model", arm)
 
-    def joint_state(self):
-        return ["a"], [0.0]
-
     def plan_views(self, grasp):
         self._log("plan_views", grasp.arm)
         return [View(i, ["a"], [0.1 * i]) for i in range(3)]

@@ -1,5 +1,4 @@
 """Every custom message, service and action crosses a process boundary over DDS intact."""
-import os
 import subprocess
 import sys
 import time

@@ -29,10 +29,6 @@ class State(enum.IntEnum):
     ABORTED = 8
 
 
-TERMINAL = (State.DONE, State.GAVE_UP, State.ABORTED)
-OTHER_ARM = {"left": "right", "right": "left"}
-
-
 class Cancelled(Exception):
     """The user cancelled the session."""
 
@@ -105,7 +101,6 @@ class Ports(Protocol):
 
     def reset_sim(self, obj: str, arm: str, seed: int) -> GraspSpec: ...
     def reset_model(self, arm: str) -> None: ...
-    def joint_state(self) -> tuple[list[str], list[float]]: ...
     def plan_views(self, grasp: GraspSpec) -> list[View]: ...
     def move(self, joint_names: Sequence[str], positions: Sequence[float],
              allow_contact: bool = False) -> Motion: ...
