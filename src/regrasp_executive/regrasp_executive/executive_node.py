@@ -40,7 +40,7 @@ from regrasp_interfaces.srv import (AddView, Capture, CheckFinish, CommitGrasp, 
 from regrasp_executive import conversions as conv
 from regrasp_executive.core import results
 from regrasp_executive.core.session import (Cancelled, FinishCheck, GripperResult, ModelingSession, Motion,
-                                            PortError, SessionConfig, SessionStats, State)
+                                            PortError, SessionConfig, SessionStats)
 
 PEERS = {"regrasp_sim": "sim", "regrasp_perception": "perception", "regrasp_planner": "planner"}
 RECORDED_TOPICS = [
@@ -48,6 +48,9 @@ RECORDED_TOPICS = [
     "/regrasp/perception/model", "/regrasp/perception/view_cloud", "/regrasp/perception/view_joint_state",
     "/regrasp/perception/events", "/regrasp/planner/observation_graph",
 ]
+# What rebuild_model needs from a bag (regrasp_perception's recording contract).
+REBUILD_TOPICS = ["/robot_description", "/regrasp/perception/view_cloud", "/regrasp/perception/view_joint_state",
+                  "/regrasp/perception/events"]
 
 PARAMS = {
     # name: (default, description)
@@ -78,10 +81,6 @@ PARAMS = {
     "gripper_open_position": (0.0, "rad; gripper joint command that opens the fingers fully"),
     "gripper_closed_position": (-0.959931088597, "rad; gripper joint command that closes the fingers fully"),
 }
-
-
-class _Watchdog(Exception):
-    pass
 
 
 class RosPorts:
@@ -134,9 +133,7 @@ class RosPorts:
             raise PortError(f"perception reset: {r.message}")
 
     def joint_state(self):
-        js = self.n.latest_joint_state
-        if js is None:
-            raise PortError("no /joint_states received from the sim")
+        js = self._js_msg()
         return list(js.name), list(js.position)
 
     def plan_views(self, grasp):
@@ -525,10 +522,20 @@ class ExecutiveNode(Node):
         else:
             recorder = shutil.which("recorder") or _installed_executable("recorder")
             cmd = [recorder, "--out", str(bag), "--topics", *RECORDED_TOPICS]
+        before = {t: self.count_subscribers(t) for t in REBUILD_TOPICS}
         log = open(Path(out_dir) / "recorder.log", "w")
         self._recorder = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
         self.get_logger().info(f"recording to {bag} (pid {self._recorder.pid})")
-        time.sleep(1.0)  # let the recorder discover the latched topics before the loop starts
+        # The loop may start only once the recorder listens to what a rebuild needs:
+        # the perception reset event is published once, right at the start.
+        deadline = time.monotonic() + 20.0
+        while any(self.count_subscribers(t) <= n for t, n in before.items()):
+            if time.monotonic() > deadline or self._recorder.poll() is not None:
+                self.get_logger().warning("the recorder did not subscribe to every topic in time; "
+                                          f"the bag may be incomplete (see {out_dir}/recorder.log)")
+                break
+            time.sleep(0.1)
+        time.sleep(0.3)  # publisher-side matching follows discovery
 
     def _stop_recorder(self):
         proc, self._recorder = self._recorder, None
