@@ -297,6 +297,7 @@ class ExecutiveNode(Node):
         self.session: Optional[ModelingSession] = None
         self.session_id = ""
         self.thread: Optional[threading.Thread] = None
+        self._session_finished = threading.Event()
         self.fault = ""
         self.stats = SessionStats()
         self.coverage = -1.0
@@ -346,7 +347,9 @@ class ExecutiveNode(Node):
 
     # -- services -----------------------------------------------------------------------
     def busy(self) -> bool:
-        return self.thread is not None and self.thread.is_alive()
+        # A session stops being busy when its result goes out, not when its thread ends:
+        # whoever reacts to the result may start (or cancel) right away.
+        return self.thread is not None and self.thread.is_alive() and not self._session_finished.is_set()
 
     def _on_start(self, req, resp):
         with self._lock:
@@ -393,7 +396,9 @@ class ExecutiveNode(Node):
                                            log=lambda m: self.get_logger().info(m))
             ports.cancel_event = self.session.cancel_event
             self.stats = self.session.stats
-            self.thread = threading.Thread(target=self._run_session, args=(self.session, cfg), daemon=True)
+            self._session_finished = threading.Event()
+            self.thread = threading.Thread(target=self._run_session,
+                                           args=(self.session, cfg, self._session_finished), daemon=True)
             self.thread.start()
             resp.accepted = True
             resp.session_id = self.session_id
@@ -436,13 +441,14 @@ class ExecutiveNode(Node):
         return resp
 
     # -- session -------------------------------------------------------------------------
-    def _run_session(self, session: ModelingSession, cfg: SessionConfig):
+    def _run_session(self, session: ModelingSession, cfg: SessionConfig, finished: threading.Event):
+        session_id = self.session_id
         sim_start = self.sim_time
         wall_start = time.monotonic()
         self._start_recorder(cfg.output_dir)
         stats = session.run()
         summary = {
-            "session_id": self.session_id, "status": stats.state.name, "object": cfg.object,
+            "session_id": session_id, "status": stats.state.name, "object": cfg.object,
             "selector": cfg.selector, "seed": cfg.seed, "update_ratio_threshold": cfg.update_ratio_threshold,
             "regrasps": stats.regrasps, "grasp_failures": stats.grasp_failures,
             "views_captured": stats.views_captured, "failed_views": stats.failed_views,
@@ -472,9 +478,10 @@ class ExecutiveNode(Node):
         # The bag is closed before the result goes out: whoever reacts to the result
         # finds every output complete (the bag holds the final status, not the result).
         self._stop_recorder()
-        self.pub_result.publish(conv.result_to_msg(summary, self.session_id, self.get_clock().now().to_msg()))
+        finished.set()
+        self.pub_result.publish(conv.result_to_msg(summary, session_id, self.get_clock().now().to_msg()))
         self.get_logger().info(
-            f"session {self.session_id} {summary['status']}: {summary['regrasps']} re-grasps, "
+            f"session {session_id} {summary['status']}: {summary['regrasps']} re-grasps, "
             f"{summary['views_captured']} views, {summary['points']} points, coverage {summary['coverage']}, "
             f"summary in {cfg.output_dir}/summary.json")
 
