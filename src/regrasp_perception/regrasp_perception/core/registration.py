@@ -57,6 +57,7 @@ class RegistrationParams:
     fallbacks: bool = True                        # point-to-plane, then kinematic
     min_expected_points: int = 150                # fewer model voxels should be in view: new surface
     target_margin: float = 0.02                   # model points farther from the view are ignored (m)
+    overlap_normal_cos: float = 0.7               # ICP uses only view points with a model point this aligned nearby (-1 = all)
     # Paper variant.
     paper_color_weight: float = 3e-3              # α (m² per unit RGB²); colors in 0..1
     paper_thresholds: tuple = (0.012, 0.005)      # threshold of each simplex stage (m)
@@ -214,6 +215,21 @@ class Registrar:
             to_cam = np.asarray(camera_origin, float) - tgt_points
             near &= np.einsum("ij,ij->i", n, to_cam) > -0.3 * np.linalg.norm(to_cam, axis=1)
         src = make_cloud(src_points, src_colors, src_normals)
+        self._icp_src = src
+        if p.overlap_normal_cos > -1 and src_normals is not None and tgt_normals is not None and near.sum() >= 10:
+            # New surface next to the model (a face seen for the first time) has no true
+            # correspondence, only the model's edge: matched to it, it drags the view along
+            # the seen faces. ICP gets the view points with a model point of a similar normal nearby.
+            tn = np.asarray(tgt_normals, float)[near]
+            dd, ii = cKDTree(tgt_points[near]).query(np.asarray(src_points, float), k=4,
+                                                     distance_upper_bound=p.max_correspondence[0])
+            ok = np.isfinite(dd)
+            ii = np.minimum(ii, len(tn) - 1)
+            dots = np.einsum("ij,ikj->ik", np.asarray(src_normals, float), tn[ii])
+            sel = np.any(ok & (dots > p.overlap_normal_cos), axis=1)
+            if sel.sum() >= 50:
+                self._icp_src = make_cloud(np.asarray(src_points, float)[sel], np.asarray(src_colors)[sel],
+                                           np.asarray(src_normals, float)[sel])
         tgt = make_cloud(tgt_points[near], np.asarray(tgt_colors)[near],
                          None if tgt_normals is None else np.asarray(tgt_normals)[near])
         # What the acceptance checks compare: positions, and the measured colors' chromaticity.
@@ -242,7 +258,7 @@ class Registrar:
         attempts = []
         for method in order:
             try:
-                T = self._run(method, src, tgt)
+                T = self._run(method, self._icp_src, tgt)
             except RuntimeError as exc:  # Open3D raises on degenerate input
                 attempts.append(Attempt(method, np.eye(4), 0.0, 0.0, False, f"failed: {exc}"))
                 continue
