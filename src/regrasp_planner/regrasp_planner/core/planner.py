@@ -18,6 +18,7 @@ from .robot_model import ARM_JOINTS, HEAD_JOINTS, RobotModel
 from .selectors import HeldGrasp, SelectionContext, UnknownSelector, make_selector
 from .urdf_geometry import robot_shapes
 from .view_sphere import NodeViews, ViewPlanner
+from .visibility import OcclusionScene, hand_meshes
 
 # Default posture of an idle arm: elbow bent, upper arm away from the hips (joint
 # angles, not lengths; the hanging neutral posture touches the thighs).
@@ -69,6 +70,9 @@ class NextGraspResult:
     current_index: int = 0
     seconds: float = 0.0
     reachable_views: dict = dataclasses.field(default_factory=dict)   # node index -> view count
+    # The selector's estimate of the update ratio the chosen grasp will bring (-1: it
+    # makes none); lets Algorithm 1 finish without a re-grasp that cannot add anything.
+    predicted_update_ratio: float = -1.0
 
 
 class PlannerInputError(ValueError):
@@ -269,6 +273,7 @@ class Planner:
         hist = list(history)
         if not any(np.allclose(h.pose, current.pose, atol=1e-6) and h.arm == current.arm for h in hist):
             hist.append(current)
+        observed = pts
         pts = self.cleaned(pts, current, hist)
         # plan_views of a grasp issued now cleans the model of these hands too (views as promised).
         self._last_call = (self._next_id, hist)
@@ -285,7 +290,8 @@ class Planner:
         limit = self.config.max_com_offset
         result = None
         for relax in (1.0, 2.0, np.inf):
-            result = self._plan_with(pts, hull, current, hist, sel, name, seed, q, max_plans, limit * relax, t0)
+            result = self._plan_with(pts, hull, current, hist, sel, name, seed, q, max_plans, limit * relax, t0,
+                                     observed)
             if result.success or result.graph is None and "too big" in result.message:
                 break
         if result.success and relax > 1.0:
@@ -295,7 +301,7 @@ class Planner:
         return result
 
     def _plan_with(self, pts, hull, current: HeldGrasp, hist, sel, name, seed, q, max_plans, com_limit,
-                   t0) -> NextGraspResult:
+                   t0, observed=None) -> NextGraspResult:
         try:
             # The next grasp must fit beside the hand holding the object now.
             c = self.config
@@ -318,7 +324,8 @@ class Planner:
         rng = np.random.default_rng(seed)
         ctx = SelectionContext(graph, 0, hist, rng, self.placement,
                                node_views=lambda i: self._node_views(graph, i, q, pts, hull),
-                               model_points=pts)
+                               model_points=pts, hull=hull, observed_points=observed,
+                               views_see=lambda i, targets: self._views_see(graph, i, q, pts, hull, targets))
         ranked = sel.rank(ctx)
         if not ranked:
             return NextGraspResult(False, f"no candidate: none of {len(cands)} grasp candidates has a "
@@ -337,7 +344,8 @@ class Planner:
         # Views of the current node, for inspection of the graph.
         rv = {0: self.plan_views(current, q, pts, seed=seed).count}
         return NextGraspResult(True, f"{len(ranked)} candidates, selector '{name}'", plans, graph,
-                               seconds=time.perf_counter() - t0, reachable_views=rv)
+                               seconds=time.perf_counter() - t0, reachable_views=rv,
+                               predicted_update_ratio=float(getattr(sel, "predicted_update_ratio", -1.0)))
 
     def after_handover(self, q_handover: np.ndarray, receiver: Node) -> np.ndarray:
         """The configuration plan_views will be asked about after this handover: the
@@ -360,6 +368,20 @@ class Planner:
         q_views = self.after_handover(e.q, node) if e is not None else q
         return self.views.plan(node.arm, node.pose, node.width, 0.5 * (pts.min(0) + pts.max(0)), q_views,
                                hull.points, pts)
+
+    def _views_see(self, graph: ObservationGraph, i: int, q, pts, hull, targets: np.ndarray) -> np.ndarray:
+        """Which target points node i's reachable views see past the hull and its own hand."""
+        node = graph.nodes[i]
+        seen = np.zeros(len(targets), bool)
+        views = self._node_views(graph, i, q, pts, hull).reachable
+        if not views:
+            return seen
+        gm = self.grippers[node.arm]
+        scene = OcclusionScene([(hull.points, hull.faces)]
+                               + hand_meshes(gm.pieces(gm.position_for_width(node.width)), node.pose))
+        for v in views:
+            seen |= scene.visible(v.camera_in_object[:3, 3], targets)
+        return seen
 
     def _handover_plan(self, graph: ObservationGraph, giver: Node, receiver: Node,
                        hull_points: np.ndarray) -> HandoverPlanData | None:

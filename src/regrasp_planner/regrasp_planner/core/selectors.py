@@ -38,6 +38,13 @@ class SelectionContext:
     placement: PlacementChecker
     node_views: Callable[[int], object] | None = None   # node index -> NodeViews (view-aware selectors)
     model_points: np.ndarray | None = None
+    hull: object | None = None          # grasps.Hull of the model cloud (view-aware selectors)
+    # Everything observed, before model_points was cleaned of points near the hands held so
+    # far (where those hands were is observed, not a gap)
+    observed_points: np.ndarray | None = None
+    # (node index, points in the object frame) -> mask of the points some reachable view of
+    # that node sees past the hull and the node's own hand (view-aware selectors)
+    views_see: Callable[[int, np.ndarray], np.ndarray] | None = None
 
 
 class Selector(Protocol):
@@ -125,3 +132,7 @@ class PaperSelector:
         ctx.rng.shuffle(pa)
         ps = [c for c, _ in sorted(s.collide_same_hand, key=lambda t: -t[1])]
         return nc + pa + ps
+
+
+# Selectors defined in their own modules register on import.
+from . import view_aware  # noqa: E402,F401

@@ -69,7 +69,9 @@ class ObjectBench:
 
 def run_object(planner: Planner, name: str, starts: int, seed: int, update_ratio: float,
                spacing: float, thr: float, voxel: float, max_regrasps: int, log=print,
-               graph_dir: Path | None = None) -> dict:
+               graph_dir: Path | None = None, others: tuple[str, ...] = ()) -> dict:
+    """The optimum and the `paper` selector per start; `others` are further selectors run
+    on line from the same starts (keys prefixed with their names)."""
     from regrasp_sim.core.objects import load_object
     obj = load_object(name)
     bench = ObjectBench(planner, obj, spacing, thr, seed)
@@ -119,13 +121,29 @@ def run_object(planner: Planner, name: str, starts: int, seed: int, update_ratio
                      "paper_grasp_failures": on["failures"],
                      "paper_coverage": on["coverage"], "paper_coverage_of_coverable": cov_vis,
                      "paper_seconds": on["seconds"], "paper_update_ratios": on["ratios"]})
+        for sel in others:
+            o = run_online(planner, bench, graph.nodes[s], seed + s, update_ratio, voxel, max_regrasps, q_rest,
+                           selector=sel)
+            rows[-1].update({f"{sel}_regrasps": o["regrasps"], f"{sel}_status": o["status"],
+                             f"{sel}_grasp_failures": o["failures"], f"{sel}_coverage": o["coverage"],
+                             f"{sel}_coverage_of_coverable":
+                                 float((o["observed"] & coverable).sum() / max(coverable.sum(), 1)),
+                             f"{sel}_seconds": o["seconds"]})
+            log(f"  {name} start {s}: {sel} {o['regrasps']} ({o['status']}), coverage {o['coverage'] * 100:.1f}%")
         log(f"  {name} start {s}: optimum {opt.regrasps} (at equal coverage {opt_eq.regrasps}), paper {on['regrasps']} ({on['status']}), "
             f"coverage {on['coverage'] * 100:.1f}% (of coverable {cov_vis * 100:.1f}%)")
     opt_vals = [r["optimum_regrasps"] for r in rows if r["optimum_regrasps"] is not None]
     pap_vals = [r["paper_regrasps"] for r in rows]
     eq_vals = [r["optimum_regrasps_at_paper_coverage"] for r in rows
                if r["optimum_regrasps_at_paper_coverage"] is not None]
+    extra = {}
+    for sel in others:
+        extra[f"{sel}_mean"] = float(np.mean([r[f"{sel}_regrasps"] for r in rows])) if rows else None
+        extra[f"{sel}_coverage_mean"] = float(np.mean([r[f"{sel}_coverage"] for r in rows])) if rows else None
+        extra[f"{sel}_coverage_of_coverable_mean"] = (
+            float(np.mean([r[f"{sel}_coverage_of_coverable"] for r in rows])) if rows else None)
     return {
+        **extra,
         "object": name, "starts": len(rows), "graph_nodes": len(graph.nodes), "graph_edges": len(graph.edges),
         "candidates": len(cands), "candidate_seconds": t_cand, "graph_build_seconds": t_graph,
         "view_seconds_per_node_median": float(np.median(view_times)) if view_times else None,
@@ -170,6 +188,8 @@ def run_online(planner: Planner, bench: ObjectBench, start, seed: int, update_ra
             status = "MAX_REGRASPS"
             break
         res = planner.plan_next_grasp(P, held, history, selector, seed + regrasps, q)
+        if res.success and regrasps > 0 and 0.0 <= res.predicted_update_ratio < update_ratio:
+            break   # no candidate's views would add r of new surface: the re-grasp is not worth it
         nxt = None
         for p in res.plans if res.success else []:
             cand = HeldGrasp(p.node.pose, p.node.arm, p.node.width, p.node.grasp_id)
@@ -189,7 +209,7 @@ def run_online(planner: Planner, bench: ObjectBench, start, seed: int, update_ra
 
 
 # -- outputs ----------------------------------------------------------------------------------
-def write_markdown(results: list[dict], path: Path) -> str:
+def write_markdown(results: list[dict], path: Path, others: tuple[str, ...] = ()) -> str:
     names = [r["object"] for r in results]
 
     def fmt(v, pct=False):
@@ -216,16 +236,25 @@ def write_markdown(results: list[dict], path: Path) -> str:
              "| heuristic (paper, Algorithm 2) | " + " | ".join(fmt(x) for x in pap) + f" | {fmt(avg(pap))} |",
              "| shape ratio (heuristic) | " + " | ".join(fmt(x, True) for x in cov) + f" | {fmt(avg(cov), True)} |",
              "| shape ratio of the coverable part | " + " | ".join(fmt(x, True) for x in covv)
-             + f" | {fmt(avg(covv), True)} |",
-             "| never-visible samples (of all) | "
-             + " | ".join(f"{r['rows'][0]['never_visible']}/{r['rows'][0]['samples']}" if r["rows"] else "–"
-                          for r in results) + " | |",
-             "| graph nodes / edges | " + " | ".join(f"{r['graph_nodes']}/{r['graph_edges']}" for r in results)
-             + " | |",
-             "| graph build (s) | " + " | ".join(f"{r['graph_build_seconds']:.1f}" for r in results) + " | |",
-             "| view planning per node, median (s) | "
-             + " | ".join(fmt(r["view_seconds_per_node_median"]) for r in results) + " | |",
-             ""]
+             + f" | {fmt(avg(covv), True)} |"]
+    for sel in others:
+        m = [r.get(f"{sel}_mean") for r in results]
+        c = [r.get(f"{sel}_coverage_mean") for r in results]
+        cv = [r.get(f"{sel}_coverage_of_coverable_mean") for r in results]
+        lines += [f"| selector `{sel}` (on line) | " + " | ".join(fmt(x) for x in m) + f" | {fmt(avg(m))} |",
+                  f"| shape ratio (`{sel}`) | " + " | ".join(fmt(x, True) for x in c) + f" | {fmt(avg(c), True)} |",
+                  f"| shape ratio of the coverable part (`{sel}`) | " + " | ".join(fmt(x, True) for x in cv)
+                  + f" | {fmt(avg(cv), True)} |"]
+    lines += [
+          "| never-visible samples (of all) | "
+          + " | ".join(f"{r['rows'][0]['never_visible']}/{r['rows'][0]['samples']}" if r["rows"] else "–"
+                       for r in results) + " | |",
+          "| graph nodes / edges | " + " | ".join(f"{r['graph_nodes']}/{r['graph_edges']}" for r in results)
+          + " | |",
+          "| graph build (s) | " + " | ".join(f"{r['graph_build_seconds']:.1f}" for r in results) + " | |",
+          "| view planning per node, median (s) | "
+          + " | ".join(fmt(r["view_seconds_per_node_median"]) for r in results) + " | |",
+          ""]
     gap = [p - o for p, o in zip(pap, opt) if p is not None and o is not None]
     if gap:
         lines.append(f"Gap heuristic - optimum: {np.mean(gap):+.2f} re-grasps on average "
@@ -279,6 +308,9 @@ def main(argv=None) -> int:
     ap.add_argument("--voxel", type=float, default=0.005, help="voxel size of the update ratio (m)")
     ap.add_argument("--max-regrasps", type=int, default=8)
     ap.add_argument("--max-candidates", type=int, default=40)
+    ap.add_argument("--selectors", default="paper",
+                    help="comma-separated selectors run on line from the same starts; 'paper' is always run "
+                         "(e.g. paper,view_aware)")
     args, _ros = ap.parse_known_args(argv)
     from regrasp_sim.core.objects import list_objects
     from regrasp_sim.core.robot_description import talos_srdf, talos_urdf
@@ -286,6 +318,12 @@ def main(argv=None) -> int:
     unknown = [n for n in names if n not in list_objects()]
     if unknown:
         print(f"unknown object(s) {unknown}; built-in: {', '.join(list_objects())}", file=sys.stderr)
+        return 2
+    from ..core.selectors import selector_names
+    others = tuple(s.strip() for s in args.selectors.split(",") if s.strip() and s.strip() != "paper")
+    bad = [s for s in others if s not in selector_names()]
+    if bad:
+        print(f"unknown selector(s) {bad}; known: {', '.join(selector_names())}", file=sys.stderr)
         return 2
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -295,7 +333,7 @@ def main(argv=None) -> int:
     for name in names:
         print(f"{name}: building the known-shape graph ...", flush=True)
         r = run_object(planner, name, args.starts, args.seed, args.update_ratio, args.spacing, args.thr,
-                       args.voxel, args.max_regrasps, graph_dir=out / "graphs")
+                       args.voxel, args.max_regrasps, graph_dir=out / "graphs", others=others)
         print(f"{name}: {r['graph_nodes']} nodes / {r['graph_edges']} edges in {r['graph_build_seconds']:.1f} s, "
               f"views {r['view_seconds_per_node_median']:.3f} s/node; optimum {r['optimum_mean']}, "
               f"paper {r['paper_mean']}", flush=True)
@@ -306,7 +344,7 @@ def main(argv=None) -> int:
     if opt:
         summary["gap_mean"] = float(np.mean(pap) - np.mean(opt))
     (out / "table1.json").write_text(json.dumps(summary, indent=1))
-    print(write_markdown(results, out / "table1.md"))
+    print(write_markdown(results, out / "table1.md", others))
     write_plot(results, out / "table1.png")
     print(f"wrote {out / 'table1.json'}, {out / 'table1.md'}, {out / 'table1.png'}")
     return 0

@@ -1,0 +1,87 @@
+"""A view-aware next-grasp selector: hand over to the grasp whose views show the most
+of what is still unseen.
+
+The paper's Algorithm 2 picks the grasp least like the earlier ones and hopes its views
+fill the gaps; it never asks what those views would show. Here the unseen part is
+estimated on line from what the robot knows: samples of the observed cloud's convex
+hull with no observed point near them (where earlier grippers hid the object, and what
+no view reached yet). Each candidate node's reachable views (view IK at the posture
+after the handover) are ray cast against the hull and the candidate's own hand, and the
+candidate that would see the most unseen samples comes first. Candidates with the
+same gain (within a small tolerance) keep the paper's order, so the paper's preference
+for dissimilar grasps still breaks ties and supplies the alternatives.
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from .selectors import PaperSelector, SelectionContext, register_selector
+
+
+def hull_surface_samples(points: np.ndarray, faces: np.ndarray, spacing: float,
+                         seed: int = 0) -> np.ndarray:
+    """Roughly uniform samples on a triangle mesh (about one per spacing^2 of area)."""
+    tri = np.asarray(points, float)[np.asarray(faces, np.int64)]
+    if len(tri) == 0:
+        return np.zeros((0, 3))
+    area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    n = int(np.clip(area.sum() / spacing ** 2, 1, 20000))
+    rng = np.random.default_rng(seed)
+    idx = rng.choice(len(tri), n, p=area / area.sum())
+    u, v = rng.random(n), rng.random(n)
+    flip = u + v > 1
+    u[flip], v[flip] = 1 - u[flip], 1 - v[flip]
+    t = tri[idx]
+    return t[:, 0] + u[:, None] * (t[:, 1] - t[:, 0]) + v[:, None] * (t[:, 2] - t[:, 0])
+
+
+def unseen_targets(hull_points: np.ndarray, hull_faces: np.ndarray, observed: np.ndarray,
+                   spacing: float = 0.005, gap: float = 0.006) -> np.ndarray:
+    """Hull samples farther than `gap` from every observed point: the surface still to see."""
+    samples = hull_surface_samples(hull_points, hull_faces, spacing)
+    if len(samples) == 0 or len(observed) == 0:
+        return samples
+    d, _ = cKDTree(np.asarray(observed, float)).query(samples, distance_upper_bound=gap)
+    return samples[~np.isfinite(d)]
+
+
+@register_selector("view_aware")
+class ViewAwareSelector:
+    """Most unseen hull surface visible from the candidate's reachable views first;
+    the paper's order among equals and for whatever is not scored."""
+
+    name = "view_aware"
+
+    def __init__(self, spacing: float = 0.005, gap: float = 0.006, tie: float = 0.05,
+                 max_scored: int = 24):
+        self.spacing, self.gap, self.tie, self.max_scored = spacing, gap, tie, max_scored
+        self.last_gains: dict[int, int] = {}     # node -> unseen samples it would see (inspection)
+        self.last_targets = 0
+        # Share of the hull surface the best candidate would add: an estimate of the next
+        # grasp's update ratio (Algorithm 3) made before handing over; -1 when unknown.
+        self.predicted_update_ratio = -1.0
+
+    def rank(self, ctx: SelectionContext) -> list[int]:
+        order = PaperSelector().rank(ctx)
+        self.last_gains, self.last_targets, self.predicted_update_ratio = {}, 0, -1.0
+        if not order or ctx.views_see is None or ctx.hull is None or ctx.model_points is None:
+            return order
+        samples = hull_surface_samples(ctx.hull.points, ctx.hull.faces, self.spacing)
+        observed = ctx.observed_points if ctx.observed_points is not None else ctx.model_points
+        targets = unseen_targets(ctx.hull.points, ctx.hull.faces, observed, self.spacing, self.gap)
+        self.last_targets = len(targets)
+        if len(targets) == 0:
+            self.predicted_update_ratio = 0.0
+            return order
+        scored = order[:self.max_scored]
+        gains = {c: int(np.count_nonzero(ctx.views_see(c, targets))) for c in scored}
+        self.last_gains = gains
+        best = max(gains.values())
+        self.predicted_update_ratio = best / max(len(samples), 1)
+        if best == 0:
+            return order
+        # Gains within `tie` of each other count as equal: the paper's order decides.
+        bucket = {c: int(np.floor((best - g) / max(self.tie * best, 1.0))) for c, g in gains.items()}
+        ranked = sorted(scored, key=lambda c: (bucket[c], order.index(c)))
+        return ranked + order[self.max_scored:]
