@@ -83,6 +83,8 @@ regrasp_perception:
       min_expected_points: 150
       # Model crop around the view for registration (m).
       target_margin: 0.02
+      # Finest ICP scale: model points farther than this from the coarsely aligned view are left out (m, 0 = off).
+      fine_target_crop: 0.012
       # ICP uses only view points with a model point of a normal within this cosine nearby (new surface beside the model would drag the view along its edge; -1 = all points).
       overlap_normal_cos: 0.7
       # Paper ICP: alpha, weight of RGB in the 6-D distance (m^2).

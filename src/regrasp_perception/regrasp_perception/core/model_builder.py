@@ -202,16 +202,15 @@ class ModelBuilder:
                 notes.append(f"warning: given camera pose is {d * 1000:.1f} mm from the kinematic one "
                              f"(using kinematics)")
         timings = {}
-        # Range gate in the sensor frame.
+        # Range gate and crop (a sphere around the expected object), both in the sensor
+        # frame: only the points kept are moved to the base frame.
+        T_base_obj = self.frame.object_in_base(q)
+        center_b = transform_points(T_base_obj, self.crop_center[None])[0]
+        center_s = transform_points(invert(T_base_sensor), center_b[None])[0]
         r2 = np.einsum("ij,ij->i", pts, pts)
         keep = (r2 >= cfg.min_range ** 2) & (r2 <= cfg.max_range ** 2)
-        pts, cols = pts[keep], cols[keep]
-        # Crop: sphere around the expected object (base frame).
-        T_base_obj = self.frame.object_in_base(q)
-        pts_b = transform_points(T_base_sensor, pts)
-        center_b = transform_points(T_base_obj, self.crop_center[None])[0]
-        keep = SelfFilter.sphere_mask(pts_b, center_b, cfg.crop_radius)
-        pts_b, cols = pts_b[keep], cols[keep]
+        keep &= SelfFilter.sphere_mask(pts, center_s, cfg.crop_radius)
+        pts_b, cols = transform_points(T_base_sensor, pts[keep]), cols[keep]
         # Constant density first: everything after this costs per voxel, not per pixel.
         pts_b, cols, _ = voxel_downsample(pts_b, cols, cfg.voxel_size)
         timings["crop"] = time.perf_counter() - t0
@@ -298,10 +297,9 @@ class ModelBuilder:
             return out
         arm = self.frame.holding_arm
         links = rf"gripper_{arm}_.*"
-        d = self.body.signed_distance(points_base[new], names, positions, links=links, signed=False, hand=True,
-                                      anchor=f"gripper_{arm}_base_link",
-                                      correction=(links, self.self_filter.last_hand_correction))
-        out[np.flatnonzero(new)[d < cfg.hand_remnant_radius]] = True
+        near = self.body.within(points_base[new], names, positions, [(links, cfg.hand_remnant_radius)], hand=True,
+                                signed=False, correction=(links, self.self_filter.last_hand_correction))
+        out[np.flatnonzero(new)[near]] = True
         return out
 
     def commit_grasp(self, joint_names: Sequence[str], positions: Sequence[float], new_arm: str) -> str:

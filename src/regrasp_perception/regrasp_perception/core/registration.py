@@ -57,6 +57,7 @@ class RegistrationParams:
     fallbacks: bool = True                        # point-to-plane, then kinematic
     min_expected_points: int = 150                # fewer model voxels should be in view: new surface
     target_margin: float = 0.02                   # model points farther from the view are ignored (m)
+    fine_target_crop: float = 0.012               # finest scale: model points farther from the coarse-aligned view are ignored (m, 0 = off)
     overlap_normal_cos: float = 0.7               # ICP uses only view points with a model point this aligned nearby (-1 = all)
     # Paper variant.
     paper_color_weight: float = 3e-3              # α (m² per unit RGB²); colors in 0..1
@@ -208,33 +209,37 @@ class Registrar:
         # Only the part of the model the view can overlap matters (within the largest
         # correspondence distance): the cost per view then does not grow with the model.
         tgt_points = np.asarray(tgt_points, float)
-        d, _ = cKDTree(np.asarray(src_points, float)).query(tgt_points, distance_upper_bound=p.target_margin)
-        near = np.isfinite(d)
-        if camera_origin is not None and tgt_normals is not None:
-            n = np.asarray(tgt_normals, float)
-            to_cam = np.asarray(camera_origin, float) - tgt_points
-            near &= np.einsum("ij,ij->i", n, to_cam) > -0.3 * np.linalg.norm(to_cam, axis=1)
-        src = make_cloud(src_points, src_colors, src_normals)
+        sp = np.asarray(src_points, float)
+        # A box test first: the KD-tree query then only sees the model around the view.
+        lo, hi = sp.min(axis=0) - p.target_margin, sp.max(axis=0) + p.target_margin
+        cand = np.flatnonzero(np.all((tgt_points >= lo) & (tgt_points <= hi), axis=1))
+        if camera_origin is not None and tgt_normals is not None and len(cand):
+            n = np.asarray(tgt_normals, float)[cand]
+            to_cam = np.asarray(camera_origin, float) - tgt_points[cand]
+            cand = cand[np.einsum("ij,ij->i", n, to_cam) > -0.3 * np.linalg.norm(to_cam, axis=1)]
+        near = np.zeros(len(tgt_points), bool)
+        if len(cand):
+            d, _ = cKDTree(sp).query(tgt_points[cand], distance_upper_bound=p.target_margin)
+            near[cand[np.isfinite(d)]] = True
+        tgt_tree = cKDTree(tgt_points[near]) if near.any() else None
+        src = make_cloud(sp, src_colors, src_normals)
         self._icp_src = src
         if p.overlap_normal_cos > -1 and src_normals is not None and tgt_normals is not None and near.sum() >= 10:
             # New surface next to the model (a face seen for the first time) has no true
             # correspondence, only the model's edge: matched to it, it drags the view along
             # the seen faces. ICP gets the view points with a model point of a similar normal nearby.
             tn = np.asarray(tgt_normals, float)[near]
-            dd, ii = cKDTree(tgt_points[near]).query(np.asarray(src_points, float), k=4,
-                                                     distance_upper_bound=p.max_correspondence[0])
+            dd, ii = tgt_tree.query(sp, k=4, distance_upper_bound=p.max_correspondence[0])
             ok = np.isfinite(dd)
             ii = np.minimum(ii, len(tn) - 1)
             dots = np.einsum("ij,ikj->ik", np.asarray(src_normals, float), tn[ii])
             sel = np.any(ok & (dots > p.overlap_normal_cos), axis=1)
             if sel.sum() >= 50:
-                self._icp_src = make_cloud(np.asarray(src_points, float)[sel], np.asarray(src_colors)[sel],
-                                           np.asarray(src_normals, float)[sel])
+                self._icp_src = make_cloud(sp[sel], np.asarray(src_colors)[sel], np.asarray(src_normals, float)[sel])
         tgt = make_cloud(tgt_points[near], np.asarray(tgt_colors)[near],
                          None if tgt_normals is None else np.asarray(tgt_normals)[near])
         # What the acceptance checks compare: positions, and the measured colors' chromaticity.
-        self._agree = (cKDTree(tgt_points[near]) if near.any() else None, np.asarray(src_points, float),
-                       chromaticity(raw_src_colors), chromaticity(raw_tgt_colors[near]))
+        self._agree = (tgt_tree, sp, chromaticity(raw_src_colors), chromaticity(raw_tgt_colors[near]))
         if len(tgt.points) < 10:
             if allow_new_surface and camera_origin is not None and model_normals is not None and expected_in_view(
                     np.asarray(src_points, float), model_points, np.asarray(model_normals, float),
@@ -302,9 +307,19 @@ class Registrar:
         reg = o3d.pipelines.registration
         p = self.params
         T = np.eye(4) if init is None else init.copy()
-        for voxel, dmax, iters in zip(p.voxel_sizes, p.max_correspondence, p.iterations):
+        last = len(p.voxel_sizes) - 1
+        for k, (voxel, dmax, iters) in enumerate(zip(p.voxel_sizes, p.max_correspondence, p.iterations)):
             s = src.voxel_down_sample(voxel) if voxel > p.voxel_sizes[-1] else src
             t = tgt.voxel_down_sample(voxel) if voxel > p.voxel_sizes[-1] else tgt
+            if k == last and k > 0 and p.fine_target_crop > 0 and len(t.points) > 100:
+                # After the coarse scales the view is within a few mm: the fine scale only
+                # needs the model near it (its correspondences, and their neighbours for the
+                # color gradients). Every target point costs a gradient estimate.
+                sp = np.asarray(s.points) @ T[:3, :3].T + T[:3, 3]
+                d, _ = cKDTree(sp).query(np.asarray(t.points), distance_upper_bound=p.fine_target_crop)
+                keep = np.flatnonzero(np.isfinite(d))
+                if len(keep) < len(t.points):
+                    t = t.select_by_index(keep)
             ensure_normals(t, p.normal_radius_factor * voxel)
             crit = reg.ICPConvergenceCriteria(relative_fitness=1e-6, relative_rmse=1e-6, max_iteration=int(iters))
             if len(s.points) < 6 or len(t.points) < 6:

@@ -3,8 +3,15 @@
 "The hand's own points must not enter the model" (DESIGN.md §1). The robot's collision
 geometry (URDF <collision> meshes and primitives) is placed by forward kinematics at the
 capture configuration, and every point closer than `padding` to it -- or inside it --
-is removed; the signed distance comes from an Open3D RaycastingScene. The crop keeps a
-sphere around the expected object and drops the background beyond it.
+is removed. The crop keeps a sphere around the expected object and drops the background
+beyond it.
+
+Speed: every link's mesh gets, once, a distance grid in its own frame (the mesh never
+changes there; a capture only moves its points into the link frame). "Is this point
+within t of the link?" is then a trilinear lookup, which is off by at most h*sqrt(3)/2
+(distance is 1-Lipschitz); only the few points that close to the threshold get the exact
+distance (an Open3D RaycastingScene of that link, also built once), so the answer is the
+exact one.
 
 A full Pinocchio model (with the mimic finger joints driven from the gripper joint) is
 built here, because the shared RobotModel locks the fingers and the fingertips are
@@ -12,7 +19,9 @@ exactly the part of the robot that touches the object.
 """
 from __future__ import annotations
 
+import hashlib
 import re
+import threading
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
@@ -45,6 +54,98 @@ class _LinkGeometry:
         # Bounding sphere in the link frame: cheap culling of links far from the object.
         self.center = 0.5 * (self.vertices.min(axis=0) + self.vertices.max(axis=0))
         self.radius = float(np.linalg.norm(self.vertices - self.center, axis=1).max())
+        self.key = hashlib.sha1(np.ascontiguousarray(self.vertices, np.float64).tobytes()
+                                + np.ascontiguousarray(self.triangles, np.uint32).tobytes()).hexdigest()
+
+    def grid(self, threshold: float, signed: bool) -> _DistanceGrid:
+        step = grid_step(threshold)
+        margin = round(threshold + 2.0 * step, 6)
+        key = (self.key, step, margin, signed)
+        g = _GRIDS.get(key)
+        if g is None:
+            with _GRIDS_LOCK:
+                g = _GRIDS.get(key)
+                if g is None:
+                    g = _GRIDS[key] = _DistanceGrid(self.vertices, self.triangles, step, margin, signed)
+        return g
+
+
+class _DistanceGrid:
+    """Distance (signed: < 0 inside) to one mesh, sampled on a grid in the mesh's frame.
+
+    Built once per mesh, grid step and margin. `within(points, t)` answers exactly
+    "distance < t, or inside" for points in the mesh's frame: the trilinear value decides
+    where it is farther than the interpolation's error bound from t, the exact distance
+    (and, signed, the inside test) decides the rest. Points outside the grid (the mesh's
+    box grown by the margin) are at least the margin away.
+    """
+
+    def __init__(self, vertices: np.ndarray, triangles: np.ndarray, step: float, margin: float, signed: bool):
+        self.scene = o3d.t.geometry.RaycastingScene()
+        self.scene.add_triangles(o3d.core.Tensor(np.asarray(vertices, np.float32)),
+                                 o3d.core.Tensor(np.asarray(triangles, np.uint32)))
+        self.step, self.margin, self.signed = float(step), float(margin), signed
+        self.lo = np.asarray(vertices, float).min(axis=0) - margin
+        hi = np.asarray(vertices, float).max(axis=0) + margin
+        self.shape = np.maximum(np.ceil((hi - self.lo) / step).astype(int) + 1, 2)
+        axes = [self.lo[k] + step * np.arange(self.shape[k]) for k in range(3)]
+        grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3).astype(np.float32)
+        d = self.scene.compute_distance(o3d.core.Tensor(grid)).numpy().astype(np.float32)
+        if signed:
+            inside = self.scene.compute_occupancy(o3d.core.Tensor(grid), nsamples=3).numpy() > 0.5
+            d[inside] *= -1.0
+        self.values = d
+        self.upper = (self.shape - 1).astype(float)
+        # Trilinear interpolation of a 1-Lipschitz function errs by at most h*sqrt(3)/2.
+        self.band = 0.5 * np.sqrt(3.0) * step + 1e-5
+        self._strides = np.array([self.shape[1] * self.shape[2], self.shape[2], 1])
+
+    def interpolate(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(values, in_grid) of points in the mesh frame; values of points outside are inf."""
+        u = (points - self.lo) / self.step
+        ok = np.all((u >= 0.0) & (u <= self.upper), axis=1)
+        out = np.full(len(points), np.inf)
+        if not ok.any():
+            return out, ok
+        u = u[ok]
+        i0 = np.minimum(np.floor(u).astype(np.int64), self.shape - 2)
+        f = u - i0
+        g = 1.0 - f
+        base = i0 @ self._strides
+        sx, sy, sz = (int(x) for x in self._strides)
+        v = self.values
+        fx, fy, fz, gx, gy, gz = f[:, 0], f[:, 1], f[:, 2], g[:, 0], g[:, 1], g[:, 2]
+        acc = (gx * (gy * (gz * v[base] + fz * v[base + sz]) + fy * (gz * v[base + sy] + fz * v[base + sy + sz]))
+               + fx * (gy * (gz * v[base + sx] + fz * v[base + sx + sz])
+                       + fy * (gz * v[base + sx + sy] + fz * v[base + sx + sy + sz])))
+        out[ok] = acc
+        return out, ok
+
+    def within(self, points: np.ndarray, threshold: float) -> np.ndarray:
+        """Exact mask: distance < threshold, or (signed) inside the mesh."""
+        v, _ = self.interpolate(points)
+        out = v < threshold - self.band
+        unsure = np.flatnonzero(~out & (v < threshold + self.band))
+        if len(unsure):
+            q = o3d.core.Tensor(points[unsure].astype(np.float32))
+            near = self.scene.compute_distance(q).numpy() < threshold
+            if self.signed and not near.all():
+                far = np.flatnonzero(~near)
+                q = o3d.core.Tensor(points[unsure[far]].astype(np.float32))
+                near[far] = self.scene.compute_occupancy(q, nsamples=3).numpy() > 0.5
+            out[unsure] = near
+        return out
+
+
+# Grids are pure functions of a mesh, a step and a margin: one process-wide cache serves
+# every RobotBody (each ModelBuilder and test builds its own).
+_GRIDS: dict = {}
+_GRIDS_LOCK = threading.Lock()
+
+
+def grid_step(threshold: float) -> float:
+    """Grid step for a threshold: the exact fallback covers +-0.87 step around it."""
+    return float(np.clip(threshold / 3.0, 0.002, 0.005))
 
 
 def _origin(elem) -> np.ndarray:
@@ -128,6 +229,7 @@ class RobotBody:
         self._frame_ids = {g.link: self.model.getFrameId(g.link) for g in self.geometry + self.hand_geometry}
         self._samples: dict = {}
         self._scene_cache: dict = {}
+        self._rule_cache: dict = {}
         self._idx_q = {self.model.names[j]: self.model.joints[j].idx_q
                        for j in range(1, self.model.njoints) if self.model.joints[j].nq == 1}
 
@@ -235,6 +337,50 @@ class RobotBody:
         if not verts:
             return np.empty((0, 3)), np.empty((0, 3), np.uint32)
         return np.vstack(verts), np.vstack(tris).astype(np.uint32)
+
+    def within(self, points_base: np.ndarray, names: Sequence[str], positions: Sequence[float],
+               thresholds: Sequence[tuple[str, float]], correction: tuple[str, np.ndarray] | None = None,
+               hand: bool = False, signed: bool = True, poses: dict | None = None) -> np.ndarray:
+        """Mask of base-frame points within a link's threshold of it (signed: or inside it).
+
+        thresholds: (regex, t) pairs, the first whose regex matches a link gives its t (no
+        match: the link is left out). Same answer as thresholding signed_distance, but each
+        link is culled by its bounding sphere and answered from its cached distance grid.
+        """
+        points_base = np.asarray(points_base, dtype=float).reshape(-1, 3)
+        out = np.zeros(len(points_base), bool)
+        if len(points_base) == 0:
+            return out
+        if poses is None:
+            poses = self.link_poses(names, positions, correction)
+        key = (hand, tuple((r, float(t)) for r, t in thresholds))
+        selected = self._rule_cache.get(key)
+        if selected is None:
+            rules = [(re.compile(r), float(t)) for r, t in thresholds]
+            selected = []
+            for g in (self.hand_geometry if hand else self.geometry):
+                t = next((t for pat, t in rules if pat.fullmatch(g.link)), None)
+                if t is not None and t > 0:
+                    selected.append((g, t))
+            self._rule_cache[key] = selected
+        lo, hi = points_base.min(axis=0), points_base.max(axis=0)
+        pc, pr = 0.5 * (lo + hi), 0.5 * float(np.linalg.norm(hi - lo))
+        todo = None
+        for g, t in selected:
+            T = poses[g.link]
+            c = T[:3, :3] @ g.center + T[:3, 3]
+            if np.linalg.norm(c - pc) > pr + g.radius + t:      # the link is far from every point
+                continue
+            todo = np.flatnonzero(~out) if todo is None else todo[~out[todo]]
+            if not len(todo):
+                break
+            d = points_base[todo] - c
+            cand = todo[np.einsum("ij,ij->i", d, d) <= (g.radius + t) ** 2]
+            if not len(cand):
+                continue
+            local = (points_base[cand] - T[:3, 3]) @ T[:3, :3]     # base -> link frame
+            out[cand[g.grid(t, signed).within(local, t)]] = True
+        return out
 
     def signed_distance(self, points_base: np.ndarray, names: Sequence[str], positions: Sequence[float],
                         links: str | None = None, inside_depth: float = 0.03,
@@ -358,13 +504,15 @@ class SelfFilter:
 
     def __init__(self, body: RobotBody, padding: float = 0.015, contact_padding: float = 0.002,
                  contact_links: str = CONTACT_LINKS, register_hand: bool = True,
-                 max_hand_correction: float = 0.01):
+                 max_hand_correction: float = 0.01, hand_points: int = 1000):
         self.body = body
         self.padding = float(padding)
         self.contact_padding = float(contact_padding)
         self.contact_links = contact_links
         self.register_hand = register_hand
         self.max_hand_correction = max_hand_correction
+        # The fit is sensitive to the subsample (500 points moved it by up to 3 mm): 1000.
+        self.hand_points = int(hand_points)
         self._other_links = f"(?!(?:{contact_links})$).*"
         self.last_hand_correction = np.eye(4)
 
@@ -384,14 +532,18 @@ class SelfFilter:
         cand = points_base[np.einsum("ij,ij->i", points_base - c, points_base - c) <= r * r]
         if len(cand) < 100:
             return np.eye(4)
-        d = self.body.signed_distance(cand, names, positions, links=links, signed=False, hand=True,
-                                      anchor=f"gripper_{arm}_base_link")
-        near = cand[d < 0.012]
+        near = cand[self.body.within(cand, names, positions, [(links, 0.012)], hand=True, signed=False,
+                                     poses=poses)]
         if len(near) < 100:
             return np.eye(4)
-        if len(near) > 1000:   # a fixed, even subsample: deterministic and cheap
-            near = near[np.linspace(0, len(near) - 1, 1000).astype(int)]
+        if len(near) > self.hand_points:   # a fixed, even subsample: deterministic and cheap
+            near = near[np.linspace(0, len(near) - 1, self.hand_points).astype(int)]
         tp, tn = self.body.surface_samples(names, positions, links, spacing=0.004)
+        # Samples farther than the correspondence distance (1 cm) plus the largest accepted
+        # correction (1 cm) from every point can never be matched: a box test drops most.
+        lo, hi = near.min(axis=0) - 0.02, near.max(axis=0) + 0.02
+        box = np.all((tp >= lo) & (tp <= hi), axis=1)
+        tp, tn = tp[box], tn[box]
         tgt = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(tp))
         tgt.normals = o3d.utility.Vector3dVector(tn)
         src = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(near))
@@ -416,30 +568,11 @@ class SelfFilter:
             C = self.hand_correction(points_base, names, positions, holding_arm)
             self.last_hand_correction = C
             corr = (rf"gripper_{holding_arm}_.*", C)
-        if holding_arm is None:
-            far = self.body.signed_distance(points_base, names, positions, links=self._other_links,
-                                            correction=corr, inside_from=self.padding) < self.padding
-            contact = dict(links=self.contact_links)
-        else:
-            # The holding hand's parts keep their shape during a grasp: cached scenes in the
-            # hand frame. The rest of the robot: one scene per capture, near the points.
-            hand = f"gripper_{holding_arm}_base_link"
-            mine = rf"(?:gripper_{holding_arm}_.*|wrist_{holding_arm}_.*|arm_{holding_arm}_7_link)"
-            far = self.body.signed_distance(points_base, names, positions, links=f"(?!{mine}$).*",
-                                            correction=corr, inside_from=self.padding) < self.padding
-            rest = ~far
-            if rest.any():
-                far[np.flatnonzero(rest)[self.body.signed_distance(
-                    points_base[rest], names, positions, links=f"(?!(?:{self.contact_links})$){mine}",
-                    correction=corr, inside_from=self.padding, anchor=hand) < self.padding]] = True
-            contact = dict(links=self.contact_links, anchor=hand)
-        rest = ~far
-        if rest.any():
-            near = self.body.signed_distance(points_base[rest], names, positions, correction=corr,
-                                             inside_from=self.contact_padding, **contact) < self.contact_padding
-            far[np.flatnonzero(rest)[near]] = True
-        return far
+        # The fingers touching the object get their own (small) padding, the rest the large one.
+        rules = [(self.contact_links, self.contact_padding), (".*", self.padding)]
+        return self.body.within(points_base, names, positions, rules, correction=corr)
 
     @staticmethod
     def sphere_mask(points: np.ndarray, center: np.ndarray, radius: float) -> np.ndarray:
-        return np.sum((points - np.asarray(center)) ** 2, axis=1) <= radius * radius
+        d = points - np.asarray(center, float)
+        return np.einsum("ij,ij->i", d, d) <= radius * radius
