@@ -13,8 +13,11 @@ from regrasp_executive.core.session import (FinishCheck, GraspSpec, GripperResul
 
 class ScriptedPorts:
     def __init__(self, update_ratios, plans_per_call, gripper_close_positions, fail_on=None,
-                 drop_on_release=False):
+                 drop_on_release=False, slip_on_loosen=0):
         self.drop_on_release = drop_on_release
+        # The first `slip_on_loosen` times a giver loosens its grip, the taker's fingers
+        # close fully: the taker does not hold the object (the giver still encloses it).
+        self.slip_on_loosen = slip_on_loosen
         self.update_ratios = list(update_ratios)
         self.plans_per_call = list(plans_per_call)
         self.close_positions = list(gripper_close_positions)
@@ -61,10 +64,17 @@ class ScriptedPorts:
 
     def gripper(self, arm, target):
         self._log("gripper", arm, target)
-        if target < -0.5:  # the close command: a closed hand re-checked reads the same again
+        if target < -0.9:  # the close command: a closed hand re-checked reads the same again
             if self.closed.get(arm) is None:
                 self.closed[arm] = self.close_positions.pop(0)
             return GripperResult(True, self.closed[arm], True)
+        if target < -0.05 and self.closed.get(arm) is not None:  # a holding hand loosens its grip
+            if self.slip_on_loosen:
+                self.slip_on_loosen -= 1
+                for other, value in self.closed.items():
+                    if other != arm and value is not None:
+                        self.closed[other] = -0.959931088597
+            return GripperResult(True, target, False)
         was_holding = self.closed.get(arm) is not None
         self.closed[arm] = None
         if self.drop_on_release and was_holding:  # the other hand alone cannot hold it
@@ -106,18 +116,23 @@ def test_done_after_one_handover():
     assert states(s) == ["RESETTING", "OBSERVE", "CHECK_FINISH", "PLAN_NEXT_GRASP", "HANDOVER", "OBSERVE",
                          "CHECK_FINISH", "DONE"]
     # Handover order: receiving gripper opens, giver + head to the handover, taker approaches,
-    # taker reaches, close, giver opens, commit, giver retreats, giver parks.
+    # taker reaches, close, giver loosens (after reading its hold) and the taker is re-closed,
+    # giver opens, commit, giver retreats, giver parks.
     names = [c[0] for c in ports.calls]
     i = names.index("plan_next_grasp")
-    assert names[i + 1:i + 11] == ["gripper", "move", "move", "move", "gripper", "gripper", "gripper",
-                                   "commit_grasp", "move", "move"]
+    assert names[i + 1:i + 14] == ["gripper", "move", "move", "move", "gripper", "gripper", "gripper", "gripper",
+                                   "gripper", "gripper", "commit_grasp", "move", "move"]
     assert ports.calls[i + 2][1:3] == (("arm_left_1_joint", "head_1_joint"), (3.0, 3.0))
     assert ports.calls[i + 3][1:3] == (("arm_right_1_joint",), (2.0,))
     assert ports.calls[i + 4][1:3] == (("arm_right_1_joint",), (3.0,))
-    assert ports.calls[i + 6] == ("gripper", "left", 0.0)
-    assert ports.calls[i + 7][1] == "right"  # the taker's hold is checked once the giver let go
-    assert ports.calls[i + 9][1:] == (("arm_left_1_joint",), (4.0,), True)
-    assert ports.calls[i + 10][1][0] == "arm_left_1_joint" and len(ports.calls[i + 10][1]) == 7
+    assert ports.calls[i + 5][1] == "right"                         # taker closes
+    assert ports.calls[i + 6][1] == "left" and ports.calls[i + 6][2] < -0.9   # giver's hold read
+    assert ports.calls[i + 7] == ("gripper", "left", pytest.approx(-0.6 + 0.05))   # giver loosens
+    assert ports.calls[i + 8][1] == "right"                         # taker re-closed: still holds
+    assert ports.calls[i + 9] == ("gripper", "left", 0.0)
+    assert ports.calls[i + 10][1] == "right"  # the taker's hold is checked once the giver let go
+    assert ports.calls[i + 12][1:] == (("arm_left_1_joint",), (4.0,), True)
+    assert ports.calls[i + 13][1][0] == "arm_left_1_joint" and len(ports.calls[i + 13][1]) == 7
     assert ports.saved_to == "/tmp/x"
     assert [g["arm"] for g in stats.grasp_sequence] == ["left", "right"]
 
@@ -204,3 +219,38 @@ def test_object_slipping_out_after_the_giver_opens_aborts_with_the_reason():
     stats = ModelingSession(SessionConfig("mug", output_dir="/tmp/v"), ports, log=lambda m: None).run()
     assert stats.state == State.ABORTED and "slipped out of the right hand" in stats.detail
     assert stats.regrasps == 0 and ports.saved_to == "/tmp/v"
+
+
+def test_taker_not_holding_when_the_giver_loosens_is_a_grasp_failure_and_the_giver_takes_it_back():
+    # Candidate 1: the taker's fingers stop on something (-0.6) but close fully once the
+    # giver loosens its grip: they did not hold the object. The giver closes again (it still
+    # has the object), the taker backs off, and candidate 2 holds.
+    ports = ScriptedPorts([1.0, 0.01], [[plan("right", 1), plan("right", 2)]], [-0.6, -0.6], slip_on_loosen=1)
+    stats = ModelingSession(SessionConfig("mug"), ports, log=lambda m: None).run()
+    assert stats.state == State.DONE
+    assert stats.grasp_failures == 1 and stats.regrasps == 1
+    assert stats.grasp_sequence[-1]["id"] == 2
+    left = [c[2] for c in ports.calls if c[0] == "gripper" and c[1] == "left"]
+    loosen = left.index(pytest.approx(-0.55))
+    # after loosening, the giver closes again before it ever opens fully
+    assert left[loosen + 1] < -0.9 and 0.0 in left[loosen + 1:]
+    assert left.index(0.0) > loosen + 1
+    # the failed taker opened and backed off to its approach posture (contact allowed)
+    taker = [(c[2][0], c[3]) for c in ports.calls if c[0] == "move" and c[1] == ("arm_right_1_joint",)]
+    assert taker[:3] == [(2.0, False), (3.0, False), (2.0, True)]
+
+
+def test_release_probe_off_opens_at_once():
+    ports = ScriptedPorts([1.0, 0.01], [[plan("right", 1)]], [-0.6])
+    stats = ModelingSession(SessionConfig("mug", release_probe=0.0), ports, log=lambda m: None).run()
+    assert stats.state == State.DONE
+    assert not any(c[0] == "gripper" and -0.9 < c[2] < -0.05 for c in ports.calls)
+
+
+def test_fingers_blocked_before_the_grasp_width_is_a_failure():
+    # Expected -0.4 rad; the fingers stop at -0.2 (about 28 mm wider than the grasp): they were
+    # blocked before reaching the object where it was planned. The next candidate holds.
+    ports = ScriptedPorts([1.0, 0.01], [[plan("right", 1), plan("right", 2)]], [-0.2, -0.45])
+    stats = ModelingSession(SessionConfig("mug"), ports, log=lambda m: None).run()
+    assert stats.state == State.DONE and stats.grasp_failures == 1 and stats.regrasps == 1
+    assert "blocked" in " ".join(t["detail"] for t in stats.transitions) or stats.grasp_sequence[-1]["id"] == 2

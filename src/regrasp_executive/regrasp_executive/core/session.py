@@ -130,6 +130,16 @@ class SessionConfig:
     # Fingers that close this much further than the grasp width allows missed the object
     # (or caught a thin edge): also a grasp failure.
     grasp_width_margin: float = 0.2
+    # Fingers that stop this much before the grasp width's position were blocked before
+    # reaching the object where it was planned (the other hand's fingers, or the object
+    # is not where the plan put it): also a grasp failure.
+    grasp_early_margin: float = 0.12
+    # Handover release in two steps: the giver first opens this much (rad) past its hold
+    # and the taker's fingers are checked; fingers that then close further than
+    # release_slip_tolerance did not hold the object, and the giver takes it back.
+    # 0 = open at once.
+    release_probe: float = 0.05
+    release_slip_tolerance: float = 0.05
     min_views_per_grasp: int = 1
     # Where a free arm waits (arm joints 1..7, rad): out of the way of the held object.
     rest_postures: dict = field(default_factory=lambda: {
@@ -326,13 +336,13 @@ class ModelingSession:
             # Paper Sec. V: command the fingers fully closed; ending near the command
             # means nothing is between them.
             g = self.ports.gripper(taker, cfg.gripper_closed)
-            closed_on_nothing = abs(g.measured_position - cfg.gripper_closed) < cfg.grasp_failure_tolerance
-            closing_sign = 1.0 if cfg.gripper_closed > cfg.gripper_open else -1.0
-            past_width = closing_sign * (g.measured_position - plan.expected_gripper_position) > cfg.grasp_width_margin
-            if closed_on_nothing or past_width or not g.ok:
+            why = self._grasp_failure(g, plan.expected_gripper_position)
+            if why is None:
+                why = self._release_probe(giver, taker, g.measured_position)
+            if why is not None:
                 s.grasp_failures += 1
-                self._detail(f"grasp failure with candidate {k + 1} (fingers at {g.measured_position:.3f} rad)")
-                self.log(f"grasp failure: {taker} fingers at {g.measured_position:.3f} rad")
+                self._detail(f"grasp failure with candidate {k + 1} ({why})")
+                self.log(f"grasp failure: {taker} hand, {why}")
                 self.ports.gripper(taker, cfg.gripper_open)
                 self.ports.move(*taker_approach, allow_contact=True)
                 self.park(taker)
@@ -350,6 +360,53 @@ class ModelingSession:
             self._detail(f"handover {s.regrasps} done: {taker} hand holds the object")
             return plan.grasp
         return None
+
+    def _closed_on_nothing(self, position: float) -> bool:
+        return abs(position - self.cfg.gripper_closed) < self.cfg.grasp_failure_tolerance
+
+    @property
+    def _closing_sign(self) -> float:
+        return 1.0 if self.cfg.gripper_closed > self.cfg.gripper_open else -1.0
+
+    def _grasp_failure(self, g: GripperResult, expected: float) -> Optional[str]:
+        """Why the taker's closing failed, or None: the fingers closed on nothing, closed
+        far past the grasp width (an edge at most), or stopped far before it (blocked
+        before reaching the object where the plan put it)."""
+        cfg, sign = self.cfg, self._closing_sign
+        pos = g.measured_position
+        if not g.ok:
+            return f"gripper error: {g.message}"
+        if self._closed_on_nothing(pos):
+            return f"fingers closed on nothing ({pos:.3f} rad)"
+        if sign * (pos - expected) > cfg.grasp_width_margin:
+            return f"fingers closed past the grasp width ({pos:.3f} rad, expected {expected:.3f})"
+        if sign * (expected - pos) > cfg.grasp_early_margin:
+            return f"fingers blocked before the grasp width ({pos:.3f} rad, expected {expected:.3f})"
+        return None
+
+    def _release_probe(self, giver: str, taker: str, taker_position: float) -> Optional[str]:
+        """Let go in two steps: the giver opens a little past its hold, then the taker's
+        fingers are re-closed; fingers that close further did not hold the object, and the
+        giver closes again on it (ObjectLost if it is gone from both hands). Returns why the
+        taker's grasp failed, or None when the taker holds the object."""
+        cfg, sign = self.cfg, self._closing_sign
+        if cfg.release_probe <= 0:
+            return None
+        hold = self.ports.gripper(giver, cfg.gripper_closed)
+        if not hold.ok or self._closed_on_nothing(hold.measured_position):
+            return None     # nothing to probe with; the full release decides (and reports)
+        loose = hold.measured_position - sign * cfg.release_probe
+        loose = min(max(loose, min(cfg.gripper_open, cfg.gripper_closed)), max(cfg.gripper_open, cfg.gripper_closed))
+        self.ports.gripper(giver, loose)
+        t = self.ports.gripper(taker, cfg.gripper_closed)
+        slid = sign * (t.measured_position - taker_position)
+        if not self._closed_on_nothing(t.measured_position) and slid <= cfg.release_slip_tolerance:
+            return None
+        back = self.ports.gripper(giver, cfg.gripper_closed)
+        if self._closed_on_nothing(back.measured_position):
+            raise ObjectLost(f"the object slipped out of both hands when the {giver} hand loosened its grip")
+        return (f"the {taker} fingers closed from {taker_position:.3f} to {t.measured_position:.3f} rad when "
+                f"the {giver} hand loosened its grip: not held; the {giver} hand took it back")
 
     @staticmethod
     def _must(result: GripperResult, what: str) -> None:
