@@ -17,6 +17,7 @@ regrasp_planner:
       approaches: 8          # approach directions around each closing axis
       friction: 0.4          # antipodal friction cone: atan(mu)
       max_com_offset: 0.035  # m, centroid to contact line (the object pivots about it)
+      min_contact_support: 0.12  # fraction of each fingertip's face on the object (no rims, walls, edges)
     handover:
       approach_distance: 0.08  # m, back-off of receiving / releasing hand
       restarts: 2              # random restarts per handover IK

@@ -39,6 +39,8 @@ PARAMS = {
     "grasps.friction": (0.4, "Friction coefficient of the antipodal test (cone half-angle atan(mu))."),
     "grasps.max_com_offset": (0.035, "Largest distance (m) from the model's centroid to a grasp's contact line "
                                      "(the object pivots about it); relaxed only when nothing else fits."),
+    "grasps.min_contact_support": (0.12, "Fraction of every fingertip's face the model must cover at the planned "
+                                         "contact (no rims, thin walls, edges); relaxed only when nothing else fits."),
     "handover.approach_distance": (0.08, "Back-off of the receiving/releasing hand along its fingers (m)."),
     "handover.restarts": (2, "Random restarts per handover IK."),
     "handover.center_tolerance": (0.08, "How far the object center may be from the handover point (m)."),
@@ -86,6 +88,7 @@ class PlannerNode(Node):
             max_candidates=int(self.p("grasps.max_candidates")), grasp_samples=int(self.p("grasps.samples")),
             approaches=int(self.p("grasps.approaches")), friction=float(self.p("grasps.friction")),
             max_com_offset=float(self.p("grasps.max_com_offset")),
+            min_contact_support=float(self.p("grasps.min_contact_support")),
             approach_distance=float(self.p("handover.approach_distance")),
             handover_restarts=int(self.p("handover.restarts")),
             handover_center_tolerance=float(self.p("handover.center_tolerance")),

@@ -78,3 +78,35 @@ def test_contact_lines_pass_near_the_center_of_mass(planner, box_grasps):
         u = (p1 - p2) / np.linalg.norm(p1 - p2)
         d = (centroid - p2) - ((centroid - p2) @ u) * u
         assert np.linalg.norm(d) <= 0.035 + 1e-9
+
+
+def test_rim_grasps_on_a_bowl_score_lower_than_broad_grasps(planner):
+    """Paper Fig. 7 fails on thin rims: a bowl (150 mm wide, 4 mm wall) can only be taken
+    across its height, with a fingertip on the rim or over the opening. Those fingertips
+    cover little of their face, so every such grasp scores below the box's face grasps;
+    fingertips over the opening (nothing there) score zero and are dropped by default."""
+    from regrasp_planner.core.grasps import contact_support
+    from regrasp_sim.core.objects import load_object
+    gm = planner.grippers["left"]
+    bowl = load_object("bowl").sample_surface(0.003, seed=1)
+    rim = grasp_candidates(bowl, planner.grippers, planner.placement, max_candidates=30, seed=0,
+                           min_support=0.0, max_com_offset=np.inf)
+    top = bowl[:, 2].max()
+    assert rim and all(np.any(c.contacts[:, 2] > top - 0.003) for c in rim)   # all touch the rim plane
+    rim_support = [contact_support(bowl, c.pose, gm, c.width).min() for c in rim]
+    assert max(rim_support) < 0.2
+    assert any(s == 0.0 for s in rim_support)          # a fingertip over the opening
+    assert all(c.score == 0.0 for c, s in zip(rim, rim_support) if s == 0.0)
+    box_cloud = load_object("box").sample_surface(0.003, seed=1)
+    box = grasp_candidates(box_cloud, planner.grippers, planner.placement, max_candidates=30, seed=0)
+    box_support = [contact_support(box_cloud, c.pose, gm, c.width).min() for c in box]
+    assert np.median(box_support) > 0.4
+    assert max(c.score for c in rim) < np.median([c.score for c in box])
+    # By default the weakest (a fingertip on nothing) never become candidates; without the
+    # fallback a bowl yields none at a strict threshold, with the reason.
+    kept = grasp_candidates(bowl, planner.grippers, planner.placement, max_candidates=30, seed=0,
+                            max_com_offset=np.inf)
+    assert all(contact_support(bowl, c.pose, gm, c.width).min() >= 0.12 for c in kept)
+    with pytest.raises(GraspError, match="broad contact"):
+        grasp_candidates(bowl, planner.grippers, planner.placement, max_candidates=30, seed=0,
+                         max_com_offset=np.inf, min_support=0.3, weak_fallback=False)

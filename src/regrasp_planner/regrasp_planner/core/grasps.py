@@ -96,19 +96,54 @@ def _rotation_angle(Ra: np.ndarray, Rb: np.ndarray) -> float:
     return float(np.arccos(np.clip(c, -1, 1)))
 
 
+def contact_support(points: np.ndarray, pose: np.ndarray, gripper, width: float, band: float = 0.004,
+                    cell: float = 0.004) -> np.ndarray:
+    """Per fingertip: the fraction of its face that the object's points (within `band` of
+    the planned contact plane) cover, on a `cell` grid -- how broad the contact is.
+
+    A thin rim or wall, an edge, or a fingertip hanging past the end of the object
+    covers little of it: such grasps pivot or slide out of the hand (paper Fig. 7), while
+    a face or a cylinder's side under every fingertip holds. The planned contact planes
+    are the hull contacts, so an opening on the hull (a bowl seen from above: only its
+    rim is material) covers only where there is material."""
+    pts = np.asarray(points, float)
+    R, t = pose[:3, :3], pose[:3, 3]
+    c = gripper.grasp_center_for_width(width)
+    ca, aa = gripper.closing_axis, gripper.approach_axis
+    ba = np.cross(ca, aa)
+    near = np.linalg.norm(pts - (R @ c + t), axis=1) < 0.5 * width + 0.12
+    p = (pts[near] - t) @ R - c                       # hand frame, origin at the grasp center
+    y, xb, za = p @ ca, p @ ba, p @ aa + c @ aa
+    out = []
+    for side, b_lo, b_hi, a_lo, a_hi in gripper.fingertip_windows(width):
+        m = (np.abs(y - side * 0.5 * width) < band) & (xb > b_lo) & (xb < b_hi) & (za > a_lo) & (za < a_hi)
+        nb, na = max(int(np.ceil((b_hi - b_lo) / cell)), 1), max(int(np.ceil((a_hi - a_lo) / cell)), 1)
+        if not m.any():
+            out.append(0.0)
+            continue
+        ib = np.clip(((xb[m] - b_lo) / cell).astype(int), 0, nb - 1)
+        ia = np.clip(((za[m] - a_lo) / cell).astype(int), 0, na - 1)
+        out.append(len(np.unique(ib * na + ia)) / float(nb * na))
+    return np.array(out)
+
+
 def grasp_candidates(cloud: np.ndarray, grippers: dict, placement: PlacementChecker | None = None,
                      max_candidates: int = 40, seed: int = 0, samples: int = 400,
                      approaches: int = 8, friction: float = 0.4, min_width: float = 0.01,
                      width_margin: float = 0.008, clearance: float = 0.01,
                      dedup_distance: float = 0.012, dedup_angle: float = 0.35,
                      hull: Hull | None = None, avoid: list = (),
-                     max_com_offset: float = 0.035, contact_tolerance: float = 0.002) -> list[GraspCandidate]:
+                     max_com_offset: float = 0.035, contact_tolerance: float = 0.002,
+                     min_support: float = 0.12, weak_fallback: bool = True) -> list[GraspCandidate]:
     """Antipodal grasps on the cloud's convex hull, best first, spread over the object.
     `avoid`: (arm, pose, width) placements (e.g. the hand holding the object now)
     that a candidate must not overlap. `max_com_offset`: largest distance (m) from
     the hull centroid to the contact line: a parallel-jaw grasp lets the object
     pivot about that line until its center of mass hangs below it, so a far line
-    means the object swings in the hand after the handover."""
+    means the object swings in the hand after the handover. `min_support`: every fingertip
+    must cover at least this fraction of its face with object points at the planned contact
+    (`contact_support`): grasps on thin rims, walls and edges, or with a fingertip past the
+    end of the object, are dropped (kept only when nothing else is left and `weak_fallback`)."""
     hull = Hull.of(cloud) if hull is None else hull
     gm = grippers["left"]                      # both hands share one geometry
     placement = placement or PlacementChecker(grippers)
@@ -159,22 +194,21 @@ def grasp_candidates(cloud: np.ndarray, grippers: dict, placement: PlacementChec
             # Fingers extend along a, towards the object: the palm stays on the -a side.
             T, _ = gm.hand_pose_for_contacts(p1, p2, a, clearance=0.0)
             mid = 0.5 * (p1 + p2)
-            # Prefer grasps whose palm is far from the hull center (fingers on an edge
-            # of the object, not buried): depth of the contact line into the object.
-            depth = float(np.max(hull.points @ (-a)) - (-a) @ mid)
-            raw.append((quality, w, T, np.array([p1, p2]), a, depth, mid))
+            raw.append((quality, w, T, np.array([p1, p2]), a, mid))
     if not raw:
         if too_wide:
             raise GraspError(f"the object is too big for the gripper: the narrowest antipodal width found is "
                              f"{narrowest * 1000:.0f} mm, the gripper opens {gm.max_width * 1000:.0f} mm "
                              f"(usable {max_w * 1000:.0f} mm)")
         raise GraspError("no antipodal grasp found on the model's hull")
-    # Score: antipodality, a comfortable width, and a shallow palm.
-    extent = float(np.linalg.norm(hull.points.max(0) - hull.points.min(0)))
+    # Score: antipodality, the contact line near the center, a comfortable width (the
+    # breadth of the contact, from the cloud, is checked per pick below).
     scored = []
-    for quality, w, T, cts, a, depth, mid in raw:
-        s = quality * (1.0 - 0.5 * w / gm.max_width) * (1.0 - 0.5 * min(depth / max(extent, 1e-6), 1.0))
+    for quality, w, T, cts, a, mid in raw:
+        s = quality * (1.0 - 0.5 * w / gm.max_width)
         scored.append((s, w, T, cts, a, mid))
+    pts_all = np.asarray(cloud, float).reshape(-1, 3)
+    weak: list[GraspCandidate] = []
     # Farthest-point order over (grasp center, approach), weighted by score: the graph
     # needs placements all over the object, not the best face many times. Each pick is
     # then checked (duplicates, hand vs hull, hand vs avoided placements).
@@ -195,12 +229,23 @@ def grasp_candidates(cloud: np.ndarray, grippers: dict, placement: PlacementChec
                          or placement.gripper_hits_object("left", T, w, hull_geom, clearance=clearance))
         ok = ok and not any(placement.grippers_collide("left", T, w, arm, P, pw) for arm, P, pw in avoid)
         if ok:
-            kept.append(GraspCandidate(len(kept), T, w, float(max(s, 0.0)), cts, a))
+            support = float(contact_support(pts_all, T, gm, w).min())
+            cand = GraspCandidate(len(kept), T, w, float(max(s, 0.0)) * min(1.0, support / 0.4) ** 0.5, cts, a)
+            if support < min_support:
+                weak.append(cand)     # a rim, a wall, an edge: only if nothing broad is left
+                ok = False
+        if ok:
+            kept.append(cand)
             dist = np.minimum(dist, np.linalg.norm(feats - feats[pick], axis=1))
         if not alive.any():
             break
         score_now = np.where(alive, np.minimum(dist, 1e6) * weight, -1.0)
         pick = int(np.argmax(score_now))
+    if not kept and weak and weak_fallback:
+        kept = weak[:max_candidates]
+    if not kept and weak:
+        raise GraspError(f"no antipodal grasp with broad contact: every fingertip must cover "
+                         f">= {min_support:.0%} of its face ({len(weak)} grasps on rims, walls or edges)")
     if not kept and avoid:
         raise GraspError("every antipodal grasp on the hull overlaps the hand holding the object")
     if not kept:

@@ -190,6 +190,25 @@ class GripperModel:
             c = self._center_cache[key] = self.grasp_center(self.position_for_width(key * 1e-4))
         return c.copy()
 
+    def fingertip_windows(self, width: float) -> list[tuple[float, float, float, float, float]]:
+        """Per fingertip, with the pads `width` apart: (side, b_lo, b_hi, a_lo, a_hi) -- side
+        +1 for side A (on +closing axis), -1 for side B, and the extent of the fingertip
+        across the fingers (b = closing x approach) and along the approach axis, hand frame.
+        What a contact patch must cover (cached per 0.5 mm of width)."""
+        key = int(round(float(width) * 2000))
+        cache = self.__dict__.setdefault("_window_cache", {})
+        if key not in cache:
+            g = self.position_for_width(key / 2000.0)
+            b = np.cross(self.closing_axis, self.approach_axis)
+            out = []
+            for side, sign in ((self.side_a, 1.0), (self.side_b, -1.0)):
+                for link in side:
+                    v = self._verts(link, g)
+                    vb, va = v @ b, v @ self.approach_axis
+                    out.append((sign, float(vb.min()), float(vb.max()), float(va.min()), float(va.max())))
+            cache[key] = out
+        return cache[key]
+
     def pieces(self, position: float | None = None) -> list[HandPiece]:
         """Convex pieces of the hand (palm, wrist, fingers) in the hand frame."""
         g = self.open_position if position is None else float(position)

@@ -42,6 +42,7 @@ class PlannerConfig:
     approaches: int = 8
     friction: float = 0.4
     max_com_offset: float = 0.035
+    min_contact_support: float = 0.12   # fraction of each fingertip's face on the object
     approach_distance: float = 0.08
     handover_restarts: int = 2
     handover_center_tolerance: float = 0.08
@@ -285,30 +286,37 @@ class Planner:
         except GraspError as e:
             return NextGraspResult(False, f"no candidate: {e}", [], None)
         q = self.q_rest if q is None else self._within_limits(q)
-        # Stable grasps first (contact line near the center of mass); when none can be
-        # handed over, accept grasps farther from it rather than give up.
+        # Stable grasps first: contact line near the center of mass, every fingertip on a
+        # broad patch of the object (no rims, thin walls or edges). When none can be handed
+        # over, accept narrow contacts, then grasps farther from the center, rather than give up.
         limit = self.config.max_com_offset
+        support = self.config.min_contact_support
         result = None
-        for relax in (1.0, 2.0, np.inf):
+        rounds = [(1.0, support), (1.0, 0.0), (2.0, support), (2.0, 0.0), (np.inf, 0.0)] if support > 0 \
+            else [(1.0, 0.0), (2.0, 0.0), (np.inf, 0.0)]
+        for relax, min_support in rounds:
             result = self._plan_with(pts, hull, current, hist, sel, name, seed, q, max_plans, limit * relax, t0,
-                                     observed)
+                                     observed, min_support)
             if result.success or result.graph is None and "too big" in result.message:
                 break
         if result.success and relax > 1.0:
             result.message += f" (contact line up to {limit * relax * 1000:.0f} mm from the center)" \
                 if np.isfinite(relax) else " (any contact line: no grasp near the center fits)"
+        if result.success and min_support < support:
+            result.message += " (narrow contacts: no grasp with broad contact could be handed over)"
         result.seconds = time.perf_counter() - t0
         return result
 
     def _plan_with(self, pts, hull, current: HeldGrasp, hist, sel, name, seed, q, max_plans, com_limit,
-                   t0, observed=None) -> NextGraspResult:
+                   t0, observed=None, min_support: float = 0.0) -> NextGraspResult:
         try:
             # The next grasp must fit beside the hand holding the object now.
             c = self.config
             cands = grasp_candidates(pts, self.grippers, self.placement, c.max_candidates, seed,
                                      c.grasp_samples, c.approaches, c.friction, hull=hull,
                                      avoid=[(current.arm, np.asarray(current.pose, float),
-                                             self.grasp_width(current))], max_com_offset=com_limit)
+                                             self.grasp_width(current))], max_com_offset=com_limit,
+                                     min_support=min_support, weak_fallback=False)
         except GraspError as e:
             return NextGraspResult(False, f"no candidate: {e}", [], None)
         cur = Node(0, -1, current.arm, np.asarray(current.pose, float), self.grasp_width(current))
@@ -332,11 +340,16 @@ class Planner:
                                           f"collision-free handover from the current grasp", [], graph,
                                    seconds=time.perf_counter() - t0)
         plans = []
-        for i in ranked:
-            p = self._handover_plan(graph, cur, graph.nodes[i], hull.points)
-            if p is not None:
-                plans.append(p)
-            if len(plans) >= max_plans:
+        # Handovers whose motions are collision-free all the way first; when none is, the
+        # postures alone (the arms may brush the object on the way).
+        for check_paths in (True, False):
+            for i in ranked:
+                p = self._handover_plan(graph, cur, graph.nodes[i], hull.points, q, check_paths)
+                if p is not None:
+                    plans.append(p)
+                if len(plans) >= max_plans:
+                    break
+            if plans:
                 break
         if not plans:
             return NextGraspResult(False, "no candidate: no handover has collision-free approach and "
@@ -383,49 +396,122 @@ class Planner:
             seen |= scene.visible(v.camera_in_object[:3, 3], targets)
         return seen
 
+    # Joint-space step (rad) between collision checks along a motion: the sim (and a joint
+    # trajectory controller) moves along straight lines in joint space.
+    PATH_STEP = 0.04
+    # Clearance (m) the held object gets against the other hand's motions to and from the
+    # handover (model, registration and slip errors): a hand that sweeps into the object
+    # shoves it in the holding hand, and the planned grasp no longer fits.
+    PATH_OBJECT_MARGIN = 0.012
+
+    def _path_clear(self, qa: np.ndarray, qb: np.ndarray, attached, skip_start: float = 0.0,
+                    skip_end: float = 0.0) -> bool:
+        """No collision (self, held object) along the joint-space line qa -> qb, sampled
+        every PATH_STEP; the first/last fractions `skip_start`/`skip_end` are not checked
+        (where the hand is meant to touch the object)."""
+        qa, qb = np.asarray(qa, float), np.asarray(qb, float)
+        n = max(int(np.ceil(float(np.max(np.abs(qb - qa))) / self.PATH_STEP)), 1)
+        for k in range(n + 1):
+            s = k / n
+            if s < skip_start or s > 1.0 - skip_end:
+                continue
+            if self.collision.in_collision(qa + s * (qb - qa), attached):
+                return False
+        return True
+
+    @staticmethod
+    def _inflated(points: np.ndarray, margin: float) -> np.ndarray:
+        c = points.mean(axis=0)
+        d = points - c
+        r = np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-9)
+        return points + margin * d / r
+
+    def _held(self, arm: str, pose: np.ndarray, hull_points: np.ndarray, margin: float = 0.0):
+        gm = self.grippers[arm]
+        pts = self._inflated(hull_points, margin) if margin > 0 else hull_points
+        return [self.collision.attach(gm.hand_frame, pts, gm.hand_links, np.linalg.inv(pose))]
+
+    def _backed_off(self, arm: str, q: np.ndarray, attached):
+        """Configurations with hand `arm` backed off along its fingers (open), collision-free:
+        the full back-off first, shorter ones and other IK branches (the arm is redundant)
+        after."""
+        gm = self.grippers[arm]
+        T = self.robot.hand_pose(q, arm)
+        q = q.copy()
+        q[self.robot.q_index(gm.joint)] = gm.open_position
+        d = self.config.approach_distance
+        qi = self.kin.arm_q[arm]
+        for dist in (d, 0.6 * d, 0.35 * d):
+            off = np.eye(4)
+            off[:3, 3] = -gm.approach_axis * dist
+            for attempt in range(4):
+                q0 = q.copy()
+                if attempt:
+                    rng = np.random.default_rng(attempt)
+                    q0[qi] = np.clip(q[qi] + rng.normal(0, 0.4, len(qi)), self.robot.lower[qi], self.robot.upper[qi])
+                res = self.kin.hand_ik(arm, T @ off, q0, restarts=2 if attempt else 0, seed=attempt)
+                if res.success and not self.collision.in_collision(res.q, attached):
+                    yield res.q
+
     def _handover_plan(self, graph: ObservationGraph, giver: Node, receiver: Node,
-                       hull_points: np.ndarray) -> HandoverPlanData | None:
+                       hull_points: np.ndarray, q_now: np.ndarray | None = None,
+                       check_paths: bool = True) -> HandoverPlanData | None:
+        """Handover, approach and retreat postures for one edge.
+
+        The executive moves one arm at a time along joint-space lines: the taker from where
+        it waits now (open) to the approach posture, then in along its fingers to the
+        handover; it closes; the giver opens, backs off along its own fingers to the retreat
+        posture and parks. With `check_paths`, each of those motions is checked for collisions
+        along the way (the taker's motions against the object held by the giver, inflated by
+        PATH_OBJECT_MARGIN except on the last stretch in; the giver's against the object held
+        by the taker), and the opened giver at the handover against the taker's closed hand."""
         e = graph.edge(giver.index, receiver.index)
         if e is None:
             return None
-        qh = e.q
-        d = self.config.approach_distance
+        qh = np.array(e.q, float)
         names = self.handover_joint_names
-
-        def backed_off(arm: str, q: np.ndarray, attached_arm: str, attached_pose: np.ndarray):
-            """Hand `arm` backed off along its fingers, collision-free; shorter
-            back-offs and other IK branches (the arm is redundant) when needed."""
-            gm = self.grippers[arm]
-            T = self.robot.hand_pose(q, arm)
-            # This hand moves open: the receiver before closing, the giver after opening.
-            q = q.copy()
-            q[self.robot.q_index(gm.joint)] = gm.open_position
-            holder = self.grippers[attached_arm]
-            att = [self.collision.attach(holder.hand_frame, hull_points, holder.hand_links,
-                                         np.linalg.inv(attached_pose))]
-            for dist in (d, 0.6 * d, 0.35 * d):
-                off = np.eye(4)
-                off[:3, 3] = -gm.approach_axis * dist
-                for attempt in range(4):
-                    q0 = q.copy()
-                    if attempt:
-                        rng = np.random.default_rng(attempt)
-                        qi = self.kin.arm_q[arm]
-                        q0[qi] = np.clip(q[qi] + rng.normal(0, 0.4, len(qi)), self.robot.lower[qi],
-                                         self.robot.upper[qi])
-                    res = self.kin.hand_ik(arm, T @ off, q0, restarts=2 if attempt else 0, seed=attempt)
-                    if res.success and not self.collision.in_collision(res.q, att):
-                        return res.q
-            return None
-
-        qa = backed_off(receiver.arm, qh, giver.arm, giver.pose)
+        gr, gg = self.grippers[receiver.arm], self.grippers[giver.arm]
+        qh[self.robot.q_index(gr.joint)] = gr.open_position      # the taker arrives open
+        held_by_giver = self._held(giver.arm, giver.pose, hull_points)
+        qa = None
+        if check_paths:
+            wide = self._held(giver.arm, giver.pose, hull_points, self.PATH_OBJECT_MARGIN)
+            q_start = qh.copy()
+            if q_now is not None:
+                ti = self.kin.arm_q[receiver.arm]
+                q_start[ti] = self._within_limits(q_now)[ti]
+            for cand in self._backed_off(receiver.arm, qh, held_by_giver):
+                if self._path_clear(q_start, cand, wide) and self._path_clear(cand, qh, held_by_giver, skip_end=0.15):
+                    qa = cand
+                    break
+        else:
+            qa = next(self._backed_off(receiver.arm, qh, held_by_giver), None)
         if qa is None:
             return None
-        qr = backed_off(giver.arm, qh, receiver.arm, receiver.pose)
+        # The taker holds it now (fingers at the grasp width) and the giver opens.
+        q_rel = qh.copy()
+        q_rel[self.robot.q_index(gr.joint)] = gr.position_for_width(receiver.width)
+        q_rel[self.robot.q_index(gg.joint)] = gg.open_position
+        held_by_taker = self._held(receiver.arm, receiver.pose, hull_points)
+        qr = None
+        if check_paths:
+            if self.collision.in_collision(q_rel, held_by_taker):
+                return None     # the opening fingers would hit the taker's hand (or push the object)
+            wide = self._held(receiver.arm, receiver.pose, hull_points, self.PATH_OBJECT_MARGIN)
+            for cand in self._backed_off(giver.arm, q_rel, held_by_taker):
+                q_park = cand.copy()
+                for j in ARM_JOINTS[giver.arm]:
+                    q_park[self.robot.q_index(j)] = PARKED.get(j, 0.0)
+                q_park = self._within_limits(q_park)
+                if self._path_clear(q_rel, cand, held_by_taker, skip_start=0.15) and \
+                        self._path_clear(cand, q_park, wide):
+                    qr = cand
+                    break
+        else:
+            qr = next(self._backed_off(giver.arm, q_rel, held_by_taker), None)
         if qr is None:
             return None
-        gm = self.grippers[receiver.arm]
         return HandoverPlanData(receiver, names, np.array(self.robot.positions(qh, names)),
                                 np.array(self.robot.positions(qa, names)),
                                 np.array(self.robot.positions(qr, names)),
-                                gm.position_for_width(receiver.width), qh)
+                                gr.position_for_width(receiver.width), qh)
