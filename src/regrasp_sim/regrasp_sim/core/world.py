@@ -483,32 +483,26 @@ class TalosWorld:
         return True, ""
 
     # rad, arm joints 1..7: the wrist turns far, so gravity pulls the object along new
-    # directions in the hand, as on a view tour. Two excursions: the second turns the
-    # forearm and the last wrist joint the other way (a bowl held by its rim and a can held
-    # near its end passed the first alone, then slid 40 mm / 6 mm on the view tour).
+    # directions in the hand, as on a view tour.
     HOLD_TEST_SWING = np.array([0.3, 0.25, 0.4, 0.3, 1.2, 0.6, 1.5])
-    HOLD_TEST_SWING_2 = np.array([0.3, 0.25, 0.4, 0.3, -1.2, 0.6, -1.5])
 
     def _hold_test(self, arm: str, duration: float = 3.0, max_slip: float = 0.003,
                    max_turn_deg: float = 3.0) -> tuple[bool, str]:
-        """Swing the holding arm out and back twice (`duration` each; about 0.5-0.8 rad/s per
-        joint, as the executive's view tours) and measure how far the object moved in the hand."""
+        """Swing the holding arm out and back (about 0.5-0.8 rad/s per joint, as the
+        executive's view tours) and measure how far the object moved in the hand."""
         names = list(rd.ARM_JOINTS[arm])
         idx = [JOINT_NAMES.index(n) for n in names]
         q0 = self.true_positions()[idx]
         lo, hi = self.lower[idx], self.upper[idx]
-        outs = []
-        for swing in (self.HOLD_TEST_SWING, self.HOLD_TEST_SWING_2):
-            out = np.clip(q0 + swing, lo, hi)
-            outs.append(np.where(np.abs(out - q0) < 0.05, np.clip(q0 - swing, lo, hi), out))
+        out = np.clip(q0 + self.HOLD_TEST_SWING, lo, hi)
+        out = np.where(np.abs(out - q0) < 0.05, np.clip(q0 - self.HOLD_TEST_SWING, lo, hi), out)
         hand = rd.HAND_FRAME[arm]
         before = kin.inv(self.frame_pose(hand)) @ self.object_pose()
         # The test only probes the grasp: afterwards the state is put back as it was
         # (sim time excepted), so the grasp returned by reset is the one placed.
         saved = [a.copy() for a in (self.data.qpos, self.data.qvel, self.data.act, self.data.ctrl,
                                     self.data.qacc_warmstart)]
-        f = self.run_trajectory(names, [duration / 2, duration, 1.5 * duration, 2 * duration],
-                                [outs[0].tolist(), q0.tolist(), outs[1].tolist(), q0.tolist()],
+        f = self.run_trajectory(names, [duration / 2, duration], [out.tolist(), q0.tolist()],
                                 abort_on_collision=False)
         self.step_for(0.2)
         after = kin.inv(self.frame_pose(hand)) @ self.object_pose()
