@@ -51,6 +51,8 @@ regrasp_perception:
       max_correspondence: [0.015, 0.004]
       # Multi-scale ICP iterations per scale.
       iterations: [12, 10]
+      # Colored ICP robust (Tukey) kernel width per scale (m, 0 = plain least squares).
+      tukey_k: [0.01, 0.008]
       # Colored ICP weight of the geometric term (0..1).
       lambda_geometric: 0.999
       # Color used by registration: chromaticity (shading-invariant, default) or rgb.
@@ -83,8 +85,6 @@ regrasp_perception:
       min_expected_points: 150
       # Model crop around the view for registration (m).
       target_margin: 0.02
-      # Finest ICP scale: model points farther than this from the coarsely aligned view are left out (m, 0 = off).
-      fine_target_crop: 0.012
       # ICP uses only view points with a model point of a normal within this cosine nearby (new surface beside the model would drag the view along its edge; -1 = all points).
       overlap_normal_cos: 0.7
       # Paper ICP: alpha, weight of RGB in the 6-D distance (m^2).

@@ -49,7 +49,7 @@ DESCRIPTIONS = {
     "registration.fallbacks": "On failure try point-to-plane ICP, then the kinematic pose.",
     "registration.min_expected_points": "A view that should show fewer model voxels is new surface: its kinematic pose is kept.",
     "registration.target_margin": "Model crop around the view for registration (m).",
-    "registration.fine_target_crop": "Finest ICP scale: model points farther than this from the coarsely aligned view are left out (m, 0 = off).",
+    "registration.tukey_k": "Colored ICP robust (Tukey) kernel width per scale (m, 0 = plain least squares).",
     "registration.overlap_normal_cos": "ICP uses only view points with a model point of a normal within this cosine nearby (new surface beside the model would drag the view along its edge; -1 = all points).",
     "registration.paper_color_weight": "Paper ICP: alpha, weight of RGB in the 6-D distance (m^2).",
     "registration.paper_thresholds": "Paper ICP: distance threshold of each simplex stage (m).",

@@ -215,7 +215,8 @@ class ModelBuilder:
         pts_b, cols, _ = voxel_downsample(pts_b, cols, cfg.voxel_size)
         timings["crop"] = time.perf_counter() - t0
         t1 = time.perf_counter()
-        robot = (self.self_filter.robot_mask(pts_b, names, positions, self.frame.holding_arm)
+        robot = (self.self_filter.robot_mask(pts_b, names, positions, self.frame.holding_arm,
+                                             camera=T_base_sensor[:3, 3])
                  if len(pts_b) else np.zeros(0, bool))
         pts_b, cols = pts_b[~robot], cols[~robot]
         timings["self_filter"] = time.perf_counter() - t1

@@ -37,6 +37,10 @@ class RegistrationParams:
     voxel_sizes: tuple = (0.006, 0.003)          # coarse to fine (m)
     max_correspondence: tuple = (0.015, 0.004)    # fine: ~1.3 voxel (6 mm let mismatched pairs drag a slide)
     iterations: tuple = (12, 10)
+    # Robust (Tukey) kernel width per scale (m, 0 = plain least squares): at the coarse scale
+    # pairs across a box edge (15 mm apart) pulled a view into a 1-2 deg tilt; at the fine
+    # scale it softens the hard 4 mm cut-off (8 sessions: residual 1.13 -> 0.71 mm mean).
+    tukey_k: tuple = (0.01, 0.008)
     lambda_geometric: float = 0.999               # Open3D colored ICP weight of geometry vs color (0.995: slides on the box)
     color_mode: str = "chromaticity"              # rgb, or chromaticity (shading-invariant)
     normal_radius_factor: float = 2.5             # normal estimation radius = factor * voxel
@@ -57,7 +61,6 @@ class RegistrationParams:
     fallbacks: bool = True                        # point-to-plane, then kinematic
     min_expected_points: int = 150                # fewer model voxels should be in view: new surface
     target_margin: float = 0.02                   # model points farther from the view are ignored (m)
-    fine_target_crop: float = 0.012               # finest scale: model points farther from the coarse-aligned view are ignored (m, 0 = off)
     overlap_normal_cos: float = 0.7               # ICP uses only view points with a model point this aligned nearby (-1 = all)
     # Paper variant.
     paper_color_weight: float = 3e-3              # α (m² per unit RGB²); colors in 0..1
@@ -202,6 +205,7 @@ class Registrar:
         # Corrections are measured where the view is: a small rotation about the object
         # moves the object frame's origin (the first hand, ~16 cm away) by centimeters.
         self._centroid = np.asarray(src_points, float).reshape(-1, 3).mean(axis=0)
+        self._nearest_at_identity = None
         model_points, model_normals = np.asarray(tgt_points, float), tgt_normals
         raw_src_colors, raw_tgt_colors = np.asarray(src_colors, float), np.asarray(tgt_colors, float)
         src_colors, tgt_colors = color_features(raw_src_colors, raw_tgt_colors,
@@ -230,6 +234,8 @@ class Registrar:
             # the seen faces. ICP gets the view points with a model point of a similar normal nearby.
             tn = np.asarray(tgt_normals, float)[near]
             dd, ii = tgt_tree.query(sp, k=4, distance_upper_bound=p.max_correspondence[0])
+            if p.eval_distance <= p.max_correspondence[0]:
+                self._nearest_at_identity = (dd[:, 0], ii[:, 0])
             ok = np.isfinite(dd)
             ii = np.minimum(ii, len(tn) - 1)
             dots = np.einsum("ij,ikj->ik", np.asarray(src_normals, float), tn[ii])
@@ -307,25 +313,17 @@ class Registrar:
         reg = o3d.pipelines.registration
         p = self.params
         T = np.eye(4) if init is None else init.copy()
-        last = len(p.voxel_sizes) - 1
-        for k, (voxel, dmax, iters) in enumerate(zip(p.voxel_sizes, p.max_correspondence, p.iterations)):
+        for i, (voxel, dmax, iters) in enumerate(zip(p.voxel_sizes, p.max_correspondence, p.iterations)):
             s = src.voxel_down_sample(voxel) if voxel > p.voxel_sizes[-1] else src
             t = tgt.voxel_down_sample(voxel) if voxel > p.voxel_sizes[-1] else tgt
-            if k == last and k > 0 and p.fine_target_crop > 0 and len(t.points) > 100:
-                # After the coarse scales the view is within a few mm: the fine scale only
-                # needs the model near it (its correspondences, and their neighbours for the
-                # color gradients). Every target point costs a gradient estimate.
-                sp = np.asarray(s.points) @ T[:3, :3].T + T[:3, 3]
-                d, _ = cKDTree(sp).query(np.asarray(t.points), distance_upper_bound=p.fine_target_crop)
-                keep = np.flatnonzero(np.isfinite(d))
-                if len(keep) < len(t.points):
-                    t = t.select_by_index(keep)
             ensure_normals(t, p.normal_radius_factor * voxel)
             crit = reg.ICPConvergenceCriteria(relative_fitness=1e-6, relative_rmse=1e-6, max_iteration=int(iters))
             if len(s.points) < 6 or len(t.points) < 6:
                 continue
             if colored:
-                est = reg.TransformationEstimationForColoredICP(lambda_geometric=p.lambda_geometric)
+                k = float(p.tukey_k[i]) if i < len(p.tukey_k) else 0.0
+                est = (reg.TransformationEstimationForColoredICP(p.lambda_geometric, reg.TukeyLoss(k=k)) if k > 0
+                       else reg.TransformationEstimationForColoredICP(lambda_geometric=p.lambda_geometric))
                 r = reg.registration_colored_icp(s, t, dmax, T, est, crit)
             else:
                 r = reg.registration_icp(s, t, dmax, T, reg.TransformationEstimationPointToPlane(), crit)
@@ -397,7 +395,13 @@ class Registrar:
         tree, sp, sc, tc = self._agree
         if tree is None:
             return 0.0, 0.0, 0.0
-        d, idx = tree.query(transform_points(T, sp), distance_upper_bound=self.params.eval_distance)
+        nn = getattr(self, "_nearest_at_identity", None)
+        if nn is not None and np.array_equal(T, np.eye(4)):
+            # The kinematic pose: the overlap query already found every point's nearest neighbour.
+            d, idx = nn
+            d = np.where(d <= self.params.eval_distance, d, np.inf)
+        else:
+            d, idx = tree.query(transform_points(T, sp), distance_upper_bound=self.params.eval_distance)
         ok = np.isfinite(d)
         if not ok.any():
             return 0.0, 0.0, 0.0

@@ -230,6 +230,7 @@ class RobotBody:
         self._samples: dict = {}
         self._scene_cache: dict = {}
         self._rule_cache: dict = {}
+        self._poses_key, self._poses = None, {}
         self._idx_q = {self.model.names[j]: self.model.joints[j].idx_q
                        for j in range(1, self.model.njoints) if self.model.joints[j].nq == 1}
 
@@ -281,8 +282,14 @@ class RobotBody:
                    correction: tuple[str, np.ndarray] | None = None) -> dict[str, np.ndarray]:
         """Link poses in the base frame; correction = (regex, C) left-multiplies C onto the
         matching links (a measured correction of the holding hand's kinematic pose)."""
-        pin.framesForwardKinematics(self.model, self.data, self.configuration(names, positions))
-        out = {l: self.data.oMf[f].homogeneous.copy() for l, f in self._frame_ids.items()}
+        key = (tuple(names), np.asarray(positions, float).tobytes())
+        if key != self._poses_key:     # one capture asks several times: forward kinematics once
+            pin.framesForwardKinematics(self.model, self.data, self.configuration(names, positions))
+            self._poses = {l: self.data.oMf[f].homogeneous.copy() for l, f in self._frame_ids.items()}
+            for T in self._poses.values():
+                T.setflags(write=False)
+            self._poses_key = key
+        out = dict(self._poses)
         if correction is not None:
             pat, C = re.compile(correction[0]), correction[1]
             for l in out:
@@ -517,8 +524,12 @@ class SelfFilter:
         self.last_hand_correction = np.eye(4)
 
     def hand_correction(self, points_base: np.ndarray, names: Sequence[str], positions: Sequence[float],
-                        arm: str) -> np.ndarray:
-        """Rigid correction (base frame) of the hand's kinematic pose that fits its points."""
+                        arm: str, camera: np.ndarray | None = None) -> np.ndarray:
+        """Rigid correction (base frame) of the hand's kinematic pose that fits its points.
+
+        With the camera position, the hand's samples facing away from it are left out: no
+        point can lie on them, and a point on a thin finger was otherwise pulled to its
+        back side (and the target's KD-tree, rebuilt every capture, is half as big)."""
         reg = o3d.pipelines.registration
         links = rf"gripper_{arm}_.*"
         # Only points near the hand matter: a cheap sphere test first.
@@ -543,6 +554,8 @@ class SelfFilter:
         # correction (1 cm) from every point can never be matched: a box test drops most.
         lo, hi = near.min(axis=0) - 0.02, near.max(axis=0) + 0.02
         box = np.all((tp >= lo) & (tp <= hi), axis=1)
+        if camera is not None:   # the camera sees no surface that faces away from it
+            box &= np.einsum("ij,ij->i", tn, np.asarray(camera, float) - tp) > 0
         tp, tn = tp[box], tn[box]
         tgt = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(tp))
         tgt.normals = o3d.utility.Vector3dVector(tn)
@@ -557,15 +570,17 @@ class SelfFilter:
         return C
 
     def robot_mask(self, points_base: np.ndarray, names: Sequence[str], positions: Sequence[float],
-                   holding_arm: str | None = None) -> np.ndarray:
-        """True where a point lies on (within padding of, or inside) the robot."""
+                   holding_arm: str | None = None, camera: np.ndarray | None = None) -> np.ndarray:
+        """True where a point lies on (within padding of, or inside) the robot. camera: the
+        sensor's position (base frame), if known: the hand registration then only matches
+        the points to the hand's surfaces that face it."""
         points_base = np.asarray(points_base, dtype=float).reshape(-1, 3)
         if len(points_base) == 0:
             return np.zeros(0, bool)
         corr = None
         self.last_hand_correction = np.eye(4)
         if self.register_hand and holding_arm is not None:
-            C = self.hand_correction(points_base, names, positions, holding_arm)
+            C = self.hand_correction(points_base, names, positions, holding_arm, camera)
             self.last_hand_correction = C
             corr = (rf"gripper_{holding_arm}_.*", C)
         # The fingers touching the object get their own (small) padding, the rest the large one.
