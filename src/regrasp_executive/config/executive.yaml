@@ -3,6 +3,9 @@ regrasp_executive:
     default_selector: paper
     update_ratio_threshold: 0.1
     max_regrasps: 10
+    # Finish without a re-grasp when the selector predicts no candidate would bring u >= r
+    # (only selectors that predict: view_aware).
+    finish_by_prediction: true
     default_seed: 0
     default_arm: left
     results_root: results

@@ -72,7 +72,8 @@ def handover_from_msg(h: HandoverPlan) -> Handover:
     return Handover(grasp=grasp_from_msg(h.grasp), joint_names=list(h.joint_names),
                     approach=list(h.approach_positions), handover=list(h.handover_positions),
                     retreat=list(h.retreat_positions),
-                    expected_gripper_position=float(h.expected_gripper_position))
+                    expected_gripper_position=float(h.expected_gripper_position),
+                    predicted_update_ratio=float(h.predicted_update_ratio))
 
 
 def status_to_msg(s: SessionStats, session_id: str, coverage: float, stamp) -> ModelingStatus:

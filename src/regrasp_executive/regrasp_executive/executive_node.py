@@ -57,6 +57,8 @@ PARAMS = {
     "default_selector": ("paper", "next-grasp selector when the request names none"),
     "update_ratio_threshold": (0.1, "Algorithm 3 threshold r used when the request gives <= 0"),
     "max_regrasps": (10, "give up after this many successful handovers"),
+    "finish_by_prediction": (True, "finish without a re-grasp when the selector predicts (view_aware) that no "
+                                   "candidate would bring an update ratio >= r"),
     "default_seed": (0, "seed when the request gives < 0"),
     "default_arm": ("left", "arm holding the object at the start when the request names none"),
     "results_root": ("results", "sessions without output_dir go to <results_root>/<session_id>"),
@@ -374,6 +376,7 @@ class ExecutiveNode(Node):
                 initial_arm=req.initial_arm or self.p("default_arm"),
                 output_dir=os.path.abspath(out),
                 max_regrasps=int(self.p("max_regrasps")),
+                finish_by_prediction=bool(self.p("finish_by_prediction")),
                 grasp_failure_tolerance=float(self.p("grasp_failure_tolerance")),
                 grasp_width_margin=float(self.p("grasp_width_margin")),
                 gripper_open=float(self.p("gripper_open_position")),

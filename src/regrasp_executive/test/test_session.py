@@ -254,3 +254,38 @@ def test_fingers_blocked_before_the_grasp_width_is_a_failure():
     stats = ModelingSession(SessionConfig("mug"), ports, log=lambda m: None).run()
     assert stats.state == State.DONE and stats.grasp_failures == 1 and stats.regrasps == 1
     assert "blocked" in " ".join(t["detail"] for t in stats.transitions) or stats.grasp_sequence[-1]["id"] == 2
+
+
+def predicted_plan(arm, k, u):
+    p = plan(arm, k)
+    p.predicted_update_ratio = u
+    return p
+
+
+def test_a_prediction_below_r_finishes_without_the_confirming_regrasp():
+    # After the first handover u = 0.3 (not finished); the selector predicts no candidate
+    # would add more than 4 %: done, no second handover.
+    ports = ScriptedPorts([1.0, 0.3], [[predicted_plan("right", 1, 0.6)],
+                                       [predicted_plan("left", 2, 0.04), predicted_plan("left", 3, 0.02)]], [-0.6])
+    s = ModelingSession(SessionConfig("mug", output_dir="/tmp/x"), ports, log=lambda m: None)
+    stats = s.run()
+    assert stats.state == State.DONE and stats.regrasps == 1
+    assert "prediction" in stats.transitions[-1]["detail"] and "0.0400" in stats.transitions[-1]["detail"]
+    assert [c[0] for c in ports.calls].count("commit_grasp") == 1
+
+
+@pytest.mark.parametrize("case", ["first grasp", "one candidate above r", "no prediction", "switched off"])
+def test_a_prediction_never_finishes_when_it_should_not(case):
+    second = {"one candidate above r": [predicted_plan("left", 2, 0.04), predicted_plan("left", 3, 0.2)],
+              "no prediction": [predicted_plan("left", 2, 0.04), predicted_plan("left", 3, -1.0)]}
+    if case == "first grasp":   # before any re-grasp the hidden part behind the first hand is unknown
+        ports = ScriptedPorts([1.0, 0.01], [[predicted_plan("right", 1, 0.0)]], [-0.6])
+    else:
+        ports = ScriptedPorts([1.0, 0.3, 0.01], [[predicted_plan("right", 1, 0.6)],
+                                                 second.get(case, [predicted_plan("left", 2, 0.01)])],
+                              [-0.6, -0.6])
+    cfg = SessionConfig("mug", output_dir="/tmp/x", finish_by_prediction=case != "switched off")
+    stats = ModelingSession(cfg, ports, log=lambda m: None).run()
+    assert stats.state == State.DONE
+    assert stats.regrasps == (1 if case == "first grasp" else 2)
+    assert "update ratio" in stats.transitions[-1]["detail"]

@@ -13,3 +13,6 @@ float64[] retreat_positions
 # Receiving gripper command that should close on the object (rad, gripper joint),
 # derived from the grasp width.
 float64 expected_gripper_position
+# The selector's estimate of the update ratio (Algorithm 3, 0..1) the views of this
+# grasp will bring; -1 when the selector makes no prediction (e.g. "paper").
+float64 predicted_update_ratio

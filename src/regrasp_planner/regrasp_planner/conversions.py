@@ -145,7 +145,8 @@ def plan_to_msg(p: HandoverPlanData) -> HandoverPlan:
                         handover_positions=[float(x) for x in p.handover],
                         approach_positions=[float(x) for x in p.approach],
                         retreat_positions=[float(x) for x in p.retreat],
-                        expected_gripper_position=float(p.expected_gripper_position))
+                        expected_gripper_position=float(p.expected_gripper_position),
+                        predicted_update_ratio=float(p.predicted_update_ratio))
 
 
 def graph_to_msg(g: CoreGraph, frame_id: str = "object", stamp=None,

@@ -70,6 +70,7 @@ class Handover:
     handover: list[float]
     retreat: list[float]
     expected_gripper_position: float
+    predicted_update_ratio: float = -1.0   # the selector's estimate for this grasp (-1: none)
 
 
 @dataclass
@@ -122,6 +123,9 @@ class SessionConfig:
     initial_arm: str = "left"
     output_dir: str = ""
     max_regrasps: int = 10
+    # Finish without a re-grasp when the selector predicts no candidate would bring an
+    # update ratio >= r (Algorithm 3 would stop right after it anyway).
+    finish_by_prediction: bool = True
     # TALOS: 0 rad = fingers open (92 mm), -0.96 rad = fully closed.
     gripper_open: float = 0.0
     gripper_closed: float = -0.959931088597
@@ -235,6 +239,13 @@ class ModelingSession:
                                                            cfg.seed + 1000 * len(history))
                 if not plans:
                     self._enter(State.GAVE_UP, f"no grasp candidate left on the observation graph: {reason}")
+                    break
+                predicted = [p.predicted_update_ratio for p in plans]
+                if (cfg.finish_by_prediction and len(history) > 1 and min(predicted) >= 0.0
+                        and max(predicted) < cfg.update_ratio_threshold):
+                    self._enter(State.DONE, f"no candidate's views would add more than u = {max(predicted):.4f} "
+                                            f"< r = {cfg.update_ratio_threshold:g} ({cfg.selector} prediction) "
+                                            f"after {s.regrasps} re-grasps")
                     break
                 new = self._handover(current, plans)
                 if new is None:

@@ -60,6 +60,7 @@ class HandoverPlanData:
     retreat: np.ndarray
     expected_gripper_position: float
     q_handover: np.ndarray      # full reduced q (internal)
+    predicted_update_ratio: float = -1.0   # the selector's estimate for this grasp (-1: none)
 
 
 @dataclasses.dataclass
@@ -354,11 +355,15 @@ class Planner:
         if not plans:
             return NextGraspResult(False, "no candidate: no handover has collision-free approach and "
                                           "retreat motions", [], graph, seconds=time.perf_counter() - t0)
+        predicted = getattr(sel, "predicted_for", None)
+        if predicted is not None:
+            for p in plans:
+                p.predicted_update_ratio = float(predicted(p.node.index))
         # Views of the current node, for inspection of the graph.
         rv = {0: self.plan_views(current, q, pts, seed=seed).count}
         return NextGraspResult(True, f"{len(ranked)} candidates, selector '{name}'", plans, graph,
                                seconds=time.perf_counter() - t0, reachable_views=rv,
-                               predicted_update_ratio=float(getattr(sel, "predicted_update_ratio", -1.0)))
+                               predicted_update_ratio=plans[0].predicted_update_ratio)
 
     def after_handover(self, q_handover: np.ndarray, receiver: Node) -> np.ndarray:
         """The configuration plan_views will be asked about after this handover: the

@@ -61,16 +61,26 @@ class ViewAwareSelector:
         # Share of the hull surface the best candidate would add: an estimate of the next
         # grasp's update ratio (Algorithm 3) made before handing over; -1 when unknown.
         self.predicted_update_ratio = -1.0
+        self._samples = 0
+
+    def predicted_for(self, node: int) -> float:
+        """Estimated update ratio of handing over to `node` (-1: not scored in the last rank)."""
+        if self.predicted_update_ratio < 0:
+            return -1.0
+        if self.last_targets == 0:
+            return 0.0
+        g = self.last_gains.get(node)
+        return -1.0 if g is None else g / max(self._samples, 1)
 
     def rank(self, ctx: SelectionContext) -> list[int]:
         order = PaperSelector().rank(ctx)
-        self.last_gains, self.last_targets, self.predicted_update_ratio = {}, 0, -1.0
+        self.last_gains, self.last_targets, self.predicted_update_ratio, self._samples = {}, 0, -1.0, 0
         if not order or ctx.views_see is None or ctx.hull is None or ctx.model_points is None:
             return order
         samples = hull_surface_samples(ctx.hull.points, ctx.hull.faces, self.spacing)
         observed = ctx.observed_points if ctx.observed_points is not None else ctx.model_points
         targets = unseen_targets(ctx.hull.points, ctx.hull.faces, observed, self.spacing, self.gap)
-        self.last_targets = len(targets)
+        self.last_targets, self._samples = len(targets), len(samples)
         if len(targets) == 0:
             self.predicted_update_ratio = 0.0
             return order

@@ -188,8 +188,9 @@ def run_online(planner: Planner, bench: ObjectBench, start, seed: int, update_ra
             status = "MAX_REGRASPS"
             break
         res = planner.plan_next_grasp(P, held, history, selector, seed + regrasps, q)
-        if res.success and regrasps > 0 and 0.0 <= res.predicted_update_ratio < update_ratio:
-            break   # no candidate's views would add r of new surface: the re-grasp is not worth it
+        pred = [p.predicted_update_ratio for p in res.plans] if res.success else []
+        if pred and regrasps > 0 and min(pred) >= 0.0 and max(pred) < update_ratio:
+            break   # no candidate's views would add r of new surface (as the executive decides)
         nxt = None
         for p in res.plans if res.success else []:
             cand = HeldGrasp(p.node.pose, p.node.arm, p.node.width, p.node.grasp_id)
