@@ -32,7 +32,7 @@ import open3d as o3d
 import pinocchio as pin
 from scipy.spatial.transform import Rotation
 
-from .transforms import invert, transform_points
+from .transforms import invert, rotation_angle, transform_points
 
 DEFAULT_LINKS = r".*"   # every link with collision geometry: grippers, forearms, torso, head
 # The fingers (fingertips and the phalanges carrying them) touch the object: its
@@ -347,12 +347,15 @@ class RobotBody:
 
     def within(self, points_base: np.ndarray, names: Sequence[str], positions: Sequence[float],
                thresholds: Sequence[tuple[str, float]], correction: tuple[str, np.ndarray] | None = None,
-               hand: bool = False, signed: bool = True, poses: dict | None = None) -> np.ndarray:
+               hand: bool = False, signed: bool = True, poses: dict | None = None,
+               exact: bool = True) -> np.ndarray:
         """Mask of base-frame points within a link's threshold of it (signed: or inside it).
 
         thresholds: (regex, t) pairs, the first whose regex matches a link gives its t (no
         match: the link is left out). Same answer as thresholding signed_distance, but each
         link is culled by its bounding sphere and answered from its cached distance grid.
+        exact=False: the grid's interpolated distance alone decides (off by at most
+        0.87 grid steps near the threshold), for a threshold that is only a rough gate.
         """
         points_base = np.asarray(points_base, dtype=float).reshape(-1, 3)
         out = np.zeros(len(points_base), bool)
@@ -386,7 +389,8 @@ class RobotBody:
             if not len(cand):
                 continue
             local = (points_base[cand] - T[:3, 3]) @ T[:3, :3]     # base -> link frame
-            out[cand[g.grid(t, signed).within(local, t)]] = True
+            grid = g.grid(t, signed)
+            out[cand[grid.within(local, t) if exact else grid.interpolate(local)[0] < t]] = True
         return out
 
     def signed_distance(self, points_base: np.ndarray, names: Sequence[str], positions: Sequence[float],
@@ -543,8 +547,9 @@ class SelfFilter:
         cand = points_base[np.einsum("ij,ij->i", points_base - c, points_base - c) <= r * r]
         if len(cand) < 100:
             return np.eye(4)
+        # A rough gate (the grid's distance, +-3.5 mm at 12 mm): which points fit the hand.
         near = cand[self.body.within(cand, names, positions, [(links, 0.012)], hand=True, signed=False,
-                                     poses=poses)]
+                                     poses=poses, exact=False)]
         if len(near) < 100:
             return np.eye(4)
         if len(near) > self.hand_points:   # a fixed, even subsample: deterministic and cheap
@@ -560,14 +565,24 @@ class SelfFilter:
         tgt = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(tp))
         tgt.normals = o3d.utility.Vector3dVector(tn)
         src = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(near))
-        est = reg.TransformationEstimationPointToPlane(reg.TukeyLoss(k=0.004))
-        r = reg.registration_icp(src, tgt, 0.01, np.eye(4), est, reg.ICPConvergenceCriteria(max_iteration=20))
-        # ICP moved the points onto the mesh; the hand is the inverse of that motion.
-        C = invert(np.asarray(r.transformation))
-        angle = np.degrees(np.arccos(np.clip((np.trace(C[:3, :3]) - 1) / 2, -1, 1)))
-        if r.fitness < 0.5 or np.linalg.norm(C[:3, 3]) > self.max_hand_correction or angle > 5.0:
-            return np.eye(4)
-        return C
+        def fit(init, distance, k, iterations):
+            est = reg.TransformationEstimationPointToPlane(reg.TukeyLoss(k=k))
+            r = reg.registration_icp(src, tgt, distance, init, est, reg.ICPConvergenceCriteria(max_iteration=iterations))
+            # ICP moved the points onto the mesh; the hand is the inverse of that motion.
+            C = invert(np.asarray(r.transformation))
+            # Bounded at the base origin, 0.6 m from the hand: this also keeps the tilt small (the
+            # fit can tilt wrongly by 2-5 deg where the points show only part of the hand).
+            plausible = (r.fitness >= 0.5 and np.linalg.norm(C[:3, 3]) <= self.max_hand_correction
+                         and rotation_angle(C) <= np.radians(5.0))
+            return C, np.asarray(r.transformation), plausible
+
+        C, T, ok = fit(np.eye(4), 0.01, 0.004, 20)
+        if not ok:
+            # More than ~1 cm off (5 mrad encoder bias: up to 12 mm at the hand), the fine fit
+            # has no correspondences to go on and tilts: a wide one first, then the fine one.
+            _, T, _ = fit(np.eye(4), 0.025, 0.01, 15)
+            C, T, ok = fit(T, 0.01, 0.004, 20)
+        return C if ok else np.eye(4)
 
     def robot_mask(self, points_base: np.ndarray, names: Sequence[str], positions: Sequence[float],
                    holding_arm: str | None = None, camera: np.ndarray | None = None) -> np.ndarray:
