@@ -110,3 +110,27 @@ def test_rim_grasps_on_a_bowl_score_lower_than_broad_grasps(planner):
     with pytest.raises(GraspError, match="broad contact"):
         grasp_candidates(bowl, planner.grippers, planner.placement, max_candidates=30, seed=0,
                          max_com_offset=np.inf, min_support=0.3, weak_fallback=False)
+
+
+def test_hull_centroid_is_the_solid_centroid_not_the_vertex_mean(planner):
+    """The contact-line limit is measured from the hull's centroid, the estimate of the
+    unknown center of mass. A cloud's hull has many vertices where the surface curves and
+    few on flat faces, so their mean is pulled to the curved parts (a bottle's shoulder and
+    neck: 31 mm from the box center); the solid's centroid is where the volume is."""
+    from regrasp_planner.core.grasps import solid_centroid
+    # A box sampled densely on one face only: vertex mean pulled there, the solid's not.
+    rng = np.random.default_rng(0)
+    corners = np.array([[x, y, z] for x in (-0.03, 0.03) for y in (-0.05, 0.05) for z in (-0.08, 0.08)])
+    face = np.c_[rng.uniform(-0.03, 0.03, 400), rng.uniform(-0.05, 0.05, 400), np.full(400, 0.08)]
+    edge = np.c_[np.full(200, 0.03), np.full(200, 0.05), rng.uniform(-0.08, 0.08, 200)]
+    h = Hull.of(np.vstack([corners, face, edge]))
+    np.testing.assert_allclose(h.centroid, [0, 0, 0], atol=1e-9)
+    # A closed tetrahedron: the centroid of its solid is the mean of its corners.
+    tet = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1.0]])
+    faces = np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]])
+    np.testing.assert_allclose(solid_centroid(tet, faces), tet.mean(0), atol=1e-12)
+    # On the bottle the solid centroid is within 20 mm of the box center, the vertex mean is not.
+    from regrasp_sim.core.objects import load_object
+    bottle = load_object("bottle").sample_surface(0.003, seed=1)
+    hb = Hull.of(bottle)
+    assert np.linalg.norm(hb.centroid) < 0.02 < np.linalg.norm(hb.points.mean(0) - hb.centroid) + 0.02

@@ -374,3 +374,29 @@ def test_injected_grasp_failure_closes_on_nothing_and_heals_on_open(world):
         world.set_grasp_failure(0.0)
     with pytest.raises(SimError):
         world.set_grasp_failure(1.5)
+
+
+def test_hold_test_turns_gravity_through_the_hand(world):
+    """Bowl seed 0's first sampled grasp survives the arm swing but pivots 44 deg in the hand
+    at the fourth view of a tour: the gravity sweep (weight from every side) finds it, and
+    reset draws another grasp."""
+    from regrasp_sim.core.objects import load_object
+    bowl = load_object("bowl")
+    surface, rng = bowl.sample_surface(0.003, seed=0), np.random.default_rng(0)
+    world.hold_sweep = False
+    try:
+        for _ in range(10):    # reset's seeded sequence: the first grasp that settles and swings
+            G, _ = TalosWorld.sample_grasp(bowl, surface, rng)
+            try:
+                world.reset(bowl, "left", hand_in_object=G, seed=0)
+            except SimError:
+                continue
+            if world._hold_test("left")[0]:
+                break
+    finally:
+        world.hold_sweep = True
+    ok, why = world._hold_test("left")
+    assert not ok and "hold test" in why
+    g = world.reset("bowl", "left", seed=0)
+    assert not np.allclose(g.hand_in_object, G, atol=1e-3)
+    assert world._hold_test("left")[0]

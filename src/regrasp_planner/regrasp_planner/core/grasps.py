@@ -67,7 +67,7 @@ class Hull:
         flip = np.einsum("ij,ij->i", n_w, eq[:, :3]) < 0
         faces[flip] = faces[flip][:, ::-1]
         areas = 0.5 * np.linalg.norm(n_w, axis=1)
-        return cls(pts, faces, eq[:, :3], eq[:, 3], pts.mean(0), areas)
+        return cls(pts, faces, eq[:, :3], eq[:, 3], solid_centroid(pts, faces), areas)
 
     def eroded_points(self, depth: float) -> np.ndarray:
         """Vertices of the hull shrunk by `depth` (every face moved inwards): what the
@@ -89,6 +89,21 @@ class Hull:
         t[t < 1e-6] = np.inf
         k = int(np.argmin(t))
         return p + t[k] * d, k
+
+
+def solid_centroid(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Centroid of the solid a closed triangle mesh bounds (uniform density): the best
+    guess of an unknown object's center of mass from its hull. The mean of the hull's
+    vertices is not: a cloud's hull has many vertices where the surface curves (a
+    bottle's shoulder and neck) and few on flat faces, which put it 30 mm from the
+    center of mass on the bottle and let contact lines 57 mm from it pass a 35 mm limit."""
+    ref = points.mean(0)
+    tri = points[faces] - ref
+    vol = np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])) / 6.0   # signed (outward faces)
+    total = float(vol.sum())
+    if not np.isfinite(total) or abs(total) < 1e-12:
+        return ref
+    return ref + (vol[:, None] * tri.sum(axis=1) / 4.0).sum(0) / total
 
 
 def _rotation_angle(Ra: np.ndarray, Rb: np.ndarray) -> float:

@@ -486,10 +486,14 @@ class TalosWorld:
     # directions in the hand, as on a view tour.
     HOLD_TEST_SWING = np.array([0.3, 0.25, 0.4, 0.3, 1.2, 0.6, 1.5])
 
+    # The hold test also turns gravity through every direction in the hand (_gravity_sweep).
+    hold_sweep = True
+
     def _hold_test(self, arm: str, duration: float = 3.0, max_slip: float = 0.003,
                    max_turn_deg: float = 3.0) -> tuple[bool, str]:
         """Swing the holding arm out and back (about 0.5-0.8 rad/s per joint, as the
-        executive's view tours) and measure how far the object moved in the hand."""
+        executive's view tours), then turn gravity through every direction in the hand with
+        the arm still, and measure how far the object moved in the hand."""
         names = list(rd.ARM_JOINTS[arm])
         idx = [JOINT_NAMES.index(n) for n in names]
         q0 = self.true_positions()[idx]
@@ -510,6 +514,12 @@ class TalosWorld:
         slip = float(np.linalg.norm(after[:3, 3] - before[:3, 3]))
         turn = math.degrees(math.acos(np.clip((np.trace(delta[:3, :3]) - 1) / 2, -1.0, 1.0)))
         held = self.object_in_hand(arm)
+        if held and slip <= max_slip and turn <= max_turn_deg and self.hold_sweep:
+            # The swing meets gravity from a few directions only: bowl seed 0's grasp passed
+            # it (0.6 mm) and pivoted 44 deg at the fourth view of its tour; the sweep
+            # reproduces that (37 mm / 44 deg).
+            s2, t2, held = self._gravity_sweep(arm)
+            slip, turn = max(slip, s2), max(turn, t2)
         for dst, src in zip((self.data.qpos, self.data.qvel, self.data.act, self.data.ctrl,
                              self.data.qacc_warmstart), saved):
             dst[:] = src
@@ -520,6 +530,43 @@ class TalosWorld:
         if not held or slip > max_slip or turn > max_turn_deg:
             return False, f"moved {slip * 1000:.1f} mm / {turn:.1f} deg in the hand during the hold test"
         return True, ""
+
+    # Gravity directions (world frame) the sweep turns through: two great circles through
+    # "down", so the object's weight pulls along every axis of the hand in turn.
+    GRAVITY_SWEEP = ((0, 0, -1), (1, 0, 0), (0, 0, 1), (-1, 0, 0), (0, 0, -1),
+                     (0, 1, 0), (0, 0, 1), (0, -1, 0), (0, 0, -1))
+
+    def _gravity_sweep(self, arm: str, rate: float = 1.0, settle: float = 0.3) -> tuple[float, float, bool]:
+        """Turn gravity (rad/s `rate`) through GRAVITY_SWEEP with the arm still: the hand
+        meets the object's weight from every side, as in the views of a tour, without the
+        arm having to reach those orientations. Returns (largest slip m, largest turn deg,
+        held) of the object in the hand; the caller restores the state."""
+        hand = rd.HAND_FRAME[arm]
+        g0 = self.model.opt.gravity.copy()
+        mag = float(np.linalg.norm(g0))
+        before = kin.inv(self.frame_pose(hand)) @ self.object_pose()
+        dt = self.model.opt.timestep
+        worst_slip, worst_turn, held = 0.0, 0.0, True
+        try:
+            dirs = [np.asarray(d, float) for d in self.GRAVITY_SWEEP]
+            for a, b in zip(dirs[:-1], dirs[1:]):
+                ang = float(np.arccos(np.clip(a @ b, -1.0, 1.0)))
+                n = max(int(round(ang / rate / dt)), 1)
+                for k in range(1, n + 1):
+                    t = k / n
+                    d = (np.sin((1 - t) * ang) * a + np.sin(t * ang) * b) / np.sin(ang)
+                    self.model.opt.gravity[:] = mag * d
+                    mujoco.mj_step(self.model, self.data)
+                after = kin.inv(self.frame_pose(hand)) @ self.object_pose()
+                delta = kin.inv(before) @ after
+                worst_slip = max(worst_slip, float(np.linalg.norm(after[:3, 3] - before[:3, 3])))
+                worst_turn = max(worst_turn, math.degrees(math.acos(np.clip((np.trace(delta[:3, :3]) - 1) / 2,
+                                                                            -1.0, 1.0))))
+                held = held and self.object_in_hand(arm)
+            self.step_for(settle)
+        finally:
+            self.model.opt.gravity[:] = g0
+        return worst_slip, worst_turn, held
 
     def look_at_angles(self, point: np.ndarray) -> tuple[float, float]:
         """Head (head_1, head_2) angles that aim the optical axis at a base_link point."""
