@@ -8,7 +8,7 @@ set +e
 rc=$?
 set -e
 if [ -f "$OUT/summary.json" ]; then
-  "$ROOT/.venv/bin/python" - "$OUT/summary.json" <<'PY'
+  "${REGRASP_VENV:-$ROOT/.venv}/bin/python" - "$OUT/summary.json" <<'PY'
 import json, sys
 s = json.load(open(sys.argv[1]))
 f = lambda v, fmt: "n/a" if v is None else format(v, fmt)

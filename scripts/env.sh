@@ -3,19 +3,21 @@
 # Usage: source scripts/env.sh
 _regrasp_root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 export REGRASP_ROOT="$_regrasp_root"
-if [ ! -f "$REGRASP_ROOT/.venv/.regrasp-stamp" ]; then
+# The venv setup.sh made (REGRASP_VENV as given to setup.sh, default .venv).
+_regrasp_venv="${REGRASP_VENV:-$REGRASP_ROOT/.venv}"
+if [ ! -f "$_regrasp_venv/.regrasp-stamp" ]; then
   echo "regrasp: the workspace is not set up; run 'make setup' first" >&2
   return 1 2>/dev/null || exit 1
 fi
 _regrasp_mode=wheels
-case "$(cut -d' ' -f1 "$REGRASP_ROOT/.venv/.regrasp-stamp")" in native) _regrasp_mode=native ;; esac
+case "$(cut -d' ' -f1 "$_regrasp_venv/.regrasp-stamp")" in native) _regrasp_mode=native ;; esac
 set +u
 if [ "$_regrasp_mode" = native ]; then
   # shellcheck disable=SC1091
   source /opt/ros/jazzy/setup.bash
 fi
 # shellcheck disable=SC1091
-source "$REGRASP_ROOT/.venv/bin/activate"
+source "$_regrasp_venv/bin/activate"
 if [ "$_regrasp_mode" = wheels ]; then
   # The wheels install ROS into the venv prefix; ament and CMake must look there.
   case ":${AMENT_PREFIX_PATH:-}:" in *":$VIRTUAL_ENV:"*) ;; *) export AMENT_PREFIX_PATH="$VIRTUAL_ENV${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}" ;; esac
@@ -32,4 +34,4 @@ export FASTDDS_DEFAULT_PROFILES_FILE="$REGRASP_ROOT/scripts/fastdds_profile.xml"
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 export MUJOCO_GL="${MUJOCO_GL:-egl}"
 export PYTHONUNBUFFERED=1
-unset _regrasp_root _regrasp_mode
+unset _regrasp_root _regrasp_mode _regrasp_venv
