@@ -6,6 +6,8 @@ regrasp_executive:
     # Finish without a re-grasp when the selector predicts no candidate would bring u >= r
     # (only selectors that predict: view_aware).
     finish_by_prediction: true
+    # Plans tried again (fresh candidates) after every candidate of a plan failed.
+    replans: 2
     default_seed: 0
     default_arm: left
     results_root: results

@@ -57,6 +57,7 @@ PARAMS = {
     "default_selector": ("paper", "next-grasp selector when the request names none"),
     "update_ratio_threshold": (0.1, "Algorithm 3 threshold r used when the request gives <= 0"),
     "max_regrasps": (10, "give up after this many successful handovers"),
+    "replans": (2, "plans tried again with fresh candidates after every candidate of a plan failed"),
     "finish_by_prediction": (True, "finish without a re-grasp when the selector predicts (view_aware) that no "
                                    "candidate would bring an update ratio >= r"),
     "default_seed": (0, "seed when the request gives < 0"),
@@ -377,6 +378,7 @@ class ExecutiveNode(Node):
                 output_dir=os.path.abspath(out),
                 max_regrasps=int(self.p("max_regrasps")),
                 finish_by_prediction=bool(self.p("finish_by_prediction")),
+                replans=int(self.p("replans")),
                 grasp_failure_tolerance=float(self.p("grasp_failure_tolerance")),
                 grasp_width_margin=float(self.p("grasp_width_margin")),
                 gripper_open=float(self.p("gripper_open_position")),

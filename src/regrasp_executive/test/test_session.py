@@ -59,7 +59,7 @@ class ScriptedPorts:
 
     def plan_next_grasp(self, current, history, selector, seed):
         self._log("plan_next_grasp", current.arm, len(history))
-        plans = self.plans_per_call.pop(0)
+        plans = self.plans_per_call.pop(0) if self.plans_per_call else []
         return plans, "" if plans else "no candidate: every antipodal grasp overlaps the hand"
 
     def gripper(self, arm, target):
@@ -163,7 +163,28 @@ def test_every_alternative_failing_gives_up():
     ports = ScriptedPorts([1.0], [[plan("right", 1), plan("right", 2)]], [-0.95, -0.959931088597])
     stats = ModelingSession(SessionConfig("mug"), ports, log=lambda m: None).run()
     assert stats.state == State.GAVE_UP and stats.grasp_failures == 2
-    assert "failed" in stats.detail
+    assert "failed" in stats.detail and "planning again found none" in stats.detail
+    # planned once, then again (replans = 2) until the planner had nothing left
+    assert [c[0] for c in ports.calls].count("plan_next_grasp") == 2
+
+
+def test_every_candidate_failing_plans_again_and_the_new_plan_succeeds():
+    closed = -0.959931088597
+    ports = ScriptedPorts([1.0, 0.01], [[plan("right", 1)], [plan("right", 2)], [plan("right", 3)]],
+                          [closed, closed, -0.6])
+    stats = ModelingSession(SessionConfig("mug"), ports, log=lambda m: None).run()
+    assert stats.state == State.DONE and stats.regrasps == 1 and stats.grasp_failures == 2
+    seeds = [c for c in ports.calls if c[0] == "plan_next_grasp"]
+    assert len(seeds) == 3
+    assert stats.grasp_sequence[-1]["id"] == 3
+    assert sum("planning again" in t["detail"] for t in stats.transitions) == 2
+
+
+def test_replanning_is_bounded():
+    closed = -0.959931088597
+    ports = ScriptedPorts([1.0], [[plan("right", k)] for k in range(1, 6)], [closed] * 5)
+    stats = ModelingSession(SessionConfig("mug", replans=1), ports, log=lambda m: None).run()
+    assert stats.state == State.GAVE_UP and "in 2 plans" in stats.detail and stats.grasp_failures == 2
 
 
 def test_no_candidate_gives_up_with_reason():

@@ -126,6 +126,8 @@ class SessionConfig:
     # Finish without a re-grasp when the selector predicts no candidate would bring an
     # update ratio >= r (Algorithm 3 would stop right after it anyway).
     finish_by_prediction: bool = True
+    # Plans tried after every candidate of the previous one failed, before giving up.
+    replans: int = 2
     # TALOS: 0 rad = fingers open (92 mm), -0.96 rad = fully closed.
     gripper_open: float = 0.0
     gripper_closed: float = -0.959931088597
@@ -235,22 +237,40 @@ class ModelingSession:
                 self._check_cancel()
                 self._enter(State.PLAN_NEXT_GRASP, f"u = {fc.update_ratio:.4f}; selecting the next grasp "
                                                    f"({cfg.selector})")
-                plans, reason = self.ports.plan_next_grasp(current, history, cfg.selector,
-                                                           cfg.seed + 1000 * len(history))
-                if not plans:
-                    self._enter(State.GAVE_UP, f"no grasp candidate left on the observation graph: {reason}")
+                new, done, reason = None, False, ""
+                # When every candidate of a plan fails (grasp failures, a reach that collides),
+                # the object is still in the holding hand: plan again with fresh candidates.
+                for attempt in range(cfg.replans + 1):
+                    if attempt:
+                        self._check_cancel()
+                        self._enter(State.PLAN_NEXT_GRASP, f"every candidate failed; planning again "
+                                                           f"({attempt}/{cfg.replans}, {cfg.selector})")
+                    plans, reason = self.ports.plan_next_grasp(current, history, cfg.selector,
+                                                               cfg.seed + 1000 * len(history) + 97 * attempt)
+                    if not plans:
+                        break
+                    predicted = [p.predicted_update_ratio for p in plans]
+                    if (cfg.finish_by_prediction and attempt == 0 and len(history) > 1 and min(predicted) >= 0.0
+                            and max(predicted) < cfg.update_ratio_threshold):
+                        self._enter(State.DONE, f"no candidate's views would add more than u = "
+                                                f"{max(predicted):.4f} < r = {cfg.update_ratio_threshold:g} "
+                                                f"({cfg.selector} prediction) after {s.regrasps} re-grasps")
+                        done = True
+                        break
+                    new = self._handover(current, plans)
+                    if new is not None:
+                        break
+                if done:
                     break
-                predicted = [p.predicted_update_ratio for p in plans]
-                if (cfg.finish_by_prediction and len(history) > 1 and min(predicted) >= 0.0
-                        and max(predicted) < cfg.update_ratio_threshold):
-                    self._enter(State.DONE, f"no candidate's views would add more than u = {max(predicted):.4f} "
-                                            f"< r = {cfg.update_ratio_threshold:g} ({cfg.selector} prediction) "
-                                            f"after {s.regrasps} re-grasps")
-                    break
-                new = self._handover(current, plans)
                 if new is None:
-                    self._enter(State.GAVE_UP, f"every handover candidate failed "
-                                               f"({s.grasp_failures} grasp failures)")
+                    if attempt == 0 and not plans:
+                        why = f"no grasp candidate left on the observation graph: {reason}"
+                    elif not plans:
+                        why = (f"every handover candidate failed ({s.grasp_failures} grasp failures); "
+                               f"planning again found none: {reason}")
+                    else:
+                        why = f"every handover candidate failed in {attempt + 1} plans ({s.grasp_failures} grasp failures)"
+                    self._enter(State.GAVE_UP, why)
                     break
                 current = new
                 history.append(new)
