@@ -22,7 +22,8 @@ def _run(script: Path, env: dict, user: str | None = None, timeout: float = 300)
     if user:
         cmd = ["setpriv", "--reuid", user, "--regid", "nogroup", "--clear-groups", *cmd]
     return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout,
-                          env={k: v for k, v in {**os.environ, **env}.items() if k != "VIRTUAL_ENV"})
+                          env={k: v for k, v in {**os.environ, **env}.items()
+                               if k not in ("VIRTUAL_ENV", "REGRASP_VENV")})   # the copy's own .venv
 
 
 def test_missing_debian_package_is_named_with_the_install_line():
