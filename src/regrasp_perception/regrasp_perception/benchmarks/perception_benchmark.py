@@ -40,6 +40,7 @@ def run_method(session, method: str, samples_obj: np.ndarray) -> dict:
     mb.reset(session.arm, np.eye(4))
     T_obj_mesh = invert(session.hand_in_mesh)
     times, cpu, resid, absolute, accepted, methods = [], [], [], [], [], []
+    stages: dict = {}
     E0 = None
     for v in session.views:
         r = mb.add_view(v.points, v.colors, "rgbd_optical_frame", v.joint_names, v.measured, v.camera_pose_measured)
@@ -49,6 +50,9 @@ def run_method(session, method: str, samples_obj: np.ndarray) -> dict:
             continue
         times.append(r.timings["total"])
         cpu.append(r.timings["cpu_total"])
+        for k, t in r.timings.items():
+            if k not in ("total", "cpu_total"):
+                stages.setdefault(k, []).append(t)
         T_true = T_obj_mesh @ invert(v.T_base_object_true) @ v.T_base_camera_true
         E = r.camera_in_object @ invert(T_true)      # true object-frame point -> where it was put
         # The view's own object points (ground truth picks them), at their true place.
@@ -66,6 +70,9 @@ def run_method(session, method: str, samples_obj: np.ndarray) -> dict:
            "time_per_view_ms": {"median": _ms(np.median(times)), "max": _ms(np.max(times)),
                                 "all": [_ms(t) for t in times]},
            "cpu_time_per_view_ms": {"median": _ms(np.median(cpu)), "all": [_ms(t) for t in cpu]},
+           # Wall time of each stage (crop, self_filter, prepare, registration, merge): medians.
+           "stage_time_ms": {k: _ms(np.median(v)) for k, v in stages.items()},
+           "first_view_ms": _ms(times[0]) if times else None,
            "residual_mm": {"median": _mm(np.median(resid)) if resid else None,
                            "max": _mm(np.max(resid)) if resid else None, "all": [_mm(x) for x in resid]},
            "absolute_error_mm": {"median": _mm(np.median(absolute)), "all": [_mm(x) for x in absolute]},
@@ -138,7 +145,9 @@ def main(argv=None) -> int:
               f"{r['absolute_error_mm']['median']} mm  surface RMS {r['surface_rms_mm']} mm "
               f"(inliers {r['surface_rms_inliers_mm']} mm, {100 * r['outliers_over_5mm']:.1f} % over 5 mm)  "
               f"coverage {r['metrics_object_frame']['coverage']:.3f}"
-              + (f"  box sides err {r['box_sides_mm']['abs_error']} mm" if "box_sides_mm" in r else ""))
+              + (f"  box sides err {r['box_sides_mm']['abs_error']} mm" if "box_sides_mm" in r else "")
+              + "\n             stages (median ms): " + " ".join(f"{k} {v}" for k, v in r["stage_time_ms"].items())
+              + f"  first view {r['first_view_ms']} ms")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "perception_benchmark.json").write_text(json.dumps(result, indent=2))
