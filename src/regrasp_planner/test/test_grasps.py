@@ -134,3 +134,28 @@ def test_hull_centroid_is_the_solid_centroid_not_the_vertex_mean(planner):
     bottle = load_object("bottle").sample_surface(0.003, seed=1)
     hb = Hull.of(bottle)
     assert np.linalg.norm(hb.centroid) < 0.02 < np.linalg.norm(hb.points.mean(0) - hb.centroid) + 0.02
+
+
+def test_grasps_go_as_deep_into_the_hand_as_the_hull_lets_them(planner):
+    """Same contacts, the hand moved along its fingers onto them: deeper placements first
+    (the object's bulk past the contact line pivots out of the fingers), each still clear of
+    the hull, and never deeper than the deepest offset tried."""
+    from regrasp_sim.core.objects import load_object
+    gm = planner.grippers["left"]
+    cloud = load_object("bottle").sample_surface(0.003, seed=1)
+    hull = Hull.of(cloud)
+    hull_geom = convex(hull.eroded_points(0.002))
+
+    def depth(c):   # contacts' midpoint along the fingers, from the pad centers (+: nearer the palm)
+        mid = np.linalg.inv(c.pose) @ np.r_[c.contacts.mean(0), 1.0]
+        return float((gm.grasp_center_for_width(c.width) - mid[:3]) @ gm.approach_axis)
+
+    flat = grasp_candidates(cloud, planner.grippers, planner.placement, max_candidates=20, seed=0)
+    deep = grasp_candidates(cloud, planner.grippers, planner.placement, max_candidates=20, seed=0,
+                            depths=(0.02, 0.01, 0.0))
+    assert all(abs(depth(c)) < 1e-6 for c in flat)
+    d = np.array([depth(c) for c in deep])
+    assert np.all(np.isclose(d[:, None], [0.0, 0.01, 0.02], atol=1e-6).any(axis=1))
+    assert (d > 0).mean() > 0.5
+    for c in deep:
+        assert not planner.placement.gripper_hits_object("left", c.pose, c.width, hull_geom)

@@ -149,7 +149,8 @@ def grasp_candidates(cloud: np.ndarray, grippers: dict, placement: PlacementChec
                      dedup_distance: float = 0.012, dedup_angle: float = 0.35,
                      hull: Hull | None = None, avoid: list = (),
                      max_com_offset: float = 0.035, contact_tolerance: float = 0.002,
-                     min_support: float = 0.12, weak_fallback: bool = True) -> list[GraspCandidate]:
+                     min_support: float = 0.12, weak_fallback: bool = True,
+                     depths: tuple = (0.0,)) -> list[GraspCandidate]:
     """Antipodal grasps on the cloud's convex hull, best first, spread over the object.
     `avoid`: (arm, pose, width) placements (e.g. the hand holding the object now)
     that a candidate must not overlap. `max_com_offset`: largest distance (m) from
@@ -158,7 +159,10 @@ def grasp_candidates(cloud: np.ndarray, grippers: dict, placement: PlacementChec
     means the object swings in the hand after the handover. `min_support`: every fingertip
     must cover at least this fraction of its face with object points at the planned contact
     (`contact_support`): grasps on thin rims, walls and edges, or with a fingertip past the
-    end of the object, are dropped (kept only when nothing else is left and `weak_fallback`)."""
+    end of the object, are dropped (kept only when nothing else is left and `weak_fallback`).
+    `depths`: offsets (m) by which the hand is moved along its fingers onto the contacts,
+    tried in order; the first placement that clears the hull and `avoid` is kept (deep
+    grasps first: an object whose bulk lies past the contact line pivots out of the fingers)."""
     hull = Hull.of(cloud) if hull is None else hull
     gm = grippers["left"]                      # both hands share one geometry
     placement = placement or PlacementChecker(grippers)
@@ -239,10 +243,22 @@ def grasp_candidates(cloud: np.ndarray, grippers: dict, placement: PlacementChec
         s, w, T, cts, a, mid = scored[pick]
         ok = not any(np.linalg.norm(g.pose[:3, 3] - T[:3, 3]) < dedup_distance
                      and _rotation_angle(g.pose[:3, :3], T[:3, :3]) < dedup_angle for g in kept)
-        # Closed on the object (only the pads touch it) and opened for the approach.
-        ok = ok and not (placement.gripper_hits_object("left", T, w, hull_geom)
-                         or placement.gripper_hits_object("left", T, w, hull_geom, clearance=clearance))
-        ok = ok and not any(placement.grippers_collide("left", T, w, arm, P, pw) for arm, P, pw in avoid)
+        if ok:
+            # As deep in the hand as the hull lets it (same contacts, pads touching them nearer
+            # the palm): the object's bulk past the contact line, towards the fingertips, is
+            # what pivots and slides out of the fingers on a view tour.
+            ok = False
+            for d in depths:
+                Td = T.copy()
+                Td[:3, 3] += a * d
+                # Closed on the object (only the pads touch it) and opened for the approach.
+                if placement.gripper_hits_object("left", Td, w, hull_geom) or \
+                        placement.gripper_hits_object("left", Td, w, hull_geom, clearance=clearance):
+                    continue
+                if any(placement.grippers_collide("left", Td, w, arm, P, pw) for arm, P, pw in avoid):
+                    continue
+                ok, T = True, Td
+                break
         if ok:
             support = float(contact_support(pts_all, T, gm, w).min())
             cand = GraspCandidate(len(kept), T, w, float(max(s, 0.0)) * min(1.0, support / 0.4) ** 0.5, cts, a)

@@ -43,6 +43,11 @@ class PlannerConfig:
     friction: float = 0.4
     max_com_offset: float = 0.035
     min_contact_support: float = 0.12   # fraction of each fingertip's face on the object
+    # How much deeper than the pad centers (m) a grasp's contacts are tried first, deepest
+    # collision-free kept: 20 / 10 / 0 mm. Plan-time models of the benchmark, candidates put
+    # through the sim's hold test on the true object: bottle 21/40 -> 30/40 held, spray
+    # bottle 1/5 -> 4/6 (its bulk past the contact line pivoted out of the fingers).
+    grasp_depths: tuple = (0.02, 0.01, 0.0)
     approach_distance: float = 0.08
     handover_restarts: int = 2
     handover_center_tolerance: float = 0.08
@@ -251,7 +256,7 @@ class Planner:
         c = self.config
         return grasp_candidates(model_points, self.grippers, self.placement, c.max_candidates, seed,
                                 c.grasp_samples, c.approaches, c.friction, avoid=avoid,
-                                max_com_offset=c.max_com_offset)
+                                max_com_offset=c.max_com_offset, depths=c.grasp_depths)
 
     def plan_next_grasp(self, model_points: np.ndarray, current: HeldGrasp, history: list[HeldGrasp],
                         selector: str = "", seed: int = 0, q: np.ndarray | None = None,
@@ -317,7 +322,7 @@ class Planner:
                                      c.grasp_samples, c.approaches, c.friction, hull=hull,
                                      avoid=[(current.arm, np.asarray(current.pose, float),
                                              self.grasp_width(current))], max_com_offset=com_limit,
-                                     min_support=min_support, weak_fallback=False)
+                                     min_support=min_support, weak_fallback=False, depths=c.grasp_depths)
         except GraspError as e:
             return NextGraspResult(False, f"no candidate: {e}", [], None)
         cur = Node(0, -1, current.arm, np.asarray(current.pose, float), self.grasp_width(current))
