@@ -159,3 +159,23 @@ def test_grasps_go_as_deep_into_the_hand_as_the_hull_lets_them(planner):
     assert (d > 0).mean() > 0.5
     for c in deep:
         assert not planner.placement.gripper_hits_object("left", c.pose, c.width, hull_geom)
+
+
+def test_grasps_with_the_bulk_past_the_fingers_are_weak(planner):
+    """A round body held on its palm side (centroid past the contacts, towards the
+    fingertips) is squeezed out of the pads: such grasps are kept only as a fallback."""
+    from regrasp_sim.core.objects import load_object
+    gm = planner.grippers["left"]
+    cloud = load_object("spray_bottle").sample_surface(0.003, seed=1)
+    hull = Hull.of(cloud)
+
+    def overhang(c):
+        com = (np.linalg.inv(c.pose) @ np.r_[hull.centroid, 1.0])[:3]
+        return float((com - gm.grasp_center_for_width(c.width)) @ gm.approach_axis)
+
+    free = grasp_candidates(cloud, planner.grippers, planner.placement, max_candidates=30, seed=0,
+                            min_support=0.0, max_com_offset=np.inf)
+    assert max(overhang(c) for c in free) > 0.01
+    held = grasp_candidates(cloud, planner.grippers, planner.placement, max_candidates=30, seed=0,
+                            min_support=0.0, max_com_offset=np.inf, max_overhang=0.01, weak_fallback=False)
+    assert held and all(overhang(c) <= 0.01 + 1e-9 for c in held)

@@ -150,7 +150,7 @@ def grasp_candidates(cloud: np.ndarray, grippers: dict, placement: PlacementChec
                      hull: Hull | None = None, avoid: list = (),
                      max_com_offset: float = 0.035, contact_tolerance: float = 0.002,
                      min_support: float = 0.12, weak_fallback: bool = True,
-                     depths: tuple = (0.0,)) -> list[GraspCandidate]:
+                     depths: tuple = (0.0,), max_overhang: float = np.inf) -> list[GraspCandidate]:
     """Antipodal grasps on the cloud's convex hull, best first, spread over the object.
     `avoid`: (arm, pose, width) placements (e.g. the hand holding the object now)
     that a candidate must not overlap. `max_com_offset`: largest distance (m) from
@@ -162,7 +162,9 @@ def grasp_candidates(cloud: np.ndarray, grippers: dict, placement: PlacementChec
     end of the object, are dropped (kept only when nothing else is left and `weak_fallback`).
     `depths`: offsets (m) by which the hand is moved along its fingers onto the contacts,
     tried in order; the first placement that clears the hull and `avoid` is kept (deep
-    grasps first: an object whose bulk lies past the contact line pivots out of the fingers)."""
+    grasps first: an object whose bulk lies past the contact line pivots out of the fingers).
+    `max_overhang`: largest distance (m) the hull centroid may lie past the contacts along the
+    fingers; farther ones are weak like narrow contacts."""
     hull = Hull.of(cloud) if hull is None else hull
     gm = grippers["left"]                      # both hands share one geometry
     placement = placement or PlacementChecker(grippers)
@@ -262,8 +264,12 @@ def grasp_candidates(cloud: np.ndarray, grippers: dict, placement: PlacementChec
         if ok:
             support = float(contact_support(pts_all, T, gm, w).min())
             cand = GraspCandidate(len(kept), T, w, float(max(s, 0.0)) * min(1.0, support / 0.4) ** 0.5, cts, a)
-            if support < min_support:
-                weak.append(cand)     # a rim, a wall, an edge: only if nothing broad is left
+            # How far the centroid lies past the contacts along the fingers (towards the
+            # fingertips): a round body held on its palm side is squeezed out of the pads.
+            overhang = float((np.linalg.inv(T) @ np.r_[hull.centroid, 1.0])[:3] @ gm.approach_axis
+                             - gm.grasp_center_for_width(w) @ gm.approach_axis)
+            if support < min_support or overhang > max_overhang:
+                weak.append(cand)     # a rim, a wall, an edge, the bulk past the fingers: only if nothing else
                 ok = False
         if ok:
             kept.append(cand)
@@ -276,7 +282,8 @@ def grasp_candidates(cloud: np.ndarray, grippers: dict, placement: PlacementChec
         kept = weak[:max_candidates]
     if not kept and weak:
         raise GraspError(f"no antipodal grasp with broad contact: every fingertip must cover "
-                         f">= {min_support:.0%} of its face ({len(weak)} grasps on rims, walls or edges)")
+                         f">= {min_support:.0%} of its face, the centroid within {max_overhang * 1000:.0f} mm "
+                         f"past the contacts ({len(weak)} grasps on rims, walls or edges or too shallow)")
     if not kept and avoid:
         raise GraspError("every antipodal grasp on the hull overlaps the hand holding the object")
     if not kept:

@@ -48,6 +48,11 @@ class PlannerConfig:
     # through the sim's hold test on the true object: bottle 21/40 -> 30/40 held, spray
     # bottle 1/5 -> 4/6 (its bulk past the contact line pivoted out of the fingers).
     grasp_depths: tuple = (0.02, 0.01, 0.0)
+    # Largest distance (m) of the hull centroid past the contacts along the fingers, with
+    # the broad-contact rule (dropped with it): the spray bottle's handover grasps with it
+    # 21-25 mm past pivoted out of the fingers in the sim's hold test (3 of 3; 13 mm or less
+    # held, 3 of 3), the bowl's (only grasps across its height) need the relaxed rounds anyway.
+    max_overhang: float = 0.015
     approach_distance: float = 0.08
     handover_restarts: int = 2
     handover_center_tolerance: float = 0.08
@@ -322,7 +327,8 @@ class Planner:
                                      c.grasp_samples, c.approaches, c.friction, hull=hull,
                                      avoid=[(current.arm, np.asarray(current.pose, float),
                                              self.grasp_width(current))], max_com_offset=com_limit,
-                                     min_support=min_support, weak_fallback=False, depths=c.grasp_depths)
+                                     min_support=min_support, weak_fallback=False, depths=c.grasp_depths,
+                                     max_overhang=c.max_overhang if min_support > 0 else np.inf)
         except GraspError as e:
             return NextGraspResult(False, f"no candidate: {e}", [], None)
         cur = Node(0, -1, current.arm, np.asarray(current.pose, float), self.grasp_width(current))
