@@ -376,6 +376,20 @@ def test_injected_grasp_failure_closes_on_nothing_and_heals_on_open(world):
         world.set_grasp_failure(1.5)
 
 
+def test_retightening_a_held_grasp_never_fails(world):
+    """Injection models closing onto the object; a hand that already holds it and is
+    commanded closed again (hold checks, the two-step release) keeps its grip."""
+    _both_hands_on_the_mug(world)
+    assert world.run_gripper("right", rd.GRIPPER_CLOSED).stalled
+    before = world.injected_grasp_failures
+    world.set_grasp_failure(1.0, seed=0)
+    try:
+        again = world.run_gripper("right", rd.GRIPPER_CLOSED)
+        assert again.stalled and world.object_in_hand("right") and world.injected_grasp_failures == before
+    finally:
+        world.set_grasp_failure(0.0)
+
+
 def test_hold_test_turns_gravity_through_the_hand(world):
     """Bowl seed 0's first sampled grasp survives the arm swing but pivots 44 deg in the hand
     at the fourth view of a tour: the gravity sweep (weight from every side) finds it, and

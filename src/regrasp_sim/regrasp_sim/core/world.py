@@ -742,8 +742,11 @@ class TalosWorld:
         current = self.gripper_position(arm)
         closing, opening = target < current - 0.05, target > current + 0.05
         other = "right" if arm == "left" else "left"
+        # Only a hand closing onto the object can fail; re-tightening a hand that already
+        # holds it (the executive's hold checks) cannot make its grip vanish.
         if (closing and self.grasp_failure_rate > 0 and self.obj is not None and arm not in self._slipping
-                and self.object_in_hand(other) and self._failure_rng.random() < self.grasp_failure_rate):
+                and self.object_in_hand(other) and not self.object_in_hand(arm)
+                and self._failure_rng.random() < self.grasp_failure_rate):
             self._set_pad_contacts(arm, False)
             self.injected_grasp_failures += 1
         j = self.dadr[rd.GRIPPER_JOINT[arm]]
