@@ -15,6 +15,9 @@ NODES = [("regrasp_sim", "sim_node", "sim.yaml"), ("regrasp_perception", "percep
          ("regrasp_planner", "planner_node", "planner.yaml"),
          ("regrasp_executive", "executive_node", "executive.yaml")]
 E2E_OBJECT = os.environ.get("REGRASP_E2E_OBJECT", "mug")
+# Grasp-failure injection takes away candidates: an object with many handover candidates
+# (the mug's handle leaves few) keeps that test about detection and retry.
+FAILURE_OBJECT = os.environ.get("REGRASP_E2E_FAILURE_OBJECT", "box")
 
 
 def start_graph(run_node, results_root, sim_params=None):
@@ -187,7 +190,7 @@ def test_grasp_failures_are_detected_and_the_session_completes(run_node, ros_nod
     procs, c = connect(start_graph(run_node, tmp_path / "results",
                                    sim_params={"grasp_failure_rate": 0.6, "grasp_failure_seed": 1}), ros_node)
     out = tmp_path / "failures"
-    r = c.start(E2E_OBJECT, out, seed=0)
+    r = c.start(FAILURE_OBJECT, out, seed=0)
     assert r.accepted, r.message
     res = c.wait_result(r.session_id, timeout=900)
     summary = json.loads((out / "summary.json").read_text())
