@@ -84,3 +84,17 @@ def test_objects_too_big_for_camera_or_gripper(tmp_path):
 def test_minimum_width_of_a_box():
     box = trimesh.creation.box((0.03, 0.05, 0.07))
     assert abs(minimum_width(box.vertices) - 0.03) < 1e-9
+
+
+def test_center_of_mass_is_the_solids_centroid():
+    """Uniform density: a bottle's center of mass sits below its box center (thin neck), a
+    can's at it; the physics model puts the object's mass there."""
+    from regrasp_sim.core.model_builder import PhysicsConfig, compile_model
+    from regrasp_sim.core.robot_description import talos_urdf
+    bottle, can = load_object("bottle"), load_object("can")
+    assert bottle.center_of_mass[2] < -0.02 and abs(bottle.center_of_mass[:2]).max() < 1e-3
+    np.testing.assert_allclose(can.center_of_mass, 0.0, atol=1e-3)
+    import mujoco
+    m = compile_model(talos_urdf(), bottle, PhysicsConfig())
+    b = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "object")
+    np.testing.assert_allclose(m.body_ipos[b], bottle.center_of_mass, atol=1e-9)

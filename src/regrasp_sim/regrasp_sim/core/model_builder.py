@@ -181,7 +181,7 @@ def _add_object(spec: mujoco.MjSpec, obj: ObjectModel, physics: PhysicsConfig) -
     ext = np.maximum(obj.extents, 1e-3)
     body.explicitinertial = True
     body.mass = float(obj.mass)
-    body.ipos = [0, 0, 0]
+    body.ipos = obj.center_of_mass.tolist()    # uniform density, not the box center
     body.inertia = (obj.mass / 12.0 * np.array([ext[1] ** 2 + ext[2] ** 2, ext[0] ** 2 + ext[2] ** 2,
                                                   ext[0] ** 2 + ext[1] ** 2])).tolist()
     for i, piece in enumerate(obj.convex_pieces):

@@ -57,6 +57,13 @@ class ObjectModel:
     def face_colors(self) -> np.ndarray:
         return self.vertex_colors[self.faces].mean(axis=1)
 
+    @property
+    def center_of_mass(self) -> np.ndarray:
+        """Centroid of the solid the mesh bounds, uniform density (object frame): a bottle's
+        is 26 mm below its box center (the neck is thin), a mug's towards its handle."""
+        c = np.asarray(self.to_trimesh().center_mass, float)
+        return c if np.all(np.isfinite(c)) else 0.5 * (self.vertices.min(0) + self.vertices.max(0))
+
     def to_trimesh(self):
         import trimesh
         rgba = np.hstack([self.vertex_colors, np.ones((len(self.vertices), 1))])

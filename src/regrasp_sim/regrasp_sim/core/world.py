@@ -352,6 +352,7 @@ class TalosWorld:
                      tries: int = 4000, max_lever: float = 0.07) -> tuple[np.ndarray, float]:
         """A feasible grasp (hand pose in the object frame) drawn with rng."""
         from scipy.spatial.transform import Rotation
+        com = obj.center_of_mass
         for _ in range(tries):
             R = Rotation.random(random_state=rng.integers(2**31)).as_matrix()   # hand axes in object frame
             p = surface @ R                     # object points rotated into hand axes (origin = object center)
@@ -372,7 +373,7 @@ class TalosWorld:
             T[:3, 3] = R @ np.array([x0, y0, z0])
             width, _ = TalosWorld.grasp_width(surface, T)
             # Object center (its center of mass) near the pads: small lever, steady hold.
-            lever = np.linalg.norm(-T[:3, :3].T @ T[:3, 3] - GRASP_CENTER)
+            lever = np.linalg.norm(T[:3, :3].T @ (com - T[:3, 3]) - GRASP_CENTER)
             if np.isfinite(width) and lever < max_lever:
                 return T, width
         raise SimError(f"no feasible grasp found on object '{obj.name}' in {tries} samples")
