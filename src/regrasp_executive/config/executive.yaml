@@ -1,8 +1,6 @@
 regrasp_executive:
   ros__parameters:
-    # view_aware: the candidate whose views would see the most unseen surface (fewer
-    # re-grasps in Table I, 9/9 objects DONE end to end); paper: Algorithm 2 as written.
-    default_selector: view_aware
+    default_selector: paper
     update_ratio_threshold: 0.1
     max_regrasps: 10
     # Finish without a re-grasp when the selector predicts no candidate would bring u >= r
