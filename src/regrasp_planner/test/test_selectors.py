@@ -1,31 +1,16 @@
 """Algorithm 2 (paper selector) on hand-built candidate sets: each of its three branches."""
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
 
 from regrasp_planner.core.graph import Edge, Node, ObservationGraph
 from regrasp_planner.core.selectors import (HeldGrasp, SelectionContext, UnknownSelector, make_selector,
                                             paper_split, selector_names)
 
-W = 0.05
-
-
-def pose(t, rotvec=(0, 0, 0)):
-    T = np.eye(4)
-    T[:3, :3] = Rotation.from_rotvec(rotvec).as_matrix()
-    T[:3, 3] = t
-    return T
-
-
-FAR = [pose([0.6 * k, 3.0, 0.0]) for k in range(1, 4)]   # far from everything held before
-
-
-def graph_with(current: Node, candidates: list[Node]) -> ObservationGraph:
-    g = ObservationGraph([current] + candidates, [])
-    for c in candidates:
-        g.add_edge(Edge(0, c.index, np.zeros(1)))
-    return g
-
+sys.path.insert(0, str(Path(__file__).parent))
+from selector_fixtures import FAR, W, graph_with, pose  # noqa: E402
 
 def ctx(planner, graph, history, seed=0):
     return SelectionContext(graph, 0, history, np.random.default_rng(seed), planner.placement)

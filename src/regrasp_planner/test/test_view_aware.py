@@ -1,33 +1,18 @@
 """The view-aware selector: unseen surface on the hull, ranking by what the views would
 show, the paper's order among equals, and its update-ratio prediction."""
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 
-from scipy.spatial.transform import Rotation
-
 from regrasp_planner.core.grasps import Hull
-from regrasp_planner.core.graph import Edge, Node, ObservationGraph
+from regrasp_planner.core.graph import Node
 from regrasp_planner.core.selectors import HeldGrasp, SelectionContext, make_selector
 from regrasp_planner.core.view_aware import hull_surface_samples, unseen_targets
 
-W = 0.05
-
-
-def pose(t, rotvec=(0, 0, 0)):
-    T = np.eye(4)
-    T[:3, :3] = Rotation.from_rotvec(rotvec).as_matrix()
-    T[:3, 3] = t
-    return T
-
-
-FAR = [pose([0.6 * k, 3.0, 0.0]) for k in range(1, 4)]   # far from every grasp held before
-
-
-def graph_with(current: Node, candidates: list[Node]) -> ObservationGraph:
-    g = ObservationGraph([current] + candidates, [])
-    for c in candidates:
-        g.add_edge(Edge(0, c.index, np.zeros(1)))
-    return g
+sys.path.insert(0, str(Path(__file__).parent))
+from selector_fixtures import FAR, W, graph_with, pose  # noqa: E402
 
 
 def cube_samples(half=0.05, spacing=0.003, skip_top=False):

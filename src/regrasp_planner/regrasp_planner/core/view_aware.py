@@ -39,7 +39,10 @@ def hull_surface_samples(points: np.ndarray, faces: np.ndarray, spacing: float,
 def unseen_targets(hull_points: np.ndarray, hull_faces: np.ndarray, observed: np.ndarray,
                    spacing: float = 0.005, gap: float = 0.006) -> np.ndarray:
     """Hull samples farther than `gap` from every observed point: the surface still to see."""
-    samples = hull_surface_samples(hull_points, hull_faces, spacing)
+    return _farther_than(hull_surface_samples(hull_points, hull_faces, spacing), observed, gap)
+
+
+def _farther_than(samples: np.ndarray, observed: np.ndarray, gap: float) -> np.ndarray:
     if len(samples) == 0 or len(observed) == 0:
         return samples
     d, _ = cKDTree(np.asarray(observed, float)).query(samples, distance_upper_bound=gap)
@@ -79,7 +82,7 @@ class ViewAwareSelector:
             return order
         samples = hull_surface_samples(ctx.hull.points, ctx.hull.faces, self.spacing)
         observed = ctx.observed_points if ctx.observed_points is not None else ctx.model_points
-        targets = unseen_targets(ctx.hull.points, ctx.hull.faces, observed, self.spacing, self.gap)
+        targets = _farther_than(samples, observed, self.gap)
         self.last_targets, self._samples = len(targets), len(samples)
         if len(targets) == 0:
             self.predicted_update_ratio = 0.0
