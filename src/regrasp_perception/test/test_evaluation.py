@@ -73,3 +73,47 @@ def test_box_side_lengths_and_surface_rms():
     out[np.arange(len(pts)), ax] += 0.001 * np.sign(pts[np.arange(len(pts)), ax])
     assert ev.surface_rms(out, box.vertices, box.faces) == pytest.approx(0.001, rel=0.02)
     np.testing.assert_allclose(ev.box_side_lengths(out, half), box.extents + 0.002, atol=1e-5)
+
+
+def _two_boxes(shift_x: float, flip_second: bool = False):
+    """A 10 cm cube and a 10 x 6 x 6 cm bar shifted along x, as one mesh of two parts."""
+    import trimesh
+    a = trimesh.creation.box(extents=(0.1, 0.1, 0.1))
+    b = trimesh.creation.box(extents=(0.1, 0.06, 0.06))
+    fb = np.asarray(b.faces)[:, ::-1] if flip_second else np.asarray(b.faces)
+    v = np.vstack([a.vertices, np.asarray(b.vertices) + [shift_x, 0, 0]])
+    return v, np.vstack([a.faces, fb + len(a.vertices)])
+
+
+def test_winding_number_inside_outside_and_overlap():
+    v, f = _two_boxes(0.05)
+    w = ev.winding_number(np.array([[-0.03, 0, 0], [0.02, 0, 0], [0.08, 0, 0], [0.3, 0, 0]]), v, f)
+    assert w == pytest.approx([1.0, 2.0, 1.0, 0.0], abs=1e-9)
+
+
+@pytest.mark.parametrize("flip", [False, True])
+def test_buried_faces_of_overlapping_parts_are_not_surface(flip):
+    # Bar half inside the cube: buried are the cube's face x = 0.05 inside the bar (36 cm²),
+    # the bar's four sides for x in (0, 0.05) (4 x 30 cm²) and its face x = 0 (36 cm²),
+    # of 600 + 312 cm² in all. Orientation of a part must not matter.
+    v, f = _two_boxes(0.05, flip)
+    pts, idx = ev.sample_surface(v, f, 0.002, seed=0, return_faces=True)
+    keep = ev.outer_surface_mask(v, f, pts, idx)
+    assert 1 - keep.mean() == pytest.approx(192 / 912, abs=0.01)
+    inside_cube = np.all(np.abs(pts) < 0.05 - 1e-6, axis=1)
+    inside_bar = (pts[:, 0] > 1e-6) & (pts[:, 0] < 0.1 - 1e-6) & np.all(np.abs(pts[:, 1:]) < 0.03 - 1e-6, axis=1)
+    assert not keep[inside_cube | inside_bar].any()
+    assert keep[~(inside_cube | inside_bar)].mean() > 0.995   # only samples on the contact rims may go
+    # Coverage of a cloud on the whole outer surface is complete.
+    outer = ev.sample_surface(v, f, 0.002, seed=1, outer_only=True)
+    assert ev.evaluate(outer, v, f, tau=0.005).coverage > 0.995
+
+
+def test_faces_pressed_together_are_buried_and_single_parts_keep_everything():
+    v, f = _two_boxes(0.1)      # the bar's face x = 0.05 flat on the cube's face: 2 x 36 cm² buried
+    pts, idx = ev.sample_surface(v, f, 0.002, seed=0, return_faces=True)
+    assert 1 - ev.outer_surface_mask(v, f, pts, idx).mean() == pytest.approx(72 / 912, abs=0.006)
+    from regrasp_sim.core.objects import load_object
+    cup = load_object("cup")     # one part, concave: every sample is surface
+    pts, idx = ev.sample_surface(cup.vertices, cup.faces, 0.003, seed=0, return_faces=True)
+    assert ev.outer_surface_mask(cup.vertices, cup.faces, pts, idx).all()

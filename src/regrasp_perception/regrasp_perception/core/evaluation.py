@@ -4,7 +4,8 @@ All metrics compare the observed cloud with the TRUE surface, both in the object
 (the true mesh mapped there with the sim's initial grasp -- evaluation only):
 
 * coverage at τ -- the paper's shape ratio (Algorithm 4): fraction of true-surface samples
-  (constant density) with an observed point within τ;
+  (constant density, outer surface only: faces buried inside other parts are dropped)
+  with an observed point within τ;
 * Chamfer-L1 -- mean of accuracy (observed -> true surface, exact point-to-mesh distance)
   and completeness (true samples -> nearest observed point), in mm;
 * F-score at τ -- harmonic mean of precision (observed points within τ of the surface)
@@ -42,8 +43,15 @@ class Metrics:
 
 
 def sample_surface(vertices: np.ndarray, faces: np.ndarray, spacing: float = 0.002, seed: int = 0,
-                   return_faces: bool = False):
-    """Points on a mesh at roughly constant density (one per spacing² of area), seeded."""
+                   return_faces: bool = False, outer_only: bool = False):
+    """Points on a mesh at roughly constant density (one per spacing² of area), seeded.
+
+    outer_only drops samples on faces buried inside other parts of the mesh (see
+    outer_surface_mask): a true surface made of overlapping parts has no outside there."""
+    if outer_only:
+        pts, idx = sample_surface(vertices, faces, spacing, seed, return_faces=True)
+        keep = outer_surface_mask(vertices, faces, pts, idx)
+        return (pts[keep], idx[keep]) if return_faces else pts[keep]
     v = np.asarray(vertices, float)
     tri = v[np.asarray(faces, np.int64)]
     area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
@@ -56,6 +64,77 @@ def sample_surface(vertices: np.ndarray, faces: np.ndarray, spacing: float = 0.0
     t = tri[idx]
     pts = t[:, 0] + a[:, None] * (t[:, 1] - t[:, 0]) + b[:, None] * (t[:, 2] - t[:, 0])
     return (pts, idx) if return_faces else pts
+
+
+def winding_number(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray,
+                   chunk_elements: int = 2_000_000) -> np.ndarray:
+    """Generalized winding number of a triangle mesh at each point (Van Oosterom-Strackee
+    solid angles): ±1 inside a closed part, 0 outside, summed over overlapping parts."""
+    q = np.asarray(points, float).reshape(-1, 3)
+    tri = np.asarray(vertices, float)[np.asarray(faces, np.int64)]
+    out = np.zeros(len(q))
+    step = max(1, chunk_elements // max(len(tri), 1))
+    for i in range(0, len(q), step):
+        a, b, c = (tri[None, :, k, :] - q[i:i + step, None, :] for k in range(3))
+        la, lb, lc = (np.linalg.norm(x, axis=2) for x in (a, b, c))
+        det = np.einsum("ijk,ijk->ij", a, np.cross(b, c))
+        div = (la * lb * lc + np.einsum("ijk,ijk->ij", a, b) * lc + np.einsum("ijk,ijk->ij", a, c) * lb
+               + np.einsum("ijk,ijk->ij", b, c) * la)
+        out[i:i + step] = np.arctan2(det, div).sum(axis=1) / (2.0 * np.pi)
+    return out
+
+
+def mesh_components(vertices: np.ndarray, faces: np.ndarray, weld: float = 1e-7) -> np.ndarray:
+    """Connected-component label of each face (vertices welded by position)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    f = np.asarray(faces, np.int64)
+    _, vid = np.unique(np.round(np.asarray(vertices, float) / weld).astype(np.int64), axis=0,
+                       return_inverse=True)
+    e = vid.reshape(-1)[f]
+    rows, cols = np.r_[e[:, 0], e[:, 1]], np.r_[e[:, 1], e[:, 2]]
+    n = int(vid.max()) + 1 if len(vid) else 0
+    _, label = connected_components(coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(n, n)), directed=False)
+    return label[e[:, 0]]
+
+
+def outer_surface_mask(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray, face_index: np.ndarray,
+                       offset: float = 0.001) -> np.ndarray:
+    """Which surface samples lie on the outside of the solid.
+
+    A mesh built from overlapping closed parts (a wing through a fuselage, a handle into
+    a mug) has faces inside other parts that no camera can ever see; counting them would
+    cap coverage below 1. A sample is buried when the point `offset` off its face, on the
+    face's outer side, is inside another connected part (|winding number| > 1/2). That
+    also catches faces pressed flat against another part. A single-part mesh (most user
+    meshes) keeps every sample."""
+    v, f = np.asarray(vertices, float), np.asarray(faces, np.int64)
+    pts, idx = np.asarray(points, float).reshape(-1, 3), np.asarray(face_index, np.int64)
+    keep = np.ones(len(pts), bool)
+    if len(pts) == 0 or len(f) == 0:
+        return keep
+    label = mesh_components(v, f)
+    parts = np.unique(label)
+    if len(parts) < 2:
+        return keep
+    tri = v[f]
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-15)
+    # Orient each part's normals outwards: a closed part's winding number is +1 or -1 inside.
+    for p in parts:
+        fp = np.flatnonzero(label == p)
+        inner = tri[fp].mean(axis=1) - 1e-4 * n[fp]
+        if np.median(winding_number(inner[:64], v, f[fp])) < 0:
+            n[fp] = -n[fp]
+    probe = pts + offset * n[idx]
+    own = label[idx]
+    for p in parts:
+        fp = np.flatnonzero(label == p)
+        lo, hi = tri[fp].reshape(-1, 3).min(axis=0), tri[fp].reshape(-1, 3).max(axis=0)
+        cand = np.flatnonzero(keep & (own != p) & np.all((probe >= lo) & (probe <= hi), axis=1))
+        if len(cand):
+            keep[cand[np.abs(winding_number(probe[cand], v, f[fp])) > 0.5]] = False
+    return keep
 
 
 def point_to_mesh_distance(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
@@ -82,7 +161,8 @@ def evaluate(observed: np.ndarray, vertices: np.ndarray, faces: np.ndarray, tau:
     """
     observed = np.asarray(observed, float).reshape(-1, 3)
     v = mesh_in_object_frame(vertices, T_object_mesh)
-    samples = sample_surface(v, faces, spacing, seed) if surface_samples is None else np.asarray(surface_samples)
+    samples = sample_surface(v, faces, spacing, seed, outer_only=True) if surface_samples is None \
+        else np.asarray(surface_samples)
     if len(observed) == 0:
         return Metrics(0.0, float("inf"), 0.0, 0.0, 0.0, float("inf"), float("inf"), tau * 1000, 0, len(samples))
     d_obs = point_to_mesh_distance(observed, v, faces)

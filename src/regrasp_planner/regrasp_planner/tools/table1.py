@@ -40,7 +40,10 @@ class ObjectBench:
 
     def __init__(self, planner: Planner, obj, spacing: float, thr: float, seed: int):
         self.planner, self.obj, self.thr = planner, obj, thr
-        self.samples = obj.sample_surface(spacing, seed)
+        from regrasp_perception.core.evaluation import sample_surface
+        # Outer surface only: faces buried inside other parts (a wing through a fuselage)
+        # are no surface any view could see.
+        self.samples = sample_surface(obj.vertices, obj.faces, spacing, seed, outer_only=True)
         self.nbrs = neighbor_lists(self.samples, thr)
         self.V, self.F = np.asarray(obj.vertices, float), np.asarray(obj.faces, np.int64)
         self.true_hull = Hull.of(self.V)
