@@ -386,6 +386,19 @@ def test_retightening_a_held_grasp_never_fails(world):
     try:
         again = world.run_gripper("right", rd.GRIPPER_CLOSED)
         assert again.stalled and world.object_in_hand("right") and world.injected_grasp_failures == before
+        # Not even when only one side's pads touch (a grip on a finger link): the taker
+        # closed since it last opened, so this is no new grasp. Nor the giver, whose grasp
+        # is the reset's.
+        touching = world.object_in_hand
+        world.object_in_hand = lambda arm: arm == "left"
+        try:
+            assert world.run_gripper("right", rd.GRIPPER_CLOSED).stalled
+            world.object_in_hand = lambda arm: arm == "right"
+            assert world.run_gripper("left", rd.GRIPPER_CLOSED).stalled
+        finally:
+            world.object_in_hand = touching
+        assert world.injected_grasp_failures == before
+        assert world.object_in_hand("left") and world.object_in_hand("right")
     finally:
         world.set_grasp_failure(0.0)
 

@@ -205,6 +205,9 @@ class TalosWorld:
                                          mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, model.geom_bodyid[g])
                                          .startswith(f"gripper_{arm}_fingertip")]) for arm in rd.ARMS}
         self._slipping = set()   # a new model has every pad contact on
+        # Hands whose next closing is a new grasp (they opened since they last closed):
+        # only those closings can fail by injection.
+        self._fresh_grasp = set(rd.ARMS)
         self.object_qadr = (int(model.jnt_qposadr[model.body_jntadr[self.object_body]])
                             if self.object_body >= 0 else None)
         self.object_dadr = (int(model.jnt_dofadr[model.body_jntadr[self.object_body]])
@@ -439,6 +442,7 @@ class TalosWorld:
                                f"({why}); try another grasp or seed")
             T_hand = self.frame_pose(rd.HAND_FRAME[arm])   # kinematics of the current qpos
             self.grasp = HeldGrasp(arm, kin.inv(self.object_pose()) @ T_hand, width)
+            self._fresh_grasp = set(rd.ARMS) - {arm}
             self.encoders.reseed(seed)
             self.image_rng = np.random.default_rng(seed + 1)
             previous = old[5]
@@ -743,10 +747,15 @@ class TalosWorld:
         current = self.gripper_position(arm)
         closing, opening = target < current - 0.05, target > current + 0.05
         other = "right" if arm == "left" else "left"
-        # Only a hand closing onto the object can fail; re-tightening a hand that already
-        # holds it (the executive's hold checks) cannot make its grip vanish.
-        if (closing and self.grasp_failure_rate > 0 and self.obj is not None and arm not in self._slipping
-                and self.object_in_hand(other) and not self.object_in_hand(arm)
+        # Only a new grasp can fail: a hand closing onto the object the other hand holds,
+        # with no closing since it last opened. Re-tightening a grasp (the executive's
+        # hold checks and release probe) cannot make it vanish, even when only one side's
+        # pads touch.
+        fresh = arm in self._fresh_grasp
+        if closing:
+            self._fresh_grasp.discard(arm)
+        if (closing and fresh and self.grasp_failure_rate > 0 and self.obj is not None
+                and arm not in self._slipping and self.object_in_hand(other) and not self.object_in_hand(arm)
                 and self._failure_rng.random() < self.grasp_failure_rate):
             self._set_pad_contacts(arm, False)
             self.injected_grasp_failures += 1
@@ -762,8 +771,10 @@ class TalosWorld:
             if still >= 0.1 and self.time - t0 > 0.1:
                 settled = True
                 break
-        if opening and arm in self._slipping:
-            self._set_pad_contacts(arm, True)   # fingers are clear of the object again
+        if opening:
+            self._fresh_grasp.add(arm)
+            if arm in self._slipping:
+                self._set_pad_contacts(arm, True)   # fingers are clear of the object again
         measured = float(self.encoders.measure(self.true_positions())[JOINT_NAMES.index(rd.GRIPPER_JOINT[arm])])
         return GripperResult(measured, self.gripper_stalled(arm), settled, self.time - t0)
 
