@@ -172,3 +172,33 @@ def test_earlier_hands_are_cleaned_from_the_model(planner, scene):
     p = r2.plans[0]
     g = HeldGrasp(p.node.pose, p.node.arm, p.node.width, p.node.grasp_id)
     assert planner.plan_views(g, planner.after_handover(p.q_handover, p.node), model).count > 0
+
+
+def test_giver_release_touching_the_object_keeps_the_taker_paths_checked(planner, scene, monkeypatch):
+    """A deep giver grasp whose opening fingertips touch the object (every box handover from
+    the sim's reset grasp) must not also drop the taker's path checks: an unchecked
+    approach brushed the box and turned it 33 deg in the giver's hand."""
+    import sys
+    cloud, cur = scene
+    real = planner.collision.in_collision
+
+    def release_always_touches(q, attached=()):
+        if sys._getframe(1).f_code.co_name == "_handover_plan":    # the opened giver at the handover
+            return True
+        return real(q, attached)
+
+    monkeypatch.setattr(planner.collision, "in_collision", release_always_touches)
+    checked_paths = []
+    plan = type(planner)._handover_plan
+
+    def spy(self, *a, **k):
+        p = plan(self, *a, **k)
+        if p is not None:
+            checked_paths.append(a[5] if len(a) > 5 else k.get("check_paths", True))
+        return p
+
+    monkeypatch.setattr(type(planner), "_handover_plan", spy)
+    r = planner.plan_next_grasp(cloud, cur, [cur], "paper", seed=1)
+    assert r.success, r.message
+    assert "opening fingers may touch the object" in r.message
+    assert checked_paths and all(checked_paths)

@@ -92,14 +92,17 @@ class PlannerInputError(ValueError):
 
 
 def clean_model(points: np.ndarray, hand_pieces_in_object: list[np.ndarray], radius: float = 0.01,
-                min_neighbors: int = 4, margin: float = 0.005,
+                min_neighbors: int = 4, margin: float = 0.008,
                 earlier_pieces_in_object: list[np.ndarray] = (), earlier_margin: float = 0.005) -> np.ndarray:
     """Points the hull may be built from: isolated outliers (sensor speckle, stray
     self-filter leftovers) and points inside the holding hand (inflated by `margin`)
     would blow the convex hull up around the hand and block every handover. Points
     inside the hands of earlier grasps (inflated by `earlier_margin`) are those hands'
     leftovers: the self filter leaves a few millimeters of finger surface (measured on
-    the can: 2 mm keeps clusters 35-50 mm off the object, enough for "too big")."""
+    the can: 2 mm keeps clusters 35-50 mm off the object, enough for "too big"). The
+    holding hand's leftovers reach 5.2 mm past its pieces (box, seed 1: two points 30 mm
+    off the object, the hull grew past the giver's opened fingertips and every handover
+    lost its path checks), hence 8 mm."""
     from scipy.spatial import ConvexHull, QhullError, cKDTree
     pts = np.asarray(points, float)
     if len(pts) >= 50:
@@ -352,17 +355,23 @@ class Planner:
                                           f"collision-free handover from the current grasp", [], graph,
                                    seconds=time.perf_counter() - t0)
         plans = []
-        # Handovers whose motions are collision-free all the way first; when none is, the
-        # postures alone (the arms may brush the object on the way).
-        for check_paths in (True, False):
+        # Handovers whose motions are collision-free all the way first; then ones whose
+        # opening giver may nudge the object the taker now holds (a deep reset grasp's
+        # fingertips swing in as they open: every box handover from it); only when none is,
+        # the postures alone: the taker's approach may then brush the object in the giver's
+        # hand and turn it (box: 33 deg, after which the taker's grasp no longer fits).
+        for check_paths, check_release in ((True, True), (True, False), (False, False)):
             for i in ranked:
-                p = self._handover_plan(graph, cur, graph.nodes[i], hull.points, q, check_paths)
+                p = self._handover_plan(graph, cur, graph.nodes[i], hull.points, q, check_paths, check_release)
                 if p is not None:
                     plans.append(p)
                 if len(plans) >= max_plans:
                     break
             if plans:
                 break
+        checks = "" if check_release else \
+            " (the giver's opening fingers may touch the object)" if check_paths else \
+            " (motions not collision-free: the arms may brush the object on the way)"
         if not plans:
             return NextGraspResult(False, "no candidate: no handover has collision-free approach and "
                                           "retreat motions", [], graph, seconds=time.perf_counter() - t0)
@@ -372,7 +381,7 @@ class Planner:
                 p.predicted_update_ratio = float(predicted(p.node.index))
         # Views of the current node, for inspection of the graph.
         rv = {0: self.plan_views(current, q, pts, seed=seed).count}
-        return NextGraspResult(True, f"{len(ranked)} candidates, selector '{name}'", plans, graph,
+        return NextGraspResult(True, f"{len(ranked)} candidates, selector '{name}'{checks}", plans, graph,
                                seconds=time.perf_counter() - t0, reachable_views=rv,
                                predicted_update_ratio=plans[0].predicted_update_ratio)
 
@@ -471,7 +480,7 @@ class Planner:
 
     def _handover_plan(self, graph: ObservationGraph, giver: Node, receiver: Node,
                        hull_points: np.ndarray, q_now: np.ndarray | None = None,
-                       check_paths: bool = True) -> HandoverPlanData | None:
+                       check_paths: bool = True, check_release: bool = True) -> HandoverPlanData | None:
         """Handover, approach and retreat postures for one edge.
 
         The executive moves one arm at a time along joint-space lines: the taker from where
@@ -480,7 +489,8 @@ class Planner:
         posture and parks. With `check_paths`, each of those motions is checked for collisions
         along the way (the taker's motions against the object held by the giver, inflated by
         PATH_OBJECT_MARGIN except on the last stretch in; the giver's against the object held
-        by the taker), and the opened giver at the handover against the taker's closed hand."""
+        by the taker), and, with `check_release`, the opened giver at the handover against the
+        taker's closed hand and the object it holds."""
         e = graph.edge(giver.index, receiver.index)
         if e is None:
             return None
@@ -511,7 +521,7 @@ class Planner:
         held_by_taker = self._held(receiver.arm, receiver.pose, hull_points)
         qr = None
         if check_paths:
-            if self.collision.in_collision(q_rel, held_by_taker):
+            if check_release and self.collision.in_collision(q_rel, held_by_taker):
                 return None     # the opening fingers would hit the taker's hand (or push the object)
             wide = self._held(receiver.arm, receiver.pose, hull_points, self.PATH_OBJECT_MARGIN)
             for cand in self._backed_off(giver.arm, q_rel, held_by_taker):
