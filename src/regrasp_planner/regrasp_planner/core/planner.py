@@ -360,17 +360,26 @@ class Planner:
         # fingertips swing in as they open: every box handover from it); only when none is,
         # the postures alone: the taker's approach may then brush the object in the giver's
         # hand and turn it (box: 33 deg, after which the taker's grasp no longer fits).
+        # The first two steps fill the plans together (safest first: alternatives matter when
+        # grasps fail); the postures alone only when nothing else can be handed over.
+        planned, weakest = set(), (True, True)
         for check_paths, check_release in ((True, True), (True, False), (False, False)):
+            if not check_paths and plans:
+                break
             for i in ranked:
+                if len(plans) >= max_plans:
+                    break
+                if i in planned:
+                    continue
                 p = self._handover_plan(graph, cur, graph.nodes[i], hull.points, q, check_paths, check_release)
                 if p is not None:
                     plans.append(p)
-                if len(plans) >= max_plans:
-                    break
-            if plans:
+                    planned.add(i)
+                    weakest = (check_paths, check_release)
+            if len(plans) >= max_plans:
                 break
-        checks = "" if check_release else \
-            " (the giver's opening fingers may touch the object)" if check_paths else \
+        checks = "" if not plans or weakest == (True, True) else \
+            " (the giver's opening fingers may touch the object)" if weakest[0] else \
             " (motions not collision-free: the arms may brush the object on the way)"
         if not plans:
             return NextGraspResult(False, "no candidate: no handover has collision-free approach and "
