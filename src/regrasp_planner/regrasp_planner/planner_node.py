@@ -41,6 +41,10 @@ PARAMS = {
                                      "(the object pivots about it); relaxed only when nothing else fits."),
     "grasps.min_contact_support": (0.12, "Fraction of every fingertip's face the model must cover at the planned "
                                          "contact (no rims, thin walls, edges); relaxed only when nothing else fits."),
+    "grasps.depths": ([0.02, 0.01, 0.0], "How much deeper than the fingertip pads' centers (m) a grasp's contacts "
+                                         "are tried, deepest collision-free kept (deeper holds better)."),
+    "grasps.max_overhang": (0.015, "Largest distance (m) of the model's centroid past the contact line along the "
+                                   "fingers, with broad contacts; relaxed with them when nothing else fits."),
     "handover.approach_distance": (0.08, "Back-off of the receiving/releasing hand along its fingers (m)."),
     "handover.restarts": (2, "Random restarts per handover IK."),
     "handover.center_tolerance": (0.08, "How far the object center may be from the handover point (m)."),
@@ -89,11 +93,20 @@ class PlannerNode(Node):
             approaches=int(self.p("grasps.approaches")), friction=float(self.p("grasps.friction")),
             max_com_offset=float(self.p("grasps.max_com_offset")),
             min_contact_support=float(self.p("grasps.min_contact_support")),
+            grasp_depths=self._depths(), max_overhang=float(self.p("grasps.max_overhang")),
             approach_distance=float(self.p("handover.approach_distance")),
             handover_restarts=int(self.p("handover.restarts")),
             handover_center_tolerance=float(self.p("handover.center_tolerance")),
             min_model_points=int(self.p("min_model_points")), full_graph=bool(self.p("graph.full")),
             default_selector=str(self.p("selector")))
+
+    def _depths(self) -> tuple:
+        depths = tuple(float(d) for d in self.p("grasps.depths"))
+        if not depths or any(not 0.0 <= d <= 0.05 for d in depths):
+            self.get_logger().error(f"grasps.depths {list(depths)} must be 1+ values in [0, 0.05] m; "
+                                    f"using {list(PlannerConfig.grasp_depths)}")
+            return tuple(PlannerConfig.grasp_depths)
+        return depths
 
     def _on_srdf(self, msg: String):
         if msg.data and msg.data != self.srdf:
