@@ -7,7 +7,10 @@ regrasp_executive:
     # (only selectors that predict: view_aware).
     finish_by_prediction: true
     # Plans tried again (fresh candidates) after every candidate of a plan failed.
-    replans: 2
+    replans: 3
+    # A handover attempt that pushed the object ends its plan; the holding hand tours its
+    # views again so registration re-locates the object before the next plan.
+    relocalize_after_disturbance: true
     default_seed: 0
     default_arm: left
     results_root: results

@@ -1,6 +1,8 @@
 """Messages <-> the executive core's plain types (the package's only conversion module)."""
 from __future__ import annotations
 
+from typing import Optional
+
 import numpy as np
 from geometry_msgs.msg import Pose
 from regrasp_interfaces.msg import Grasp, HandoverPlan, ModelingResult, ModelingStatus, ViewPoint
@@ -53,6 +55,15 @@ def matrix_to_pose(T: np.ndarray) -> Pose:
     q = matrix_to_quaternion(np.asarray(T)[:3, :3])
     p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = q
     return p
+
+
+def hand_in_object_from_msg(p: Pose) -> Optional[np.ndarray]:
+    """AddView's hand pose; None for the all-zero pose perception leaves when no grasp is set."""
+    q = p.orientation
+    if not all(np.isfinite([q.x, q.y, q.z, q.w, p.position.x, p.position.y, p.position.z])) \
+            or q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w < 1e-12:
+        return None
+    return pose_to_matrix(p)
 
 
 def grasp_from_msg(g: Grasp) -> GraspSpec:

@@ -40,7 +40,7 @@ from regrasp_interfaces.srv import (AddView, Capture, CheckFinish, CommitGrasp, 
 from regrasp_executive import conversions as conv
 from regrasp_executive.core import results
 from regrasp_executive.core.session import (Cancelled, FinishCheck, GripperResult, ModelingSession, Motion,
-                                            PortError, SessionConfig, SessionStats)
+                                            PortError, SessionConfig, SessionStats, ViewAdded)
 
 PEERS = {"regrasp_sim": "sim", "regrasp_perception": "perception", "regrasp_planner": "planner"}
 RECORDED_TOPICS = [
@@ -57,7 +57,10 @@ PARAMS = {
     "default_selector": ("paper", "next-grasp selector when the request names none"),
     "update_ratio_threshold": (0.1, "Algorithm 3 threshold r used when the request gives <= 0"),
     "max_regrasps": (10, "give up after this many successful handovers"),
-    "replans": (2, "plans tried again with fresh candidates after every candidate of a plan failed"),
+    "replans": (3, "plans tried again with fresh candidates after every candidate of a plan failed"),
+    "relocalize_after_disturbance": (True, "a handover attempt that pushed the object ends its plan: the holding "
+                                           "hand tours its views again, registration re-locates the object in "
+                                           "it, and the planner plans from there"),
     "finish_by_prediction": (True, "finish without a re-grasp when the selector predicts (view_aware) that no "
                                    "candidate would bring an update ratio >= r"),
     "default_seed": (0, "seed when the request gives < 0"),
@@ -192,15 +195,16 @@ class RosPorts:
                           collision=result.error_code == ExecuteTrajectory.Result.COLLISION)
         return Motion(True)
 
-    def capture_and_add(self):
+    def capture_and_add(self, object_may_have_moved=False):
         cap = self._call(self.n.cli_capture, Capture.Request(), self.quick, "capture")
         if not cap.success:
             raise PortError(f"capture: {cap.message}")
-        req = AddView.Request(cloud=cap.cloud, camera_pose=cap.camera_pose, joint_state=cap.joint_state)
+        req = AddView.Request(cloud=cap.cloud, camera_pose=cap.camera_pose, joint_state=cap.joint_state,
+                              object_may_have_moved=bool(object_may_have_moved))
         r = self._call(self.n.cli_add_view, req, self.quick, "adding a view")
         if not r.accepted:
             self.n.get_logger().warning(f"perception rejected a view: {r.message}")
-        return int(r.points_in_model)
+        return ViewAdded(int(r.points_in_model), bool(r.accepted), conv.hand_in_object_from_msg(r.hand_in_object))
 
     def check_finish(self, threshold):
         r = self._call(self.n.cli_check_finish, CheckFinish.Request(threshold=float(threshold)), self.quick,
@@ -379,6 +383,7 @@ class ExecutiveNode(Node):
                 max_regrasps=int(self.p("max_regrasps")),
                 finish_by_prediction=bool(self.p("finish_by_prediction")),
                 replans=int(self.p("replans")),
+                relocalize_after_disturbance=bool(self.p("relocalize_after_disturbance")),
                 grasp_failure_tolerance=float(self.p("grasp_failure_tolerance")),
                 grasp_width_margin=float(self.p("grasp_width_margin")),
                 gripper_open=float(self.p("gripper_open_position")),

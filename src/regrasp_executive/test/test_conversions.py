@@ -38,3 +38,13 @@ def test_grasp_and_status_messages():
     m = conv.status_to_msg(s, "sid", 0.5, Time())
     assert m.state == m.STATE_HANDOVER and m.state_name == "HANDOVER" and m.regrasps == 2
     assert m.coverage_estimate == 0.5
+
+
+def test_hand_in_object_of_add_view():
+    from geometry_msgs.msg import Pose
+    none = Pose()
+    none.orientation.w = 0.0            # what perception sends when no grasp is set
+    assert conv.hand_in_object_from_msg(none) is None
+    T = np.eye(4)
+    T[:3, 3] = [0.01, -0.02, 0.03]
+    np.testing.assert_allclose(conv.hand_in_object_from_msg(conv.matrix_to_pose(T)), T, atol=1e-12)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from regrasp_executive.core.session import (FinishCheck, GraspSpec, GripperResult, Handover, ModelingSession,
-                                            Motion, PortError, SessionConfig, State, View)
+                                            Motion, PortError, SessionConfig, State, View, ViewAdded)
 
 
 class ScriptedPorts:
@@ -25,6 +25,8 @@ class ScriptedPorts:
         self.calls = []
         self.model = 0
         self.saved_to = None
+        self.hand_in_object = None     # what perception reports after each view (None: nothing)
+        self.planned_from = []         # (current pose, history poses) of each plan_next_grasp
 
     def _log(self, name, *args):
         self.calls.append((name, *args))
@@ -47,10 +49,10 @@ class ScriptedPorts:
         self._log("move", tuple(names), tuple(positions), allow_contact)
         return Motion(True)
 
-    def capture_and_add(self):
-        self._log("capture_and_add")
+    def capture_and_add(self, object_may_have_moved=False):
+        self._log("capture_and_add (object may have moved)" if object_may_have_moved else "capture_and_add")
         self.model += 100
-        return self.model
+        return ViewAdded(self.model, True, self.hand_in_object)
 
     def check_finish(self, threshold):
         self._log("check_finish")
@@ -59,6 +61,7 @@ class ScriptedPorts:
 
     def plan_next_grasp(self, current, history, selector, seed):
         self._log("plan_next_grasp", current.arm, len(history))
+        self.planned_from.append((np.array(current.pose), [np.array(h.pose) for h in history]))
         plans = self.plans_per_call.pop(0) if self.plans_per_call else []
         return plans, "" if plans else "no candidate: every antipodal grasp overlaps the hand"
 
@@ -157,6 +160,8 @@ def test_grasp_failure_tries_the_next_alternative():
     assert taker == [(2.0, False), (3.0, False), (2.0, True), (3.0, False), (4.0, False)]
     parks = [c for c in ports.calls if c[0] == "move" and len(c[1]) == 7]
     assert [c[1][0] for c in parks] == ["arm_right_1_joint", "arm_left_1_joint"]  # failed taker, then giver
+    # Closing on nothing did not touch the object: no re-locating tour.
+    assert ("capture_and_add (object may have moved)",) not in ports.calls
 
 
 def test_every_alternative_failing_gives_up():
@@ -200,9 +205,9 @@ def test_cancel_aborts_and_saves_partial_model():
     session = ModelingSession(SessionConfig("mug", output_dir="/tmp/z"), ports, log=lambda m: None)
     orig = ports.capture_and_add
 
-    def capture_then_cancel():
+    def capture_then_cancel(**kw):
         session.cancel()
-        return orig()
+        return orig(**kw)
     ports.capture_and_add = capture_then_cancel
     stats = session.run()
     assert stats.state == State.ABORTED and "cancel" in stats.detail
@@ -229,7 +234,7 @@ def test_closing_far_past_the_grasp_width_is_a_failure():
     # Expected position -0.4 rad for the grasp width; the fingers end at -0.75: they caught
     # at most an edge. The next candidate closes at -0.45 and holds.
     ports = ScriptedPorts([1.0, 0.01], [[plan("right", 1), plan("right", 2)]], [-0.75, -0.45])
-    stats = ModelingSession(SessionConfig("mug"), ports, log=lambda m: None).run()
+    stats = ModelingSession(SessionConfig("mug", relocalize_after_disturbance=False), ports, log=lambda m: None).run()
     assert stats.state == State.DONE and stats.grasp_failures == 1 and stats.regrasps == 1
 
 
@@ -247,7 +252,7 @@ def test_taker_not_holding_when_the_giver_loosens_is_a_grasp_failure_and_the_giv
     # giver loosens its grip: they did not hold the object. The giver closes again (it still
     # has the object), the taker backs off, and candidate 2 holds.
     ports = ScriptedPorts([1.0, 0.01], [[plan("right", 1), plan("right", 2)]], [-0.6, -0.6], slip_on_loosen=1)
-    stats = ModelingSession(SessionConfig("mug"), ports, log=lambda m: None).run()
+    stats = ModelingSession(SessionConfig("mug", relocalize_after_disturbance=False), ports, log=lambda m: None).run()
     assert stats.state == State.DONE
     assert stats.grasp_failures == 1 and stats.regrasps == 1
     assert stats.grasp_sequence[-1]["id"] == 2
@@ -272,9 +277,47 @@ def test_fingers_blocked_before_the_grasp_width_is_a_failure():
     # Expected -0.4 rad; the fingers stop at -0.2 (about 28 mm wider than the grasp): they were
     # blocked before reaching the object where it was planned. The next candidate holds.
     ports = ScriptedPorts([1.0, 0.01], [[plan("right", 1), plan("right", 2)]], [-0.2, -0.45])
-    stats = ModelingSession(SessionConfig("mug"), ports, log=lambda m: None).run()
+    stats = ModelingSession(SessionConfig("mug", relocalize_after_disturbance=False), ports, log=lambda m: None).run()
     assert stats.state == State.DONE and stats.grasp_failures == 1 and stats.regrasps == 1
     assert "blocked" in " ".join(t["detail"] for t in stats.transitions) or stats.grasp_sequence[-1]["id"] == 2
+
+
+@pytest.mark.parametrize("failure", ["blocked before the grasp width", "not held when the giver loosens"])
+def test_a_pushed_object_is_relocated_before_planning_again(failure):
+    # Candidate 1 touched the object and failed: its fingers stopped far before the grasp
+    # width, or the taker did not hold it when the giver loosened (the giver took it back).
+    # Candidate 2 of that plan (planned for where the object was) is not tried: the left
+    # hand tours its views again, its first view lets registration correct a moved object,
+    # and the next plan starts from the hand pose perception reports.
+    moved = np.eye(4)
+    moved[:3, 3] = [0.01, -0.02, 0.0]
+    closings = [-0.2, -0.4] if failure.startswith("blocked") else [-0.6, -0.4]
+    ports = ScriptedPorts([1.0, 0.01], [[plan("right", 1), plan("right", 2)], [plan("right", 3)]], closings,
+                          slip_on_loosen=0 if failure.startswith("blocked") else 1)
+    ports.hand_in_object = moved
+    s = ModelingSession(SessionConfig("mug"), ports, log=lambda m: None)
+    stats = s.run()
+    assert stats.state == State.DONE and stats.grasp_failures == 1 and stats.regrasps == 1
+    assert stats.grasp_sequence[-1]["id"] == 3
+    names = [c[0] for c in ports.calls]
+    assert names.count("capture_and_add (object may have moved)") == 1
+    first_moved = names.index("capture_and_add (object may have moved)")
+    assert names.index("plan_next_grasp", first_moved) > first_moved      # re-located, then planned
+    assert names.count("plan_views") == 3                                 # first tour, re-locating tour, after
+    (pose0, _), (pose1, hist1) = ports.planned_from
+    np.testing.assert_allclose(pose0, np.eye(4))
+    np.testing.assert_allclose(pose1, moved)
+    np.testing.assert_allclose(hist1[-1], moved)      # the history's current grasp moved with it
+    assert sum("re-locating the object" in t["detail"] for t in stats.transitions) == 1
+
+
+def test_relocating_keeps_the_pose_when_no_view_registers():
+    ports = ScriptedPorts([1.0, 0.01], [[plan("right", 1)], [plan("right", 2)]], [-0.2, -0.4])
+    stats = ModelingSession(SessionConfig("mug"), ports, log=lambda m: None).run()   # reports no pose
+    assert stats.state == State.DONE
+    # every view of the re-locating tour asked for a moved object (none was registered)
+    assert [c[0] for c in ports.calls].count("capture_and_add (object may have moved)") == 3
+    np.testing.assert_allclose(ports.planned_from[1][0], np.eye(4))
 
 
 def predicted_plan(arm, k, u):

@@ -106,7 +106,13 @@ class PerceptionNode(Node):
                 resp.points_in_grasp, resp.points_in_model = len(self.builder.P_i), len(self.builder.model)
                 return self._log(resp, False)
             cam = self._camera_pose(req)
+            if req.object_may_have_moved:
+                self.builder.suspect_object_moved()
             r = self.builder.add_view(pts, cols, req.cloud.header.frame_id, names, pos, cam)
+            if self.builder.is_set:
+                resp.hand_in_object = conv.matrix_to_pose_msg(self.builder.frame.hand_in_object)
+            else:
+                resp.hand_in_object.orientation.w = 0.0     # no grasp set: no pose (all zeros)
             resp.accepted, resp.message = r.accepted, r.message
             resp.points_in_view, resp.points_in_grasp, resp.points_in_model = (
                 r.points_in_view, r.points_in_grasp, r.points_in_model)

@@ -231,3 +231,42 @@ def test_hand_remnants_after_a_handover_stay_out(world, radius):
         assert n_rem == 0
         # ... while the object's points of the view are kept.
         assert len(mb.P_i) > 300
+
+
+def test_an_object_suspected_moved_in_the_hand_is_relocated(world):
+    """A handover attempt turned the box 12 deg in the hand (about its grasp center): the
+    usual 8 deg bound refuses the view (a moved object looks like a bad frame); once the
+    executive says the object may have moved, the handover bounds apply, the view
+    registers, and the hand's pose in the object frame follows the true motion (what the
+    planner then plans from)."""
+    from regrasp_perception.core.transforms import from_rotvec_translation, rotation_angle
+    left, names = world["left"], world["names"]
+    c = np.eye(4)
+    c[:3, 3] = -left.hand_in_mesh[:3, 3]                        # grasp center, mesh frame
+    turn = c @ from_rotvec_translation(np.radians([12.0, 0.0, 0.0]), np.zeros(3)) @ invert(c)
+    moved_hand_in_mesh = invert(turn @ invert(left.hand_in_mesh))   # the mesh turned in the hand
+    box = world["box"]
+    moved = SyntheticScene(world["urdf"], box.vertices, box.faces, box.vertex_colors, "left",
+                           hand_in_mesh=moved_hand_in_mesh)
+    cap = moved.render(names, world["qs"][3], noise_std=0.0007, seed=9)
+    pos = measured(names, cap.positions)
+
+    def relocation_error(suspect: bool) -> float:
+        mb = fresh_builder(world, 3)
+        before = mb.hand_in_object()
+        if suspect:
+            mb.suspect_object_moved()
+        r = mb.add_view(cap.points, cap.colors, CAM, names, pos)
+        expected = before @ invert(left.hand_in_mesh) @ moved_hand_in_mesh
+        err = invert(expected) @ mb.hand_in_object()
+        return r, np.degrees(rotation_angle(err)), np.linalg.norm(err[:3, 3]), mb
+
+    # Unwarned, the usual bounds keep the correction small: the view is merged with the
+    # whole turn left over (a wrong pose; measured 12.0 deg off).
+    r, deg, _, _ = relocation_error(False)
+    assert deg > 5.0, r.message
+    r, deg, dist, mb = relocation_error(True)
+    assert r.accepted, r.message
+    assert deg < 1.5 and dist < 0.004, (deg, dist, r.message)
+    # The bounds are the usual ones again for the next view.
+    assert not mb.handover_unverified

@@ -124,6 +124,10 @@ def test_services_over_dds(run_node, ros_node, captures, tmp_path):
         assert r.accepted, r.message
     n_model = r.points_in_model
     assert n_model > 1000 and r.points_in_grasp == n_model
+    # The holding hand's pose in the object frame (= that hand's frame at the first grasp,
+    # refined by registration: millimeters and a fraction of a degree off the identity).
+    h = r.hand_in_object
+    assert abs(h.orientation.w) > 0.999 and np.linalg.norm([h.position.x, h.position.y, h.position.z]) < 0.01
 
     bad = captures["first"][0]
     for what, req in {

@@ -10,7 +10,7 @@ from __future__ import annotations
 import enum
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable, Optional, Protocol, Sequence
 
 import numpy as np
@@ -89,6 +89,15 @@ class GripperResult:
 
 
 @dataclass
+class ViewAdded:
+    points_in_model: int
+    accepted: bool = True
+    # The holding hand's pose in the object frame as perception now estimates it
+    # (kinematics at the grasp, refined by registration); None when not reported.
+    hand_in_object: Optional[np.ndarray] = None
+
+
+@dataclass
 class FinishCheck:
     finished: bool
     update_ratio: float
@@ -105,7 +114,7 @@ class Ports(Protocol):
     def plan_views(self, grasp: GraspSpec) -> list[View]: ...
     def move(self, joint_names: Sequence[str], positions: Sequence[float],
              allow_contact: bool = False) -> Motion: ...
-    def capture_and_add(self) -> int: ...
+    def capture_and_add(self, object_may_have_moved: bool = False) -> ViewAdded: ...
     def check_finish(self, threshold: float) -> FinishCheck: ...
     def plan_next_grasp(self, current: GraspSpec, history: Sequence[GraspSpec], selector: str,
                         seed: int) -> tuple[list[Handover], str]: ...
@@ -127,7 +136,7 @@ class SessionConfig:
     # update ratio >= r (Algorithm 3 would stop right after it anyway).
     finish_by_prediction: bool = True
     # Plans tried after every candidate of the previous one failed, before giving up.
-    replans: int = 2
+    replans: int = 3
     # TALOS: 0 rad = fingers open (92 mm), -0.96 rad = fully closed.
     gripper_open: float = 0.0
     gripper_closed: float = -0.959931088597
@@ -146,6 +155,11 @@ class SessionConfig:
     # 0 = open at once.
     release_probe: float = 0.05
     release_slip_tolerance: float = 0.05
+    # A handover attempt that may have pushed the object in the holding hand (the taker's
+    # fingers closed past or stopped before the grasp width, the release probe failed, the
+    # reach collided) ends that plan: the holding hand tours its views again, registration
+    # re-locates the object in it (hand pose from perception), and the planner plans anew.
+    relocalize_after_disturbance: bool = True
     min_views_per_grasp: int = 1
     # Where a free arm waits (arm joints 1..7, rad): out of the way of the held object.
     rest_postures: dict = field(default_factory=lambda: {
@@ -185,6 +199,7 @@ class ModelingSession:
         self.cancel_event = threading.Event()
         self.initial_grasp_truth: Optional[GraspSpec] = None
         self.saved: dict = {}
+        self._disturbed = False    # the last handover attempt may have moved the object in the hand
 
     # -- control ---------------------------------------------------------------------
     def cancel(self) -> None:
@@ -243,6 +258,10 @@ class ModelingSession:
                 for attempt in range(cfg.replans + 1):
                     if attempt:
                         self._check_cancel()
+                        if self._disturbed:
+                            located = self._observe(current, relocalize=True)
+                            history = [located if h is current else h for h in history]
+                            current, self._disturbed = located, False
                         self._enter(State.PLAN_NEXT_GRASP, f"every candidate failed; planning again "
                                                            f"({attempt}/{cfg.replans}, {cfg.selector})")
                     plans, reason = self.ports.plan_next_grasp(current, history, cfg.selector,
@@ -287,14 +306,17 @@ class ModelingSession:
             self._save()
         return s
 
-    def _observe(self, grasp: GraspSpec) -> None:
+    def _observe(self, grasp: GraspSpec, relocalize: bool = False) -> GraspSpec:
+        """Tour the views of the holding hand; returns the grasp, with the hand's pose as
+        registration re-located it when `relocalize` (the object may have moved in it)."""
         s = self.stats
-        self._enter(State.OBSERVE, f"planning views for the {grasp.arm} hand")
+        self._enter(State.OBSERVE, f"planning views for the {grasp.arm} hand"
+                    + (" (re-locating the object in it)" if relocalize else ""))
         self._check_hold(grasp.arm, "before the view tour")  # the giver's retreat may knock it out
         views = self.ports.plan_views(grasp)
         if len(views) < self.cfg.min_views_per_grasp:
             raise PortError(f"only {len(views)} reachable views for the {grasp.arm} hand")
-        captured = 0
+        captured, located, pose = 0, not relocalize, None
         for k, view in enumerate(views):
             self._check_cancel()
             self._detail(f"view {k + 1}/{len(views)} (sphere face {view.index})")
@@ -304,13 +326,27 @@ class ModelingSession:
                 self.log(f"view {view.index} skipped: {motion.message}")
                 continue
             self._check_cancel()
-            s.points_in_model = self.ports.capture_and_add()
+            added = self.ports.capture_and_add(object_may_have_moved=not located)
+            s.points_in_model = added.points_in_model
+            if added.accepted and added.hand_in_object is not None:
+                located, pose = True, np.asarray(added.hand_in_object, float)
             s.views_captured += 1
             captured += 1
             self.on_status(s)
         if captured == 0:
             raise PortError(f"no view of the {grasp.arm} hand could be captured")
         self._check_hold(grasp.arm, "during the view tour")
+        if not relocalize:
+            return grasp
+        if pose is None:
+            self.log(f"the object could not be re-located in the {grasp.arm} hand (no view registered); "
+                     f"planning from its last pose")
+            return grasp
+        d = np.linalg.inv(np.asarray(grasp.pose, float)) @ pose
+        angle = np.degrees(np.arccos(np.clip((np.trace(d[:3, :3]) - 1.0) / 2.0, -1.0, 1.0)))
+        self._detail(f"object re-located in the {grasp.arm} hand: moved {np.linalg.norm(d[:3, 3]) * 1000:.1f} mm "
+                     f"/ {angle:.1f} deg")
+        return replace(grasp, pose=pose)
 
     def _check_hold(self, arm: str, when: str) -> None:
         """Re-command the holding fingers closed: ending fully closed means the object fell."""
@@ -363,13 +399,17 @@ class ModelingSession:
                 self.log(f"reaching grasp {k} failed: {m.message}")
                 self.ports.move(*taker_approach, allow_contact=True)
                 self.park(taker)
+                if self._disturbing(m.collision):
+                    return None
                 continue
             # Paper Sec. V: command the fingers fully closed; ending near the command
             # means nothing is between them.
             g = self.ports.gripper(taker, cfg.gripper_closed)
             why = self._grasp_failure(g, plan.expected_gripper_position)
+            pushed = why is not None and g.ok and not self._closed_on_nothing(g.measured_position)
             if why is None:
                 why = self._release_probe(giver, taker, g.measured_position)
+                pushed = why is not None
             if why is not None:
                 s.grasp_failures += 1
                 self._detail(f"grasp failure with candidate {k + 1} ({why})")
@@ -377,6 +417,8 @@ class ModelingSession:
                 self.ports.gripper(taker, cfg.gripper_open)
                 self.ports.move(*taker_approach, allow_contact=True)
                 self.park(taker)
+                if self._disturbing(pushed):
+                    return None
                 continue
             self._must(self.ports.gripper(giver, cfg.gripper_open), f"opening the {giver} gripper")
             # The taker alone holds it now: fingers that close further let it go.
@@ -391,6 +433,15 @@ class ModelingSession:
             self._detail(f"handover {s.regrasps} done: {taker} hand holds the object")
             return plan.grasp
         return None
+
+    def _disturbing(self, pushed: bool) -> bool:
+        """A failed attempt that touched the object ends the plan when re-locating is on: its
+        other candidates were planned for where the object was."""
+        if pushed and self.cfg.relocalize_after_disturbance:
+            self._disturbed = True
+            self.log("the object may have moved in the holding hand: re-locating it before planning again")
+            return True
+        return False
 
     def _closed_on_nothing(self, position: float) -> bool:
         return abs(position - self.cfg.gripper_closed) < self.cfg.grasp_failure_tolerance

@@ -303,6 +303,13 @@ class ModelBuilder:
         out[np.flatnonzero(new)[near]] = True
         return out
 
+    def suspect_object_moved(self) -> None:
+        """The object may have moved in the holding hand (a handover attempt pushed it): until
+        a view is registered, corrections up to the handover bounds are accepted and the
+        hand's pose in the object frame follows them."""
+        if self.is_set:
+            self.handover_unverified = True
+
     def commit_grasp(self, joint_names: Sequence[str], positions: Sequence[float], new_arm: str) -> str:
         """End grasp i: P <- P + P_i; the new hand's pose in the object frame from both
         hands' kinematics at the handover posture. Raises FrameError (model unchanged)."""
