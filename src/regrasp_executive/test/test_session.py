@@ -27,6 +27,7 @@ class ScriptedPorts:
         self.saved_to = None
         self.hand_in_object = None     # what perception reports after each view (None: nothing)
         self.planned_from = []         # (current pose, history poses) of each plan_next_grasp
+        self.planned_ids = []          # (current id, history ids) of each plan_next_grasp
 
     def _log(self, name, *args):
         self.calls.append((name, *args))
@@ -62,6 +63,7 @@ class ScriptedPorts:
     def plan_next_grasp(self, current, history, selector, seed):
         self._log("plan_next_grasp", current.arm, len(history))
         self.planned_from.append((np.array(current.pose), [np.array(h.pose) for h in history]))
+        self.planned_ids.append((current.id, [h.id for h in history]))
         plans = self.plans_per_call.pop(0) if self.plans_per_call else []
         return plans, "" if plans else "no candidate: every antipodal grasp overlaps the hand"
 
@@ -309,6 +311,23 @@ def test_a_pushed_object_is_relocated_before_planning_again(failure):
     np.testing.assert_allclose(pose1, moved)
     np.testing.assert_allclose(hist1[-1], moved)      # the history's current grasp moved with it
     assert sum("re-locating the object" in t["detail"] for t in stats.transitions) == 1
+
+
+def test_a_relocated_planner_grasp_goes_back_with_id_0():
+    # After a first handover the right hand holds planner grasp 5; the next plan's first
+    # candidate is blocked (pushed the object): re-located, grasp 5's pose is no longer the
+    # one the planner issued, so it goes back as id 0 (the planner refuses a known id with
+    # another pose).
+    moved = np.eye(4)
+    moved[:3, 3] = [0.0, 0.01, 0.005]
+    ports = ScriptedPorts([1.0, 0.5, 0.01], [[plan("right", 5)], [plan("left", 6), plan("left", 7)], [plan("left", 8)]],
+                          [-0.4, -0.2, -0.4])
+    ports.hand_in_object = moved
+    stats = ModelingSession(SessionConfig("mug", finish_by_prediction=False), ports, log=lambda m: None).run()
+    assert stats.state == State.DONE and stats.regrasps == 2 and stats.grasp_failures == 1
+    assert ports.planned_ids == [(0, [0]), (5, [0, 5]), (0, [0, 0])]
+    np.testing.assert_allclose(ports.planned_from[2][0], moved)
+    assert [g["id"] for g in stats.grasp_sequence] == [0, 5, 8]
 
 
 def test_relocating_keeps_the_pose_when_no_view_registers():

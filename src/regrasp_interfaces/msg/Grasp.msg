@@ -1,7 +1,9 @@
 # A parallel-jaw grasp on the object: one node of the dual-arm observation graph
 # is (grasp pose, arm).
 
-# Stable identifier of the grasp candidate within one planning session.
+# Stable identifier of the grasp candidate within one planning session; 0 = a grasp the
+# planner did not issue (the first grasp, or one whose pose perception re-located after the
+# object moved in the hand).
 uint32 id
 # Holding arm: "left" or "right".
 string arm

@@ -346,7 +346,7 @@ class ModelingSession:
         angle = np.degrees(np.arccos(np.clip((np.trace(d[:3, :3]) - 1.0) / 2.0, -1.0, 1.0)))
         self._detail(f"object re-located in the {grasp.arm} hand: moved {np.linalg.norm(d[:3, 3]) * 1000:.1f} mm "
                      f"/ {angle:.1f} deg")
-        return replace(grasp, pose=pose)
+        return replace(grasp, pose=pose, id=0)     # id 0: a pose the planner did not issue
 
     def _check_hold(self, arm: str, when: str) -> None:
         """Re-command the holding fingers closed: ending fully closed means the object fell."""
