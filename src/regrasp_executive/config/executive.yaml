@@ -1,6 +1,6 @@
 regrasp_executive:
   ros__parameters:
-    default_selector: paper
+    default_selector: view_aware   # paper = Algorithm 2 of the paper
     update_ratio_threshold: 0.1
     max_regrasps: 10
     # Finish without a re-grasp when the selector predicts no candidate would bring u >= r

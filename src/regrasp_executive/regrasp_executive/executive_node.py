@@ -54,7 +54,7 @@ REBUILD_TOPICS = ["/robot_description", "/regrasp/perception/view_cloud", "/regr
 
 PARAMS = {
     # name: (default, description)
-    "default_selector": ("paper", "next-grasp selector when the request names none"),
+    "default_selector": ("view_aware", "next-grasp selector when the request names none (paper: Algorithm 2)"),
     "update_ratio_threshold": (0.1, "Algorithm 3 threshold r used when the request gives <= 0"),
     "max_regrasps": (10, "give up after this many successful handovers"),
     "replans": (3, "plans tried again with fresh candidates after every candidate of a plan failed"),

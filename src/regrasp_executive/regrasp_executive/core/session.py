@@ -126,7 +126,7 @@ class Ports(Protocol):
 @dataclass
 class SessionConfig:
     object: str
-    selector: str = "paper"
+    selector: str = "view_aware"
     update_ratio_threshold: float = 0.1
     seed: int = 0
     initial_arm: str = "left"
