@@ -1,0 +1,175 @@
+"""One modeling session in one process, without ROS: the executive's state machine wired
+straight to the sim, perception and planner cores (the code the nodes call).
+
+For diagnosis and quick experiments: no node graph to start, the object's true pose at
+hand for tracing, grasp-failure injection and the encoder-noise draw from the command
+line, and, with no wall clock in the loop, the same outcome for the same seeds. The node
+graph paces motions by wall time and idles the sim between calls, so its outcome for a
+seed can differ.
+
+  python -m regrasp_executive.tools.in_process box --seed 1 --grasp-failure-rate 0.6 \
+      --grasp-failure-seed 1 [--selector paper] [--noise-seed 7] [--out DIR]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+
+from regrasp_executive.core.session import (FinishCheck, GraspSpec, GripperResult, Handover, ModelingSession,
+                                            Motion, PortError, SessionConfig, View, ViewAdded)
+
+
+class InProcessPorts:
+    """The session's Ports on the ROS-free cores: TalosWorld, ModelBuilder, Planner."""
+
+    def __init__(self, max_joint_speed: float = 0.4, min_motion_time: float = 0.6,
+                 noise_seed: Optional[int] = None):
+        from regrasp_perception.core.model_builder import ModelBuilder
+        from regrasp_planner.core.planner import Planner, PlannerConfig
+        from regrasp_sim.core.world import TalosWorld
+        self.world = TalosWorld()
+        self.planner = Planner(self.world.urdf, self.world.srdf, PlannerConfig())
+        self.model = ModelBuilder(self.world.urdf)
+        self.speed, self.min_time, self.noise_seed = max_joint_speed, min_motion_time, noise_seed
+        self.truth = None
+
+    def _q(self):
+        names, q, _, _ = self.world.measured_joint_state()
+        return self.planner.robot.configuration(list(names), list(q), base=self.planner.rest_configuration())
+
+    @staticmethod
+    def _held(g: GraspSpec):
+        from regrasp_planner.core.selectors import HeldGrasp
+        return HeldGrasp(np.asarray(g.pose, float), g.arm, float(g.width), int(g.id))
+
+    def reset_sim(self, obj, arm, seed):
+        try:
+            self.truth = self.world.reset(obj, arm, None, seed=seed)
+        except (ValueError, RuntimeError, OSError) as e:   # what the sim node answers as a failed reset
+            raise PortError(f"reset: {e}") from None
+        if self.noise_seed is not None:
+            self.world.encoders.reseed(self.noise_seed)
+        return GraspSpec(arm=arm, pose=self.truth.hand_in_object, width=self.truth.width)
+
+    def reset_model(self, arm):
+        self.model.reset(arm, np.eye(4))
+
+    def _model_points(self):
+        return self.model.model_arrays()[0].astype(np.float32).astype(float)   # as sent in a PointCloud2
+
+    def plan_views(self, grasp):
+        pts = self._model_points()
+        nv = self.planner.plan_views(self._held(grasp), self._q(), pts if len(pts) else None)
+        names = self.planner.view_joint_names[grasp.arm]
+        return [View(int(v.index), list(names), list(self.planner.robot.positions(v.q, names))) for v in nv.reachable]
+
+    def move(self, joint_names, positions, allow_contact=False):
+        from regrasp_sim.core.trajectory import TrajectoryStatus
+        names, q, _, _ = self.world.measured_joint_state()
+        now = dict(zip(names, q))
+        delta = max((abs(p - now[j]) for j, p in zip(joint_names, positions)), default=0.0)
+        f = self.world.run_trajectory(list(joint_names), [max(self.min_time, delta / self.speed)], [list(positions)],
+                                      timeout=10.0, abort_on_collision=not allow_contact)
+        if f.status != TrajectoryStatus.SUCCESSFUL:
+            return Motion(False, f"code {int(f.status)}: {f.message}", collision=f.status == TrajectoryStatus.COLLISION)
+        return Motion(True)
+
+    def capture_and_add(self, object_may_have_moved=False):
+        cap = self.world.capture()
+        if object_may_have_moved:
+            self.model.suspect_object_moved()
+        r = self.model.add_view(cap.points, cap.colors, "rgbd_optical_frame", cap.joint_names, cap.joint_positions,
+                                cap.camera_pose)
+        return ViewAdded(int(r.points_in_model), bool(r.accepted), self.model.hand_in_object())
+
+    def check_finish(self, threshold):
+        f = self.model.check_finish(threshold)
+        return FinishCheck(f.finished, f.update_ratio, f.new_voxels, f.model_voxels)
+
+    def plan_next_grasp(self, current, history, selector, seed):
+        out = self.planner.plan_next_grasp(self._model_points(), self._held(current),
+                                           [self._held(h) for h in history], selector, int(seed), self._q())
+        if not out.success:
+            return [], out.message
+        plans = []
+        for p in out.plans:
+            n = p.node
+            plans.append(Handover(GraspSpec(arm=n.arm, pose=np.asarray(n.pose, float), width=float(n.width),
+                                            score=float(max(n.score, 0.0)), id=int(n.grasp_id)),
+                                  list(p.joint_names), list(p.approach), list(p.handover), list(p.retreat),
+                                  float(p.expected_gripper_position), float(p.predicted_update_ratio)))
+        return plans, ""
+
+    def gripper(self, arm, target):
+        r = self.world.run_gripper(arm, float(target), None, 2.0)
+        return GripperResult(True, float(r.measured_position), bool(r.stalled), "")
+
+    def commit_grasp(self, new_arm):
+        names, q, _, _ = self.world.measured_joint_state()
+        self.model.commit_grasp(list(names), list(q), new_arm)
+        return len(self.model.model)
+
+    def save_model(self, out_dir):
+        Path(out_dir).mkdir(parents=True, exist_ok=True)
+        return self.model.save(str(Path(out_dir) / "model.ply"), True, str(Path(out_dir) / "mesh.ply"))
+
+    def evaluate(self) -> dict:
+        """The model against the true mesh (evaluation only: the sim's initial grasp)."""
+        from regrasp_perception.core import evaluation
+        pts = self.model.model_arrays()[0]
+        if self.truth is None or len(pts) == 0:
+            return {}
+        obj = self.world.obj
+        m = evaluation.evaluate(pts, obj.vertices, obj.faces, T_object_mesh=np.linalg.inv(self.truth.hand_in_object))
+        return {"coverage": m.coverage, "chamfer_l1_mm": m.chamfer_l1_mm, "f_score_5mm": m.f_score}
+
+
+def run(obj: str, seed: int = 0, selector: str = "view_aware", grasp_failure_rate: float = 0.0,
+        grasp_failure_seed: int = 0, noise_seed: Optional[int] = None, out_dir: str = "",
+        log=print) -> dict:
+    ports = InProcessPorts(noise_seed=noise_seed)
+    if grasp_failure_rate > 0:
+        ports.world.set_grasp_failure(grasp_failure_rate, grasp_failure_seed)
+    t0 = time.monotonic()
+    session = ModelingSession(SessionConfig(obj, selector=selector, seed=seed, output_dir=out_dir), ports,
+                              log=lambda m: log(f"{time.monotonic() - t0:7.1f} s  {m}"))
+    stats = session.run()
+    result = {"status": stats.state.name, "detail": stats.detail, "object": obj, "selector": selector,
+              "seed": seed, "regrasps": stats.regrasps, "grasp_failures": stats.grasp_failures,
+              "injected_grasp_failures": ports.world.injected_grasp_failures,
+              "views_captured": stats.views_captured, "wall_time_s": time.monotonic() - t0,
+              "sim_time_s": ports.world.time, "grasp_sequence": stats.grasp_sequence}
+    result.update(ports.evaluate())
+    if out_dir:
+        Path(out_dir).mkdir(parents=True, exist_ok=True)
+        (Path(out_dir) / "in_process.json").write_text(json.dumps(result, indent=1))
+    return result
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("object", help="built-in object name or mesh path")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--selector", default="view_aware")
+    ap.add_argument("--grasp-failure-rate", type=float, default=0.0, help="fraction of new grasps that fail")
+    ap.add_argument("--grasp-failure-seed", type=int, default=0)
+    ap.add_argument("--noise-seed", type=int, default=None, help="encoder-noise draw (default: the seed's)")
+    ap.add_argument("--out", default="", help="directory for model.ply, mesh.ply and in_process.json")
+    a = ap.parse_args(argv)
+    try:
+        r = run(a.object, a.seed, a.selector, a.grasp_failure_rate, a.grasp_failure_seed, a.noise_seed, a.out)
+    except Exception as e:   # a bad object name or mesh: say so, no traceback
+        print(f"in_process: {type(e).__name__}: {e}", file=sys.stderr)
+        return 2
+    print(json.dumps({k: v for k, v in r.items() if k != "grasp_sequence"}, indent=1))
+    return 0 if r["status"] == "DONE" else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
