@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.grasps import Hull
+from ..core.grasps import Hull, grasp_candidates
 from ..core.optimum import bfs_optimum, dilate, neighbor_lists, simulate_observation
 from ..core.planner import Planner, PlannerConfig
 from ..core.selectors import HeldGrasp
@@ -70,6 +70,18 @@ class ObjectBench:
         return bool(np.isfinite(hits[0]) and np.isfinite(hits[1]) and hits[0] + hits[1] < 2 * half)
 
 
+def known_shape_candidates(planner: Planner, samples: np.ndarray, seed: int) -> list:
+    """The paper's candidates for the known-shape graph: antipodal grasps with the contacts
+    at the pads, rims and edges included. The on-line planner's stable grasps (contacts deep
+    in the hand, broad contact under every fingertip) crowd each other on the true object:
+    two of them rarely fit on it together, and the graph was left almost without edges
+    (mug 2 instead of 98, banana and toy airplane none)."""
+    c = planner.config
+    return grasp_candidates(samples, planner.grippers, planner.placement, c.max_candidates, seed, c.grasp_samples,
+                            c.approaches, c.friction, max_com_offset=c.max_com_offset, depths=(0.0,),
+                            min_support=0.0)
+
+
 def run_object(planner: Planner, name: str, starts: int, seed: int, update_ratio: float,
                spacing: float, thr: float, voxel: float, max_regrasps: int, log=print,
                graph_dir: Path | None = None, others: tuple[str, ...] = ()) -> dict:
@@ -81,7 +93,7 @@ def run_object(planner: Planner, name: str, starts: int, seed: int, update_ratio
     q_rest = planner.rest_configuration()
     # --- known-shape graph -------------------------------------------------------------
     t0 = time.perf_counter()
-    cands = planner.candidates(bench.samples, seed)
+    cands = known_shape_candidates(planner, bench.samples, seed)
     t_cand = time.perf_counter() - t0
     nodes = planner.builder.nodes_from(cands)
     graph = planner.builder.build(nodes, bench.true_hull.points, bench.true_hull.centroid, seed=seed)
