@@ -40,7 +40,7 @@ from regrasp_interfaces.srv import (AddView, Capture, CheckFinish, CommitGrasp, 
 from regrasp_executive import conversions as conv
 from regrasp_executive.core import results
 from regrasp_executive.core.session import (Cancelled, FinishCheck, GripperResult, ModelingSession, Motion,
-                                            PortError, SessionConfig, SessionStats, ViewAdded)
+                                            PortError, SessionConfig, SessionStats, ViewAdded, motion_duration)
 
 PEERS = {"regrasp_sim": "sim", "regrasp_perception": "perception", "regrasp_planner": "planner"}
 RECORDED_TOPICS = [
@@ -156,8 +156,8 @@ class RosPorts:
         missing = [j for j in joint_names if j not in pos]
         if missing:
             return Motion(False, f"joints {missing} not in /joint_states")
-        delta = max((abs(p - pos[j]) for j, p in zip(joint_names, positions)), default=0.0)
-        duration = max(float(self.n.p("min_motion_time")), delta / float(self.n.p("max_joint_speed")))
+        duration = motion_duration(pos, joint_names, positions, self.n.p("max_joint_speed"),
+                                   self.n.p("min_motion_time"))
         traj = JointTrajectory()
         traj.joint_names = list(joint_names)
         pt = JointTrajectoryPoint(positions=[float(p) for p in positions])

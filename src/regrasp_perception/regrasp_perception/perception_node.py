@@ -110,7 +110,7 @@ class PerceptionNode(Node):
                 self.builder.suspect_object_moved()
             r = self.builder.add_view(pts, cols, req.cloud.header.frame_id, names, pos, cam)
             if self.builder.is_set:
-                resp.hand_in_object = conv.matrix_to_pose_msg(self.builder.frame.hand_in_object)
+                resp.hand_in_object = conv.matrix_to_pose_msg(self.builder.hand_in_object())
             else:
                 resp.hand_in_object.orientation.w = 0.0     # no grasp set: no pose (all zeros)
             resp.accepted, resp.message = r.accepted, r.message

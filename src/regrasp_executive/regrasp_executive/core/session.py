@@ -105,6 +105,15 @@ class FinishCheck:
     model_voxels: int
 
 
+def motion_duration(current: dict, joint_names: Sequence[str], positions: Sequence[float],
+                    max_joint_speed: float, min_motion_time: float) -> float:
+    """Duration of a straight joint-space move from `current` (name -> position): no joint
+    faster than max_joint_speed (a faster arm lets a held object slip), at least
+    min_motion_time."""
+    delta = max((abs(p - current[j]) for j, p in zip(joint_names, positions)), default=0.0)
+    return max(float(min_motion_time), delta / float(max_joint_speed))
+
+
 class Ports(Protocol):
     """What the session needs from the other nodes. Every call raises PortError on
     failure or timeout (never hangs)."""

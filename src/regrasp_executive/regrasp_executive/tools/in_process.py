@@ -22,7 +22,7 @@ from typing import Optional
 import numpy as np
 
 from regrasp_executive.core.session import (FinishCheck, GraspSpec, GripperResult, Handover, ModelingSession,
-                                            Motion, PortError, SessionConfig, View, ViewAdded)
+                                            Motion, PortError, SessionConfig, View, ViewAdded, motion_duration)
 
 
 class InProcessPorts:
@@ -72,9 +72,8 @@ class InProcessPorts:
     def move(self, joint_names, positions, allow_contact=False):
         from regrasp_sim.core.trajectory import TrajectoryStatus
         names, q, _, _ = self.world.measured_joint_state()
-        now = dict(zip(names, q))
-        delta = max((abs(p - now[j]) for j, p in zip(joint_names, positions)), default=0.0)
-        f = self.world.run_trajectory(list(joint_names), [max(self.min_time, delta / self.speed)], [list(positions)],
+        duration = motion_duration(dict(zip(names, q)), joint_names, positions, self.speed, self.min_time)
+        f = self.world.run_trajectory(list(joint_names), [duration], [list(positions)],
                                       timeout=10.0, abort_on_collision=not allow_contact)
         if f.status != TrajectoryStatus.SUCCESSFUL:
             return Motion(False, f"code {int(f.status)}: {f.message}", collision=f.status == TrajectoryStatus.COLLISION)

@@ -71,6 +71,8 @@ class HandoverPlanData:
     expected_gripper_position: float
     q_handover: np.ndarray      # full reduced q (internal)
     predicted_update_ratio: float = -1.0   # the selector's estimate for this grasp (-1: none)
+    # The opened giver touches the taker's hand or the object it holds (paths checked).
+    release_touches: bool = False
 
 
 @dataclasses.dataclass
@@ -354,33 +356,29 @@ class Planner:
             return NextGraspResult(False, f"no candidate: none of {len(cands)} grasp candidates has a "
                                           f"collision-free handover from the current grasp", [], graph,
                                    seconds=time.perf_counter() - t0)
-        plans = []
         # Handovers whose motions are collision-free all the way first; then ones whose
         # opening giver may nudge the object the taker now holds (a deep reset grasp's
-        # fingertips swing in as they open: every box handover from it); only when none is,
-        # the postures alone: the taker's approach may then brush the object in the giver's
-        # hand and turn it (box: 33 deg, after which the taker's grasp no longer fits).
-        # The first two steps fill the plans together (safest first: alternatives matter when
-        # grasps fail); the postures alone only when nothing else can be handed over.
-        planned, weakest = set(), (True, True)
-        for check_paths, check_release in ((True, True), (True, False), (False, False)):
-            if not check_paths and plans:
+        # fingertips swing in as they open: every box handover from it), filling the
+        # alternatives together (they matter when grasps fail); only when none is, the
+        # postures alone: the taker's approach may then brush the object in the giver's hand
+        # and turn it (box: 33 deg, after which the taker's grasp no longer fits).
+        clear, touching = [], []
+        for i in ranked:
+            if len(clear) >= max_plans:
                 break
+            p = self._handover_plan(graph, cur, graph.nodes[i], hull.points, q, True)
+            if p is not None:
+                (touching if p.release_touches else clear).append(p)
+        plans = (clear + touching)[:max_plans]
+        checks = " (the giver's opening fingers may touch the object)" if any(p.release_touches for p in plans) else ""
+        if not plans:
             for i in ranked:
-                if len(plans) >= max_plans:
-                    break
-                if i in planned:
-                    continue
-                p = self._handover_plan(graph, cur, graph.nodes[i], hull.points, q, check_paths, check_release)
+                p = self._handover_plan(graph, cur, graph.nodes[i], hull.points, q, False)
                 if p is not None:
                     plans.append(p)
-                    planned.add(i)
-                    weakest = (check_paths, check_release)
-            if len(plans) >= max_plans:
-                break
-        checks = "" if not plans or weakest == (True, True) else \
-            " (the giver's opening fingers may touch the object)" if weakest[0] else \
-            " (motions not collision-free: the arms may brush the object on the way)"
+                if len(plans) >= max_plans:
+                    break
+            checks = " (motions not collision-free: the arms may brush the object on the way)"
         if not plans:
             return NextGraspResult(False, "no candidate: no handover has collision-free approach and "
                                           "retreat motions", [], graph, seconds=time.perf_counter() - t0)
@@ -489,7 +487,7 @@ class Planner:
 
     def _handover_plan(self, graph: ObservationGraph, giver: Node, receiver: Node,
                        hull_points: np.ndarray, q_now: np.ndarray | None = None,
-                       check_paths: bool = True, check_release: bool = True) -> HandoverPlanData | None:
+                       check_paths: bool = True) -> HandoverPlanData | None:
         """Handover, approach and retreat postures for one edge.
 
         The executive moves one arm at a time along joint-space lines: the taker from where
@@ -498,8 +496,8 @@ class Planner:
         posture and parks. With `check_paths`, each of those motions is checked for collisions
         along the way (the taker's motions against the object held by the giver, inflated by
         PATH_OBJECT_MARGIN except on the last stretch in; the giver's against the object held
-        by the taker), and, with `check_release`, the opened giver at the handover against the
-        taker's closed hand and the object it holds."""
+        by the taker), and the opened giver at the handover against the taker's closed hand
+        and the object it holds (reported in `release_touches`)."""
         e = graph.edge(giver.index, receiver.index)
         if e is None:
             return None
@@ -528,10 +526,10 @@ class Planner:
         q_rel[self.robot.q_index(gr.joint)] = gr.position_for_width(receiver.width)
         q_rel[self.robot.q_index(gg.joint)] = gg.open_position
         held_by_taker = self._held(receiver.arm, receiver.pose, hull_points)
-        qr = None
+        qr, release_touches = None, False
         if check_paths:
-            if check_release and self.collision.in_collision(q_rel, held_by_taker):
-                return None     # the opening fingers would hit the taker's hand (or push the object)
+            # The opening fingers hit the taker's hand or push the object it holds.
+            release_touches = self.collision.in_collision(q_rel, held_by_taker)
             wide = self._held(receiver.arm, receiver.pose, hull_points, self.PATH_OBJECT_MARGIN)
             for cand in self._backed_off(giver.arm, q_rel, held_by_taker):
                 q_park = cand.copy()
@@ -549,4 +547,4 @@ class Planner:
         return HandoverPlanData(receiver, names, np.array(self.robot.positions(qh, names)),
                                 np.array(self.robot.positions(qa, names)),
                                 np.array(self.robot.positions(qr, names)),
-                                gr.position_for_width(receiver.width), qh)
+                                gr.position_for_width(receiver.width), qh, release_touches=release_touches)
