@@ -87,6 +87,8 @@ regrasp_perception:
       target_margin: 0.02
       # ICP uses only view points with a model point of a normal within this cosine nearby (new surface beside the model would drag the view along its edge; -1 = all points).
       overlap_normal_cos: 0.7
+      # The hand's pose follows a correction only along motions the view observes with at least this fraction of the strongest (0 = all of it).
+      min_observability: 0.01
       # Paper ICP: alpha, weight of RGB in the 6-D distance (m^2).
       paper_color_weight: 0.003
       # Paper ICP: distance threshold of each simplex stage (m).

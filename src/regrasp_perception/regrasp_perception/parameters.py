@@ -48,6 +48,7 @@ DESCRIPTIONS = {
     "registration.handover_min_fitness": "Fitness needed to accept a correction within the wider handover bounds.",
     "registration.fallbacks": "On failure try point-to-plane ICP, then the kinematic pose.",
     "registration.min_expected_points": "A view that should show fewer model voxels is new surface: its kinematic pose is kept.",
+    "registration.min_observability": "The hand's pose follows a correction only along motions the view observes with at least this fraction of the strongest (0 = all of it).",
     "registration.target_margin": "Model crop around the view for registration (m).",
     "registration.tukey_k": "Colored ICP robust (Tukey) kernel width per scale (m, 0 = plain least squares).",
     "registration.overlap_normal_cos": "ICP uses only view points with a model point of a normal within this cosine nearby (new surface beside the model would drag the view along its edge; -1 = all points).",

@@ -107,3 +107,62 @@ def test_unverified_handover_allows_a_pivot(box_views):
     assert res.accepted and res.method == "colored_icp", res.message
     residual = res.transformation @ E
     assert np.sqrt(np.mean(np.sum((transform_points(residual, sp) - sp) ** 2, axis=1))) < 0.001
+
+
+def _cylinder_patch(n=4000, seed=0, radius=0.04):
+    """Points and outward normals of one side of a cylinder about z (a can's side)."""
+    rng = np.random.default_rng(seed)
+    phi, z = rng.uniform(-1.0, 1.0, n), rng.uniform(0.0, 0.12, n)
+    nrm = np.stack([np.cos(phi), np.sin(phi), np.zeros(n)], axis=1)
+    return nrm * radius + np.stack([np.zeros(n), np.zeros(n), z], axis=1), nrm
+
+
+def test_a_turn_about_a_symmetry_axis_is_not_observable():
+    """A can turned about its own axis, or slid along it, looks the same: that part of a
+    correction is left out, the observable part (a shift across the axis) kept."""
+    from regrasp_perception.core.registration import observable_correction
+    p, n = _cylinder_patch()
+    turn = from_rotvec_translation([0, 0, np.radians(6)], [0, 0, 0.003])    # about and along the axis
+    shift = from_rotvec_translation([0, 0, 0], [0.002, 0.0, 0.0])           # across it
+    T2, n_weak = observable_correction(shift @ turn, p, n, 0.01)
+    assert n_weak == 2
+    assert np.degrees(rotation_angle(T2)) < 0.1
+    np.testing.assert_allclose(T2[:3, 3], [0.002, 0.0, 0.0], atol=2e-4)
+    # The turn alone is left out entirely; the shift alone is kept.
+    T3, _ = observable_correction(turn, p, n, 0.01)     # left with its second-order remainder
+    assert np.abs(transform_points(turn, p) - p).max() > 0.004
+    assert np.abs(transform_points(T3, p) - p).max() < 0.0003
+    T4, _ = observable_correction(shift, p, n, 0.01)
+    np.testing.assert_allclose(T4, shift, atol=5e-4)
+
+
+def test_a_box_corner_observes_every_motion(box_views):
+    """Three faces pin every direction: the correction stays as it is; two faces leave the
+    slide along their common edge out."""
+    from regrasp_perception.core.registration import observable_correction
+    (tp, _, tn), (sp, _, sn) = box_views       # three faces, two faces
+    T2, n_weak = observable_correction(T_ERR, tp, tn, 0.01)
+    assert n_weak == 0
+    np.testing.assert_array_equal(T2, T_ERR)
+    _, n_weak = observable_correction(T_ERR, sp, sn, 0.01)
+    assert n_weak == 1
+
+
+def test_the_hand_follows_only_the_observed_part_of_a_correction(box_views):
+    """The registration result carries the correction the hand's pose follows: all of it
+    for a view of three faces, without the slide along their common edge for two."""
+    (tp, tc, tn), (sp, sc, sn) = box_views
+    rng = np.random.default_rng(0)
+    res = Registrar(RegistrationParams()).register(transform_points(T_ERR, sp + rng.normal(0, 0.0005, sp.shape)),
+                                                   sc, sn @ T_ERR[:3, :3].T, tp, tc, tn)
+    assert res.accepted and res.observed is not None
+    # Two faces (x and y): the slide along z, their common edge, is not observed.
+    edge = np.array([0.0, 0.0, 1.0])
+    c = sp.mean(axis=0)
+    moved = lambda T: T[:3, :3] @ c + T[:3, 3] - c
+    d_full, d_obs = moved(res.transformation), moved(res.observed)
+    np.testing.assert_allclose(d_obs - (d_obs @ edge) * edge, d_full - (d_full @ edge) * edge, atol=5e-4)
+    assert abs(d_obs @ edge) < 0.5 * abs(d_full @ edge) + 1e-4
+    off = Registrar(RegistrationParams(min_observability=0.0)).register(
+        transform_points(T_ERR, sp), sc, sn @ T_ERR[:3, :3].T, tp, tc, tn)
+    np.testing.assert_array_equal(off.observed, off.transformation)

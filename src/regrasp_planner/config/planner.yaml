@@ -18,6 +18,9 @@ regrasp_planner:
       friction: 0.4          # antipodal friction cone: atan(mu)
       max_com_offset: 0.035  # m, centroid to contact line (the object pivots about it)
       min_contact_support: 0.12  # fraction of each fingertip's face on the object (no rims, walls, edges)
+      min_contact_floor: 0.02    # ... still needed when that is relaxed (no fingertip over nothing)
+      wall_tries: 1000       # samples for grasps across a wall (bowl rim), when the hull's fail (0 = none)
+      wall_max: 20           # most wall grasps kept per call
       depths: [0.02, 0.01, 0.0]  # m past the pad centers the contacts are tried, deepest collision-free kept
       max_overhang: 0.015    # m, centroid past the contact line along the fingers (with broad contacts)
     handover:

@@ -41,6 +41,11 @@ PARAMS = {
                                      "(the object pivots about it); relaxed only when nothing else fits."),
     "grasps.min_contact_support": (0.12, "Fraction of every fingertip's face the model must cover at the planned "
                                          "contact (no rims, thin walls, edges); relaxed only when nothing else fits."),
+    "grasps.min_contact_floor": (0.02, "Fraction every fingertip must still cover when min_contact_support is "
+                                       "relaxed (a fingertip over nothing closes on air); dropped last."),
+    "grasps.wall_tries": (1000, "Samples drawn for grasps across a wall (a bowl's rim, a fingertip inside the hull), "
+                                "joined to the hull's grasps when those alone fail (0 = none)."),
+    "grasps.wall_max": (20, "Most grasps across a wall kept per planning call (0 = none)."),
     "grasps.depths": ([0.02, 0.01, 0.0], "How much deeper than the fingertip pads' centers (m) a grasp's contacts "
                                          "are tried, deepest collision-free kept (deeper holds better)."),
     "grasps.max_overhang": (0.015, "Largest distance (m) of the model's centroid past the contact line along the "
@@ -93,6 +98,8 @@ class PlannerNode(Node):
             approaches=int(self.p("grasps.approaches")), friction=float(self.p("grasps.friction")),
             max_com_offset=float(self.p("grasps.max_com_offset")),
             min_contact_support=float(self.p("grasps.min_contact_support")),
+            min_contact_floor=float(self.p("grasps.min_contact_floor")),
+            wall_grasp_tries=int(self.p("grasps.wall_tries")), wall_grasp_max=int(self.p("grasps.wall_max")),
             grasp_depths=self._depths(), max_overhang=float(self.p("grasps.max_overhang")),
             approach_distance=float(self.p("handover.approach_distance")),
             handover_restarts=int(self.p("handover.restarts")),

@@ -239,6 +239,7 @@ class ModelBuilder:
         t1 = time.perf_counter()
         # Register against everything modeled so far (P and P_i).
         method, fit, rmse, delta, reg_msg = "kinematic", 0.0, 0.0, np.eye(4), ""
+        observed = delta
         if len(self.model):
             # Only the first view of a new grasp may show mostly unseen surface (the side the
             # previous hand hid); later views overlap what this grasp has seen and must agree.
@@ -252,6 +253,7 @@ class ModelBuilder:
                 return ViewResult(False, "view rejected: " + reg.message, points_in_view=n_view,
                                   registration=reg.method, fitness=reg.fitness, rmse=reg.rmse, timings=timings)
             method, fit, rmse, delta, reg_msg = reg.method, reg.fitness, reg.rmse, reg.transformation, reg.message
+            observed = delta if reg.observed is None else reg.observed
             vp, vn = transform_points(delta, vp), rotate_vectors(delta, vn)
         else:
             timings["registration"] = 0.0
@@ -265,7 +267,9 @@ class ModelBuilder:
         camera_in_object = delta @ T_obj_base @ T_base_sensor
         if method != "kinematic":
             if cfg.update_hand_from_registration:
-                self.frame.correct(delta)
+                # After a handover (or a suspected push) the whole correction: the pose is
+                # being found; otherwise only what the view observes (no slide accumulates).
+                self.frame.correct(delta if self.handover_unverified else observed)
             self.handover_unverified = False
         self.views_accepted += 1
         timings["merge"] = time.perf_counter() - t1

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import open3d as o3d
 from scipy.optimize import minimize
+from scipy.spatial.transform import Rotation
 from scipy.spatial import cKDTree
 
 from .transforms import from_rotvec_translation, rotation_angle, transform_points
@@ -62,6 +63,15 @@ class RegistrationParams:
     min_expected_points: int = 150                # fewer model voxels should be in view: new surface
     target_margin: float = 0.02                   # model points farther from the view are ignored (m)
     overlap_normal_cos: float = 0.7               # ICP uses only view points with a model point this aligned nearby (-1 = all)
+    # The hand's pose in the object frame follows only what a view observes: a correction's
+    # components along motions its geometry cannot see (point-to-plane information below
+    # this fraction of the strongest: the turn of a bowl or can about its axis, a face sliding
+    # in its plane) move that view, not the hand (0 = all of it). Bowl, 19 views: ICP slid
+    # 2-11 deg per view about the axis and, accumulated, the hand's pose drifted 18 deg from
+    # the truth with the bowl still in the hand (grasps planned on it missed its rim); the
+    # same rule applied to the views too took the toy airplane's model from Chamfer 1.7 to
+    # 5.2 mm (its flat wings leave weak directions in most views), so the views keep ICP's.
+    min_observability: float = 0.01
     # Paper variant.
     paper_color_weight: float = 3e-3              # α (m² per unit RGB²); colors in 0..1
     paper_thresholds: tuple = (0.012, 0.005)      # threshold of each simplex stage (m)
@@ -92,6 +102,8 @@ class RegistrationResult:
     rmse: float = 0.0
     message: str = ""
     attempts: list = field(default_factory=list)
+    # The correction without what the view cannot observe: what the hand's pose follows.
+    observed: np.ndarray | None = None
 
 
 def chromaticity(colors: np.ndarray, dark: float = 0.05) -> np.ndarray:
@@ -147,6 +159,38 @@ def centroid_shift(T: np.ndarray, centroid: np.ndarray) -> float:
     independent of where the frame's origin is."""
     c = np.asarray(centroid, float)
     return float(np.linalg.norm(T[:3, :3] @ c + T[:3, 3] - c))
+
+
+def observable_correction(T: np.ndarray, points: np.ndarray, normals: np.ndarray,
+                          min_ratio: float) -> tuple[np.ndarray, int]:
+    """T without its components along motions the surface cannot observe, and how many
+    such directions there are.
+
+    Point-to-plane information of the view's points (normals n) for a small twist about
+    their centroid c: rows [((p - c) x n) / L, n], rotation scaled by the points' RMS radius
+    L so both parts are lengths. An eigen-direction whose information is below `min_ratio`
+    of the largest moves the points along the surface (a surface of revolution about its
+    axis, a plane in itself): ICP's motion there is noise, not evidence."""
+    p = np.asarray(points, float).reshape(-1, 3)
+    n = np.asarray(normals, float).reshape(-1, 3)
+    if len(p) < 6 or min_ratio <= 0:
+        return T, 0
+    c = p.mean(axis=0)
+    d = p - c
+    L = max(float(np.sqrt((d ** 2).sum(axis=1).mean())), 1e-6)
+    J = np.hstack([np.cross(d, n) / L, n])
+    w, V = np.linalg.eigh(J.T @ J / len(p))
+    weak = w < min_ratio * max(w[-1], 1e-12)
+    if not weak.any():
+        return T, 0
+    R = T[:3, :3]
+    x = np.r_[Rotation.from_matrix(R).as_rotvec() * L, R @ c + T[:3, 3] - c]
+    keep = V[:, ~weak]
+    x = keep @ (keep.T @ x)
+    out = np.eye(4)
+    out[:3, :3] = Rotation.from_rotvec(x[:3] / L).as_matrix()
+    out[:3, 3] = c + x[3:] - out[:3, :3] @ c
+    return out, int(weak.sum())
 
 
 def make_cloud(points, colors=None, normals=None) -> o3d.geometry.PointCloud:
@@ -289,8 +333,11 @@ class Registrar:
                     a.reason = f"fitness {a.fitness:.2f} not better than the kinematic pose's {kin.fitness:.2f}"
             attempts.append(a)
             if a.accepted:
+                observed = T
+                if src_normals is not None and p.min_observability > 0:
+                    observed = observable_correction(T, src_points, src_normals, p.min_observability)[0]
                 return RegistrationResult(True, method, T, a.fitness, a.rmse,
-                                          self._summary(attempts), attempts)
+                                          self._summary(attempts), attempts, observed)
         if new_surface is not None:
             fit, rmse = evaluate(src, tgt, np.eye(4), p.eval_distance)
             return RegistrationResult(True, "kinematic", np.eye(4), fit, rmse,
@@ -416,5 +463,7 @@ class Registrar:
             s = f"{a.method}: fitness {a.fitness:.2f} rmse {a.rmse * 1000:.2f} mm"
             if not a.accepted:
                 s += f" rejected ({a.reason})"
+            elif a.reason:
+                s += f" ({a.reason})"
             parts.append(s)
         return "; ".join(parts)

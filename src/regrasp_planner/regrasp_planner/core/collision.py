@@ -177,6 +177,13 @@ class CollisionModel:
         T = np.eye(4) if pose_in_link is None else np.asarray(pose_in_link, float)
         return Attached(link, geom, T, frozenset(allowed_links) | {link})
 
+    @staticmethod
+    def attach_geometry(link: str, geometry, allowed_links: Iterable[str],
+                        pose_in_link: np.ndarray | None = None) -> Attached:
+        """Attach any fcl geometry (a non-convex skin of the object, say)."""
+        T = np.eye(4) if pose_in_link is None else np.asarray(pose_in_link, float)
+        return Attached(link, geometry, T, frozenset(allowed_links) | {link})
+
     def attached_collisions(self, q: np.ndarray, attached: Sequence[Attached]) -> list[tuple[str, str]]:
         """Links hit by attached bodies (held object) at q."""
         self.set_configuration(q)

@@ -36,6 +36,7 @@ class Node:
     pose: np.ndarray      # 4x4 hand pose in the object frame
     width: float
     score: float = 0.0
+    wall: bool = False    # a fingertip inside the hull: the skin, not the hull, near this hand
 
 
 @dataclasses.dataclass

@@ -26,6 +26,9 @@ class GraspCandidate:
     score: float              # >= 0, higher is better
     contacts: np.ndarray      # (2, 3) contact points (object frame)
     approach: np.ndarray      # unit direction the fingers extend along (object frame)
+    wall: bool = False        # across a wall, a fingertip inside the hull (wall_grasps.py)
+    com_offset: float = float("nan")   # wall grasps: hull centroid to the contact line (m)
+    support: float = float("nan")      # wall grasps: least fingertip contact support
 
 
 class GraspError(ValueError):

@@ -9,7 +9,7 @@ import time
 
 import numpy as np
 
-from .collision import CollisionModel, PlacementChecker
+from .collision import CollisionModel, PlacementChecker, convex
 from .grasps import GraspError, Hull, grasp_candidates
 from .graph import ARMS, GraphBuilder, Node, ObservationGraph, other_arm
 from .gripper import gripper_models
@@ -19,6 +19,7 @@ from .selectors import HeldGrasp, SelectionContext, UnknownSelector, make_select
 from .urdf_geometry import robot_shapes
 from .view_sphere import NodeViews, ViewPlanner
 from .visibility import OcclusionScene, hand_meshes
+from .wall_grasps import WALL_DEPTH, is_wall_grasp, skin, wall_grasp_candidates
 
 # Default posture of an idle arm: elbow bent, upper arm away from the hips (joint
 # angles, not lengths; the hanging neutral posture touches the thighs).
@@ -43,6 +44,14 @@ class PlannerConfig:
     friction: float = 0.4
     max_com_offset: float = 0.035
     min_contact_support: float = 0.12   # fraction of each fingertip's face on the object
+    # What every fingertip must still cover when the broad-contact rule is relaxed: a
+    # fingertip over nothing in the model (the bowl's opening: 90 % of its candidates once
+    # the rule was dropped) closes on air, and the rounds without it come last.
+    min_contact_floor: float = 0.02
+    # Grasps across a wall, a fingertip inside the hull (a bowl's rim), joined to the hull's
+    # when these alone fail: samples tried and most kept per call (0 = none).
+    wall_grasp_tries: int = 1000
+    wall_grasp_max: int = 20
     # How much deeper than the pad centers (m) a grasp's contacts are tried first, deepest
     # collision-free kept: 20 / 10 / 0 mm. Plan-time models of the benchmark, candidates put
     # through the sim's hold test on the true object: bottle 21/40 -> 30/40 held, spray
@@ -135,6 +144,9 @@ class Planner:
     """Everything the planner knows about the robot, built once from the URDF."""
 
     FIRST_ID = 1000
+    # Wall grasps' contact support needed in the strict rounds (all fingertips touch a wall
+    # more narrowly than a face: the bowl's that held had 0.07-0.09 at the least one).
+    WALL_STRICT_SUPPORT = 0.06
 
     def __init__(self, urdf: str, srdf: str | None = None, config: PlannerConfig | None = None):
         self.config = config or PlannerConfig()
@@ -158,6 +170,7 @@ class Planner:
         self._clean_cache: dict = {}
         self._last_call: tuple[int, list[HeldGrasp]] = (self.FIRST_ID, [])   # (first id issued, history)
         self._next_id = self.FIRST_ID
+        self._walls = None
 
     # -- helpers --------------------------------------------------------------------------
     def _within_limits(self, q) -> np.ndarray:
@@ -308,42 +321,70 @@ class Planner:
         limit = self.config.max_com_offset
         support = self.config.min_contact_support
         result = None
-        rounds = [(1.0, support), (1.0, 0.0), (2.0, support), (2.0, 0.0), (np.inf, 0.0)] if support > 0 \
-            else [(1.0, 0.0), (2.0, 0.0), (np.inf, 0.0)]
-        for relax, min_support in rounds:
+        floor = min(self.config.min_contact_floor, support)
+        rounds = [(1.0, support), (1.0, floor), (2.0, support), (2.0, floor), (np.inf, floor)] if support > 0 \
+            else [(1.0, floor), (2.0, floor), (np.inf, floor)]
+        if floor > 0:
+            rounds.append((np.inf, 0.0))
+        # Wall grasps join from the second round on, the hull's best round first alone: the
+        # objects whose hull holds (mugs and cups too) keep their grasps.
+        walls = [False] + [self.config.wall_grasp_max > 0 and self.config.wall_grasp_tries > 0] * (len(rounds) - 1)
+        if walls[1]:
+            rounds.insert(1, rounds[0])
+            walls.insert(1, True)
+        self._walls = None     # this call's wall grasps, sampled at the first round that wants them
+        for (relax, min_support), with_walls in zip(rounds, walls):
             result = self._plan_with(pts, hull, current, hist, sel, name, seed, q, max_plans, limit * relax, t0,
-                                     observed, min_support)
-            if result.success or result.graph is None and "too big" in result.message:
+                                     observed, min_support, with_walls)
+            if result.success or result.graph is None and "too big" in result.message and not with_walls:
                 break
         if result.success and relax > 1.0:
             result.message += f" (contact line up to {limit * relax * 1000:.0f} mm from the center)" \
                 if np.isfinite(relax) else " (any contact line: no grasp near the center fits)"
-        if result.success and min_support < support:
+        if result.success and 0 < min_support < support:
             result.message += " (narrow contacts: no grasp with broad contact could be handed over)"
+        elif result.success and min_support <= 0 < support:
+            result.message += " (fingertips off the model: no grasp touching it with every fingertip could be handed over)"
         result.seconds = time.perf_counter() - t0
         return result
 
     def _plan_with(self, pts, hull, current: HeldGrasp, hist, sel, name, seed, q, max_plans, com_limit,
-                   t0, observed=None, min_support: float = 0.0) -> NextGraspResult:
+                   t0, observed=None, min_support: float = 0.0, with_walls: bool = False) -> NextGraspResult:
+        # The next grasp must fit beside the hand holding the object now.
+        c = self.config
+        avoid = [(current.arm, np.asarray(current.pose, float), self.grasp_width(current))]
         try:
-            # The next grasp must fit beside the hand holding the object now.
-            c = self.config
             cands = grasp_candidates(pts, self.grippers, self.placement, c.max_candidates, seed,
                                      c.grasp_samples, c.approaches, c.friction, hull=hull,
-                                     avoid=[(current.arm, np.asarray(current.pose, float),
-                                             self.grasp_width(current))], max_com_offset=com_limit,
+                                     avoid=avoid, max_com_offset=com_limit,
                                      min_support=min_support, weak_fallback=False, depths=c.grasp_depths,
                                      max_overhang=c.max_overhang if min_support > 0 else np.inf)
+            hull_error = ""
         except GraspError as e:
-            return NextGraspResult(False, f"no candidate: {e}", [], None)
-        cur = Node(0, -1, current.arm, np.asarray(current.pose, float), self.grasp_width(current))
+            cands, hull_error = [], str(e)
+        if with_walls:
+            # Sampled once per call (the rounds only filter them): seconds per sampling.
+            if self._walls is None:
+                self._walls = wall_grasp_candidates(pts, self.grippers[current.arm], hull, self.placement,
+                                                    seed, c.wall_grasp_tries, c.wall_grasp_max,
+                                                    max_com_offset=np.inf, min_support=0.0,
+                                                    approach_distance=c.approach_distance, avoid=avoid)
+            cands = cands + [g for g in self._walls if g.com_offset <= com_limit and g.support >= min(
+                min_support, self.WALL_STRICT_SUPPORT)]
+        if not cands:
+            why = hull_error or "no grasp candidate"
+            if with_walls:
+                why += "; no grasp across a wall either"
+            return NextGraspResult(False, f"no candidate: {why}", [], None)
+        cur = Node(0, -1, current.arm, np.asarray(current.pose, float), self.grasp_width(current),
+                   wall=self._holds_wall(current, hull))
         nodes = [cur]
         for cnd in cands:
             gid = self._next_id
             self._next_id += 1
             self._issued[gid] = np.asarray(cnd.pose, float)
             for arm in (other_arm(current.arm), current.arm):
-                nodes.append(Node(len(nodes), gid, arm, cnd.pose, cnd.width, cnd.score))
+                nodes.append(Node(len(nodes), gid, arm, cnd.pose, cnd.width, cnd.score, wall=cnd.wall))
         only = None if self.config.full_graph else [0]
         graph = self.builder.build(nodes, hull.points, hull.centroid, only_from=only, seed=seed, q0=q)
         rng = np.random.default_rng(seed)
@@ -363,17 +404,18 @@ class Planner:
         # postures alone: the taker's approach may then brush the object in the giver's hand
         # and turn it (box: 33 deg, after which the taker's grasp no longer fits).
         clear, touching = [], []
+        skin_geom = skin(pts) if cur.wall or any(graph.nodes[i].wall for i in ranked) else None
         for i in ranked:
             if len(clear) >= max_plans:
                 break
-            p = self._handover_plan(graph, cur, graph.nodes[i], hull.points, q, True)
+            p = self._handover_plan(graph, cur, graph.nodes[i], hull.points, q, True, skin_geom)
             if p is not None:
                 (touching if p.release_touches else clear).append(p)
         plans = (clear + touching)[:max_plans]
         checks = " (the giver's opening fingers may touch the object)" if any(p.release_touches for p in plans) else ""
         if not plans:
             for i in ranked:
-                p = self._handover_plan(graph, cur, graph.nodes[i], hull.points, q, False)
+                p = self._handover_plan(graph, cur, graph.nodes[i], hull.points, q, False, skin_geom)
                 if p is not None:
                     plans.append(p)
                 if len(plans) >= max_plans:
@@ -485,9 +527,25 @@ class Planner:
                 if res.success and not self.collision.in_collision(res.q, attached):
                     yield res.q
 
+    def _holds_wall(self, g: HeldGrasp, hull: Hull) -> bool:
+        """Does the holding hand reach inside the hull (a wall grasp, the sim's rim grasp of a bowl)?"""
+        try:
+            deep = convex(hull.eroded_points(WALL_DEPTH))
+        except Exception:   # a hull too thin to erode: nothing is deep inside it
+            return False
+        return is_wall_grasp(self.placement, g.arm, np.asarray(g.pose, float), self.grasp_width(g), deep)
+
+    def _near(self, arm: str, pose: np.ndarray, hull_points: np.ndarray, skin_geom, wall: bool):
+        """The object held by `arm` as the other hand meets it near `wall` grasps: its skin
+        (a fingertip there is inside the hull), else its hull."""
+        if wall and skin_geom is not None:
+            gm = self.grippers[arm]
+            return [self.collision.attach_geometry(gm.hand_frame, skin_geom, gm.hand_links, np.linalg.inv(pose))]
+        return self._held(arm, pose, hull_points)
+
     def _handover_plan(self, graph: ObservationGraph, giver: Node, receiver: Node,
                        hull_points: np.ndarray, q_now: np.ndarray | None = None,
-                       check_paths: bool = True) -> HandoverPlanData | None:
+                       check_paths: bool = True, skin_geom=None) -> HandoverPlanData | None:
         """Handover, approach and retreat postures for one edge.
 
         The executive moves one arm at a time along joint-space lines: the taker from where
@@ -506,6 +564,8 @@ class Planner:
         gr, gg = self.grippers[receiver.arm], self.grippers[giver.arm]
         qh[self.robot.q_index(gr.joint)] = gr.open_position      # the taker arrives open
         held_by_giver = self._held(giver.arm, giver.pose, hull_points)
+        # Near a wall grasp the hull is no stand-in for the object: the skin instead.
+        giver_near = self._near(giver.arm, giver.pose, hull_points, skin_geom, receiver.wall)
         qa = None
         if check_paths:
             wide = self._held(giver.arm, giver.pose, hull_points, self.PATH_OBJECT_MARGIN)
@@ -513,19 +573,19 @@ class Planner:
             if q_now is not None:
                 ti = self.kin.arm_q[receiver.arm]
                 q_start[ti] = self._within_limits(q_now)[ti]
-            for cand in self._backed_off(receiver.arm, qh, held_by_giver):
-                if self._path_clear(q_start, cand, wide) and self._path_clear(cand, qh, held_by_giver, skip_end=0.15):
+            for cand in self._backed_off(receiver.arm, qh, giver_near):
+                if self._path_clear(q_start, cand, wide) and self._path_clear(cand, qh, giver_near, skip_end=0.15):
                     qa = cand
                     break
         else:
-            qa = next(self._backed_off(receiver.arm, qh, held_by_giver), None)
+            qa = next(self._backed_off(receiver.arm, qh, giver_near), None)
         if qa is None:
             return None
         # The taker holds it now (fingers at the grasp width) and the giver opens.
         q_rel = qh.copy()
         q_rel[self.robot.q_index(gr.joint)] = gr.position_for_width(receiver.width)
         q_rel[self.robot.q_index(gg.joint)] = gg.open_position
-        held_by_taker = self._held(receiver.arm, receiver.pose, hull_points)
+        held_by_taker = self._near(receiver.arm, receiver.pose, hull_points, skin_geom, giver.wall)
         qr, release_touches = None, False
         if check_paths:
             # The opening fingers hit the taker's hand or push the object it holds.
