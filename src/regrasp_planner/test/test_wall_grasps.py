@@ -50,7 +50,8 @@ def test_a_bowl_is_taken_across_its_wall_near_the_rim(planner, bowl, bowl_walls)
         lo_b, hi_b = min(w[1] for w in wins), max(w[2] for w in wins)
         lo_a, hi_a = min(w[3] for w in wins), max(w[4] for w in wins)
         y, b, a = q @ gm.closing_axis, q @ b_axis, q @ gm.approach_axis
-        return bool(np.any((np.abs(y) < 0.5 * c.width + 0.002) & (b > lo_b) & (b < hi_b) & (a > lo_a - 0.01) & (a < hi_a)))
+        between = (np.abs(y) < 0.5 * c.width + 0.002) & (b > lo_b) & (b < hi_b) & (a > lo_a - 0.01) & (a < hi_a)
+        return bool(np.any(between))
 
     over = [rim_between_pads(c) for c in cands]
     assert np.mean(over) >= 0.5, over

@@ -344,7 +344,8 @@ class Planner:
         if result.success and 0 < min_support < support:
             result.message += " (narrow contacts: no grasp with broad contact could be handed over)"
         elif result.success and min_support <= 0 < support:
-            result.message += " (fingertips off the model: no grasp touching it with every fingertip could be handed over)"
+            result.message += (" (fingertips off the model: no grasp touching it with every fingertip "
+                               "could be handed over)")
         result.seconds = time.perf_counter() - t0
         return result
 

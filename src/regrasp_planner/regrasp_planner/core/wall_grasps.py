@@ -91,10 +91,10 @@ def _facing_contact(y: np.ndarray, start: float, lo: float, hi: float, room: flo
     return None
 
 
-def wall_grasp_candidates(cloud: np.ndarray, gripper, hull, placement, seed: int = 0, tries: int = 1000, max_candidates: int = 20,
-                          min_width: float = 0.012, width_margin: float = 0.008, max_tilt_deg: float = 45.0,
-                          finger_room: float = 0.014, max_com_offset: float = 0.035, min_support: float = 0.12,
-                          min_tip_support: float = 0.05,
+def wall_grasp_candidates(cloud: np.ndarray, gripper, hull, placement, seed: int = 0, tries: int = 1000,
+                          max_candidates: int = 20, min_width: float = 0.012, width_margin: float = 0.008,
+                          max_tilt_deg: float = 45.0, finger_room: float = 0.014, max_com_offset: float = 0.035,
+                          min_support: float = 0.12, min_tip_support: float = 0.05,
                           approach_distance: float = 0.06, avoid: list = (), dedup_distance: float = 0.012,
                           dedup_angle: float = 0.35, first_id: int = 0) -> list[GraspCandidate]:
     """Grasps with the pads on both sides of a wall, that the hull grasps cannot have: a
