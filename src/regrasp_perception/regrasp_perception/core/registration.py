@@ -463,7 +463,5 @@ class Registrar:
             s = f"{a.method}: fitness {a.fitness:.2f} rmse {a.rmse * 1000:.2f} mm"
             if not a.accepted:
                 s += f" rejected ({a.reason})"
-            elif a.reason:
-                s += f" ({a.reason})"
             parts.append(s)
         return "; ".join(parts)

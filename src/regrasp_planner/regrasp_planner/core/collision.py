@@ -174,8 +174,7 @@ class CollisionModel:
             if len(self._hull_cache) > 64:
                 self._hull_cache.clear()
             self._hull_cache[key] = geom
-        T = np.eye(4) if pose_in_link is None else np.asarray(pose_in_link, float)
-        return Attached(link, geom, T, frozenset(allowed_links) | {link})
+        return self.attach_geometry(link, geom, allowed_links, pose_in_link)
 
     @staticmethod
     def attach_geometry(link: str, geometry, allowed_links: Iterable[str],
@@ -259,6 +258,12 @@ class PlacementChecker:
         A = self.hand_objects(arm_a, pose_a, width_a)
         B = self.hand_objects(arm_b, pose_b, width_b)
         return self._pieces_collide(A, B)
+
+    def fingertips_in_object(self, arm: str, pose: np.ndarray, width: float, hull: fcl.Convex) -> bool:
+        """Does a fingertip of the hand (closed at width) enter the hull? (Its twin below
+        checks everything but the fingertips.)"""
+        obj = fcl.CollisionObject(hull, fcl.Transform())
+        return any(tip and _collide(o, obj) for o, tip in self.hand_objects(arm, pose, width))
 
     def gripper_hits_object(self, arm: str, pose: np.ndarray, width: float, hull: fcl.Convex,
                             clearance: float = 0.0) -> bool:

@@ -170,7 +170,9 @@ class Planner:
         self._clean_cache: dict = {}
         self._last_call: tuple[int, list[HeldGrasp]] = (self.FIRST_ID, [])   # (first id issued, history)
         self._next_id = self.FIRST_ID
-        self._walls = None
+        # Per plan_next_grasp call, shared by its rounds: the wall grasps (sampled at the first
+        # round that wants them) and whether the holding hand reaches inside the hull.
+        self._per_call: dict = {}
 
     # -- helpers --------------------------------------------------------------------------
     def _within_limits(self, q) -> np.ndarray:
@@ -332,7 +334,7 @@ class Planner:
         if walls[1]:
             rounds.insert(1, rounds[0])
             walls.insert(1, True)
-        self._walls = None     # this call's wall grasps, sampled at the first round that wants them
+        self._per_call = {}
         for (relax, min_support), with_walls in zip(rounds, walls):
             result = self._plan_with(pts, hull, current, hist, sel, name, seed, q, max_plans, limit * relax, t0,
                                      observed, min_support, with_walls)
@@ -365,12 +367,12 @@ class Planner:
             cands, hull_error = [], str(e)
         if with_walls:
             # Sampled once per call (the rounds only filter them): seconds per sampling.
-            if self._walls is None:
-                self._walls = wall_grasp_candidates(pts, self.grippers[current.arm], hull, self.placement,
-                                                    seed, c.wall_grasp_tries, c.wall_grasp_max,
-                                                    max_com_offset=np.inf, min_support=0.0,
-                                                    approach_distance=c.approach_distance, avoid=avoid)
-            cands = cands + [g for g in self._walls if g.com_offset <= com_limit and g.support >= min(
+            if "walls" not in self._per_call:
+                self._per_call["walls"] = wall_grasp_candidates(
+                    pts, self.grippers[current.arm], hull, self.placement, seed, c.wall_grasp_tries,
+                    c.wall_grasp_max, max_com_offset=np.inf, min_support=0.0,
+                    approach_distance=c.approach_distance, avoid=avoid)
+            cands = cands + [g for g in self._per_call["walls"] if g.com_offset <= com_limit and g.support >= min(
                 min_support, self.WALL_STRICT_SUPPORT)]
         if not cands:
             why = hull_error or "no grasp candidate"
@@ -529,12 +531,17 @@ class Planner:
                     yield res.q
 
     def _holds_wall(self, g: HeldGrasp, hull: Hull) -> bool:
-        """Does the holding hand reach inside the hull (a wall grasp, the sim's rim grasp of a bowl)?"""
-        try:
-            deep = convex(hull.eroded_points(WALL_DEPTH))
-        except Exception:   # a hull too thin to erode: nothing is deep inside it
-            return False
-        return is_wall_grasp(self.placement, g.arm, np.asarray(g.pose, float), self.grasp_width(g), deep)
+        """Does the holding hand reach inside the hull (a wall grasp, the sim's rim grasp of a bowl)?
+        Once per plan_next_grasp call: every round asks about the same grasp and hull."""
+        if "holds_wall" not in self._per_call:
+            try:
+                deep = convex(hull.eroded_points(WALL_DEPTH))
+            except Exception:   # a hull too thin to erode: nothing is deep inside it
+                self._per_call["holds_wall"] = False
+            else:
+                self._per_call["holds_wall"] = is_wall_grasp(self.placement, g.arm, np.asarray(g.pose, float),
+                                                             self.grasp_width(g), deep)
+        return self._per_call["holds_wall"]
 
     def _near(self, arm: str, pose: np.ndarray, hull_points: np.ndarray, skin_geom, wall: bool):
         """The object held by `arm` as the other hand meets it near `wall` grasps: its skin
@@ -564,7 +571,6 @@ class Planner:
         names = self.handover_joint_names
         gr, gg = self.grippers[receiver.arm], self.grippers[giver.arm]
         qh[self.robot.q_index(gr.joint)] = gr.open_position      # the taker arrives open
-        held_by_giver = self._held(giver.arm, giver.pose, hull_points)
         # Near a wall grasp the hull is no stand-in for the object: the skin instead.
         giver_near = self._near(giver.arm, giver.pose, hull_points, skin_geom, receiver.wall)
         qa = None

@@ -108,7 +108,6 @@ def wall_grasp_candidates(cloud: np.ndarray, gripper, hull, placement, seed: int
         return []
     rng = np.random.default_rng(seed + 7)
     tree = cKDTree(pts)
-    hull_centroid = hull.centroid
     hull_geom = convex(hull.eroded_points(WALL_DEPTH))
     # Where a wall ends at the hull (a rim): points on the hull with model points inside it
     # close by. Most anchors are drawn there, the rest anywhere.
@@ -207,7 +206,7 @@ def wall_grasp_candidates(cloud: np.ndarray, gripper, hull, placement, seed: int
         # Only what the hull grasps cannot do: some fingertip inside the hull.
         if not is_wall_grasp(placement, "left", T, w, hull_geom):
             continue
-        com_offset = _line_distance(hull_centroid, T[:3, 3] + R @ c, R @ hc)
+        com_offset = _line_distance(hull.centroid, T[:3, 3] + R @ c, R @ hc)
         if com_offset > max_com_offset:
             continue
         # Every fingertip on the wall: a thin wall covers little of each (less than the hull
@@ -240,11 +239,7 @@ def _line_distance(x: np.ndarray, p: np.ndarray, d: np.ndarray) -> float:
 def is_wall_grasp(placement, arm: str, pose: np.ndarray, width: float, hull_geom: fcl.Convex) -> bool:
     """Is a fingertip of this grasp inside the (eroded) hull `hull_geom`? Then the hull cannot
     stand for the object near that hand."""
-    obj = fcl.CollisionObject(hull_geom, fcl.Transform())
-    for o, tip in placement.hand_objects(arm, pose, width):
-        if tip and fcl.collide(o, obj, fcl.CollisionRequest(), fcl.CollisionResult()) > 0:
-            return True
-    return False
+    return placement.fingertips_in_object(arm, pose, width, hull_geom)
 
 
 def skin(points: np.ndarray, radius: float = 0.003) -> fcl.BVHModel:
