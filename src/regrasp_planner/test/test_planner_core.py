@@ -180,25 +180,89 @@ def test_giver_release_touching_the_object_keeps_the_taker_paths_checked(planner
     approach brushed the box and turned it 33 deg in the giver's hand."""
     import sys
     cloud, cur = scene
-    real = planner.collision.in_collision
+    real = planner.collision.attached_collisions
 
     def release_always_touches(q, attached=()):
         if sys._getframe(1).f_code.co_name == "_handover_plan":    # the opened giver at the handover
-            return True
+            return [("attached:hand", "gripper_finger")]
         return real(q, attached)
 
-    monkeypatch.setattr(planner.collision, "in_collision", release_always_touches)
+    monkeypatch.setattr(planner.collision, "attached_collisions", release_always_touches)
     checked_paths = []
     plan = type(planner)._handover_plan
 
     def spy(self, *a, **k):
         p = plan(self, *a, **k)
         if p is not None:
-            checked_paths.append(a[5] if len(a) > 5 else k.get("check_paths", True))
+            checked_paths.append(a[5] if len(a) > 5 else k.get("check_paths", "all"))
         return p
 
     monkeypatch.setattr(type(planner), "_handover_plan", spy)
     r = planner.plan_next_grasp(cloud, cur, [cur], "paper", seed=1)
     assert r.success, r.message
     assert "opening fingers may touch the object" in r.message
-    assert checked_paths and all(checked_paths)
+    assert checked_paths and all(c == "all" for c in checked_paths), checked_paths
+
+
+def test_holding_hand_is_where_its_fingers_are(planner, scene):
+    """Regression (mug e2e, code -4): the sim's reset grasp of the mug reports 84.5 mm while
+    the fingers close on the 76 mm body. Planned beside the reported width, the taker's
+    fingertips met the giver's; the measured fingers decide when they are narrower."""
+    cloud, cur = scene
+    g = planner.grippers["left"]
+    wide = HeldGrasp(cur.pose, "left", 0.065, 0)
+    q = planner.rest_configuration()
+    q[planner.robot.q_index(g.joint)] = g.position_for_width(0.05)
+    assert planner._held_width(wide, q) == pytest.approx(0.05, abs=5e-4)
+    assert planner._held_width(wide, None) == pytest.approx(0.065)
+    q[planner.robot.q_index(g.joint)] = g.position_for_width(0.08)      # wider than the grasp: its width
+    assert planner._held_width(wide, q) == pytest.approx(0.065)
+    q[planner.robot.q_index(g.joint)] = g.position_for_width(0.05)
+    r = planner.plan_next_grasp(cloud, wide, [wide], "paper", seed=1, q=q)
+    assert r.success, r.message
+    assert r.graph.nodes[0].width == pytest.approx(0.05, abs=5e-4)
+
+
+def test_hands_are_checked_against_each_other_where_they_meet_the_object(planner):
+    """The stretches where a hand may touch the object (the taker's last one in, the giver's
+    first one out) are still checked against the robot: a fingertip that meets the other
+    hand's stops the motion (the sim's code -4). The hand in the thigh at the end of a
+    motion is found with the end exempt from the object checks."""
+    robot = planner.robot
+    qa = planner.rest_configuration()
+    qb = robot.neutral()
+    qb[robot.q_index(planner.grippers["left"].joint)] = planner.grippers["left"].closed_position
+    assert planner.collision.self_collisions(qb) and not planner.collision.self_collisions(qa)
+    assert not planner._path_clear(qa, qb, [], skip_end=0.15)
+    assert not planner._path_clear(qb, qa, [], skip_start=0.15)
+    assert planner._path_clear(qa, qa, [], skip_end=0.15)
+
+
+def test_unchecked_handovers_wait_for_the_checked_rounds(planner, scene, monkeypatch):
+    """Plans whose motions are not checked against the object come only after the rounds
+    (relaxed contact rules, wall grasps) have failed with checked motions: those checked
+    against the other arm after each center-of-mass limit's rounds, the postures alone
+    after every round."""
+    cloud, cur = scene
+    events = []
+    plan_with, handover = type(planner)._plan_with, type(planner)._handover_plan
+
+    def spy_round(self, *a, **k):
+        events.append("round")
+        return plan_with(self, *a, **k)
+
+    def spy_plan(self, *a, **k):
+        level = a[5] if len(a) > 5 else k.get("check_paths", "all")
+        events.append(level)
+        return None if level != "none" else handover(self, *a, **k)
+
+    monkeypatch.setattr(type(planner), "_plan_with", spy_round)
+    monkeypatch.setattr(type(planner), "_handover_plan", spy_plan)
+    r = planner.plan_next_grasp(cloud, cur, [cur], "paper", seed=1)
+    assert r.success, r.message
+    assert "motions not collision-free" in r.message
+    assert events.count("round") >= 7, events       # every round ran, none succeeded
+    first_robot, first_none = events.index("robot"), events.index("none")
+    assert "all" in events[:first_robot]
+    last_round = max(i for i, e in enumerate(events) if e == "round")
+    assert first_robot < first_none and last_round < first_none

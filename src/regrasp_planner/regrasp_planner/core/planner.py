@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from typing import Sequence
 
 import numpy as np
 
@@ -80,7 +81,8 @@ class HandoverPlanData:
     expected_gripper_position: float
     q_handover: np.ndarray      # full reduced q (internal)
     predicted_update_ratio: float = -1.0   # the selector's estimate for this grasp (-1: none)
-    # The opened giver touches the taker's hand or the object it holds (paths checked).
+    # The opened giver, or its first stretch out, touches the object the taker holds (the
+    # robot still checked).
     release_touches: bool = False
 
 
@@ -242,6 +244,18 @@ class Planner:
                 f"{gap * 1000:.0f} mm apart; a {self.grasp_width(g) * 1000:.0f} mm grasp stops at "
                 f"{gm.position_for_width(self.grasp_width(g)):.2f} rad): the object is not in the {g.arm} hand")
 
+    def _held_width(self, g: HeldGrasp, q: np.ndarray | None) -> float:
+        """Where the holding hand's fingers are: the measured opening when it is narrower
+        than the grasp's width. The sim's reset grasp of the mug reports 84.5 mm while its
+        fingers close to the 76 mm body (-0.116 rad, not -0.058): planned beside the
+        reported width, the taker's fingertips met the giver's (code -4)."""
+        w = self.grasp_width(g)
+        if q is None:
+            return w
+        gm = self.grippers[g.arm]
+        measured = gm.width(float(np.asarray(q, float)[self.robot.q_index(gm.joint)]))
+        return float(min(w, max(measured, 0.0)))
+
     def _check_grasp(self, g: HeldGrasp, what: str) -> None:
         if g.arm not in ARMS:
             raise PlannerInputError(f"{what}: unknown arm '{g.arm}' (use 'left' or 'right')")
@@ -334,12 +348,37 @@ class Planner:
         if walls[1]:
             rounds.insert(1, rounds[0])
             walls.insert(1, True)
-        self._per_call = {}
-        for (relax, min_support), with_walls in zip(rounds, walls):
+        self._per_call = {"held_width": self._held_width(current, q)}
+        # Checked motions first, round by round; when every round with one center-of-mass
+        # limit has failed, the first of them with candidates tries motions checked against
+        # the other arm only (a grasp near the center that may brush the object beats one
+        # 70 mm off it that holds, measured: the spray bottle slipped out of that one); the
+        # postures alone only when nothing else is left.
+        first_unchecked = None
+        for k, ((relax, min_support), with_walls) in enumerate(zip(rounds, walls)):
+            self._per_call.pop("unchecked", None)
             result = self._plan_with(pts, hull, current, hist, sel, name, seed, q, max_plans, limit * relax, t0,
                                      observed, min_support, with_walls)
+            if "unchecked" in self._per_call:
+                self._per_call.setdefault("group_unchecked", (k, self._per_call["unchecked"]))
+                if first_unchecked is None:
+                    first_unchecked = (k, self._per_call["unchecked"])
             if result.success or result.graph is None and "too big" in result.message and not with_walls:
                 break
+            last_of_group = k + 1 == len(rounds) or rounds[k + 1][0] != relax
+            if last_of_group and "group_unchecked" in self._per_call:
+                j, stash = self._per_call.pop("group_unchecked")
+                fallback = self._unchecked_plans(stash, current, seed, t0, ("robot",))
+                if fallback is not None:
+                    result = fallback
+                    relax, min_support = rounds[j]
+                    break
+        if not result.success and first_unchecked is not None:
+            j, stash = first_unchecked
+            fallback = self._unchecked_plans(stash, current, seed, t0, ("none",))
+            if fallback is not None:
+                result = fallback
+                relax, min_support = rounds[j]
         if result.success and relax > 1.0:
             result.message += f" (contact line up to {limit * relax * 1000:.0f} mm from the center)" \
                 if np.isfinite(relax) else " (any contact line: no grasp near the center fits)"
@@ -355,7 +394,8 @@ class Planner:
                    t0, observed=None, min_support: float = 0.0, with_walls: bool = False) -> NextGraspResult:
         # The next grasp must fit beside the hand holding the object now.
         c = self.config
-        avoid = [(current.arm, np.asarray(current.pose, float), self.grasp_width(current))]
+        held_width = self._per_call.get("held_width") or self.grasp_width(current)
+        avoid = [(current.arm, np.asarray(current.pose, float), held_width)]
         try:
             cands = grasp_candidates(pts, self.grippers, self.placement, c.max_candidates, seed,
                                      c.grasp_samples, c.approaches, c.friction, hull=hull,
@@ -379,7 +419,7 @@ class Planner:
             if with_walls:
                 why += "; no grasp across a wall either"
             return NextGraspResult(False, f"no candidate: {why}", [], None)
-        cur = Node(0, -1, current.arm, np.asarray(current.pose, float), self.grasp_width(current),
+        cur = Node(0, -1, current.arm, np.asarray(current.pose, float), held_width,
                    wall=self._holds_wall(current, hull))
         nodes = [cur]
         for cnd in cands:
@@ -403,31 +443,50 @@ class Planner:
         # Handovers whose motions are collision-free all the way first; then ones whose
         # opening giver may nudge the object the taker now holds (a deep reset grasp's
         # fingertips swing in as they open: every box handover from it), filling the
-        # alternatives together (they matter when grasps fail); only when none is, the
-        # postures alone: the taker's approach may then brush the object in the giver's hand
-        # and turn it (box: 33 deg, after which the taker's grasp no longer fits).
+        # alternatives together (they matter when grasps fail). The fallbacks wait for the
+        # other rounds (plan_next_grasp).
         clear, touching = [], []
         skin_geom = skin(pts) if cur.wall or any(graph.nodes[i].wall for i in ranked) else None
         for i in ranked:
             if len(clear) >= max_plans:
                 break
-            p = self._handover_plan(graph, cur, graph.nodes[i], hull.points, q, True, skin_geom)
+            p = self._handover_plan(graph, cur, graph.nodes[i], hull.points, q, "all", skin_geom)
             if p is not None:
                 (touching if p.release_touches else clear).append(p)
         plans = (clear + touching)[:max_plans]
-        checks = " (the giver's opening fingers may touch the object)" if any(p.release_touches for p in plans) else ""
         if not plans:
+            self._per_call["unchecked"] = (graph, cur, ranked, hull, pts, skin_geom, name, q, max_plans,
+                                           getattr(sel, "predicted_for", None))
+            return NextGraspResult(False, "no candidate: no handover has collision-free approach and "
+                                          "retreat motions", [], graph, seconds=time.perf_counter() - t0)
+        checks = " (the giver's opening fingers may touch the object the taker holds)" if any(p.release_touches for p in plans) else ""
+        return self._planned(plans, graph, ranked, current, pts, q, seed, name, checks,
+                             getattr(sel, "predicted_for", None), t0)
+
+    def _unchecked_plans(self, stash, current: HeldGrasp, seed: int, t0: float,
+                         levels: Sequence[str]) -> NextGraspResult | None:
+        """A fallback from a round that had candidates but no checked motions: "robot", the
+        motions checked against the other arm only (they may brush the object in the giver's
+        hand), or "none", the postures alone. A taker that meets the giver's fingers stops
+        the handover (the sim's code -4) and can knock the object out of the giver's hand."""
+        graph, cur, ranked, hull, pts, skin_geom, name, q, max_plans, predicted = stash
+        messages = {"robot": " (motions checked against the other arm only: they may brush the object in the "
+                             "giver's hand)",
+                    "none": " (motions not collision-free: the arms may brush each other or the object on the way)"}
+        for level in levels:
+            checks = messages[level]
+            plans = []
             for i in ranked:
-                p = self._handover_plan(graph, cur, graph.nodes[i], hull.points, q, False, skin_geom)
+                p = self._handover_plan(graph, cur, graph.nodes[i], hull.points, q, level, skin_geom)
                 if p is not None:
                     plans.append(p)
                 if len(plans) >= max_plans:
                     break
-            checks = " (motions not collision-free: the arms may brush the object on the way)"
-        if not plans:
-            return NextGraspResult(False, "no candidate: no handover has collision-free approach and "
-                                          "retreat motions", [], graph, seconds=time.perf_counter() - t0)
-        predicted = getattr(sel, "predicted_for", None)
+            if plans:
+                return self._planned(plans, graph, ranked, current, pts, q, seed, name, checks, predicted, t0)
+        return None
+
+    def _planned(self, plans, graph, ranked, current, pts, q, seed, name, checks, predicted, t0) -> NextGraspResult:
         if predicted is not None:
             for p in plans:
                 p.predicted_update_ratio = float(predicted(p.node.index))
@@ -476,23 +535,40 @@ class Planner:
     # Joint-space step (rad) between collision checks along a motion: the sim (and a joint
     # trajectory controller) moves along straight lines in joint space.
     PATH_STEP = 0.04
+    # Finer where the hands meet (the taker's last stretch in, the giver's first out): a
+    # 0.04 rad step moves a fingertip about 25 mm, more than a finger is thick.
+    NEAR_STEP = 0.01
     # Clearance (m) the held object gets against the other hand's motions to and from the
     # handover (model, registration and slip errors): a hand that sweeps into the object
     # shoves it in the holding hand, and the planned grasp no longer fits.
     PATH_OBJECT_MARGIN = 0.012
 
     def _path_clear(self, qa: np.ndarray, qb: np.ndarray, attached, skip_start: float = 0.0,
-                    skip_end: float = 0.0) -> bool:
+                    skip_end: float = 0.0, step: float | None = None) -> bool:
         """No collision (self, held object) along the joint-space line qa -> qb, sampled
-        every PATH_STEP; the first/last fractions `skip_start`/`skip_end` are not checked
-        (where the hand is meant to touch the object)."""
+        every `step` (PATH_STEP); in the first/last fractions `skip_start`/`skip_end`, where
+        the hand is meant to touch the object, only the robot itself is checked (a fingertip
+        that meets the other hand's stops the motion: the sim's code -4)."""
         qa, qb = np.asarray(qa, float), np.asarray(qb, float)
-        n = max(int(np.ceil(float(np.max(np.abs(qb - qa))) / self.PATH_STEP)), 1)
+        n = max(int(np.ceil(float(np.max(np.abs(qb - qa))) / (step or self.PATH_STEP))), 1)
         for k in range(n + 1):
             s = k / n
+            q = qa + s * (qb - qa)
             if s < skip_start or s > 1.0 - skip_end:
-                continue
-            if self.collision.in_collision(qa + s * (qb - qa), attached):
+                if self.collision.self_collisions(q, first_only=True):
+                    return False
+            elif self.collision.in_collision(q, attached):
+                return False
+        return True
+
+    def _closes_clear(self, q: np.ndarray, arm: str, width: float) -> bool:
+        """The hand closes from open to `width` without meeting the other hand."""
+        gm = self.grippers[arm]
+        j = self.robot.q_index(gm.joint)
+        q = q.copy()
+        for g in np.linspace(gm.open_position, gm.position_for_width(width), 5):
+            q[j] = g
+            if self.collision.self_collisions(q, first_only=True):
                 return False
         return True
 
@@ -539,8 +615,9 @@ class Planner:
             except Exception:   # a hull too thin to erode: nothing is deep inside it
                 self._per_call["holds_wall"] = False
             else:
+                width = self._per_call.get("held_width") or self.grasp_width(g)
                 self._per_call["holds_wall"] = is_wall_grasp(self.placement, g.arm, np.asarray(g.pose, float),
-                                                             self.grasp_width(g), deep)
+                                                             width, deep)
         return self._per_call["holds_wall"]
 
     def _near(self, arm: str, pose: np.ndarray, hull_points: np.ndarray, skin_geom, wall: bool):
@@ -553,37 +630,48 @@ class Planner:
 
     def _handover_plan(self, graph: ObservationGraph, giver: Node, receiver: Node,
                        hull_points: np.ndarray, q_now: np.ndarray | None = None,
-                       check_paths: bool = True, skin_geom=None) -> HandoverPlanData | None:
+                       check_paths: str = "all", skin_geom=None) -> HandoverPlanData | None:
         """Handover, approach and retreat postures for one edge.
 
         The executive moves one arm at a time along joint-space lines: the taker from where
         it waits now (open) to the approach posture, then in along its fingers to the
         handover; it closes; the giver opens, backs off along its own fingers to the retreat
-        posture and parks. With `check_paths`, each of those motions is checked for collisions
-        along the way (the taker's motions against the object held by the giver, inflated by
-        PATH_OBJECT_MARGIN except on the last stretch in; the giver's against the object held
-        by the taker), and the opened giver at the handover against the taker's closed hand
-        and the object it holds (reported in `release_touches`)."""
+        posture and parks. `check_paths`:
+
+        - "all": each of those motions is checked for collisions along the way (the taker's
+          against the object held by the giver, inflated by PATH_OBJECT_MARGIN except on the
+          last stretch in; the giver's against the object held by the taker), the taker's
+          closing and the opened giver against the other hand; the opened giver and its first
+          stretch out may touch the object the taker holds, when nothing else fits (reported
+          in `release_touches`);
+        - "robot": the taker's motions and the giver's first stretch out against the other
+          arm only (the object ignored); the giver's way to its parking posture, which the
+          executive drives with contact allowed, unchecked;
+        - "none": the postures alone."""
         e = graph.edge(giver.index, receiver.index)
         if e is None:
             return None
+        objects = check_paths == "all"
+        paths = check_paths in ("all", "robot")
         qh = np.array(e.q, float)
         names = self.handover_joint_names
         gr, gg = self.grippers[receiver.arm], self.grippers[giver.arm]
         qh[self.robot.q_index(gr.joint)] = gr.open_position      # the taker arrives open
         # Near a wall grasp the hull is no stand-in for the object: the skin instead.
-        giver_near = self._near(giver.arm, giver.pose, hull_points, skin_geom, receiver.wall)
+        giver_near = self._near(giver.arm, giver.pose, hull_points, skin_geom, receiver.wall) if objects else []
         qa = None
-        if check_paths:
-            wide = self._held(giver.arm, giver.pose, hull_points, self.PATH_OBJECT_MARGIN)
+        if paths:
+            wide = self._held(giver.arm, giver.pose, hull_points, self.PATH_OBJECT_MARGIN) if objects else []
             q_start = qh.copy()
             if q_now is not None:
                 ti = self.kin.arm_q[receiver.arm]
                 q_start[ti] = self._within_limits(q_now)[ti]
-            for cand in self._backed_off(receiver.arm, qh, giver_near):
-                if self._path_clear(q_start, cand, wide) and self._path_clear(cand, qh, giver_near, skip_end=0.15):
-                    qa = cand
-                    break
+            if self._closes_clear(qh, receiver.arm, receiver.width):
+                for cand in self._backed_off(receiver.arm, qh, giver_near):
+                    if self._path_clear(q_start, cand, wide) and \
+                            self._path_clear(cand, qh, giver_near, skip_end=0.15, step=self.NEAR_STEP):
+                        qa = cand
+                        break
         else:
             qa = next(self._backed_off(receiver.arm, qh, giver_near), None)
         if qa is None:
@@ -592,20 +680,29 @@ class Planner:
         q_rel = qh.copy()
         q_rel[self.robot.q_index(gr.joint)] = gr.position_for_width(receiver.width)
         q_rel[self.robot.q_index(gg.joint)] = gg.open_position
-        held_by_taker = self._near(receiver.arm, receiver.pose, hull_points, skin_geom, giver.wall)
+        held_by_taker = self._near(receiver.arm, receiver.pose, hull_points, skin_geom, giver.wall) \
+            if objects else []
         qr, release_touches = None, False
-        if check_paths:
-            # The opening fingers hit the taker's hand or push the object it holds.
-            release_touches = self.collision.in_collision(q_rel, held_by_taker)
-            wide = self._held(receiver.arm, receiver.pose, hull_points, self.PATH_OBJECT_MARGIN)
-            for cand in self._backed_off(giver.arm, q_rel, held_by_taker):
-                q_park = cand.copy()
-                for j in ARM_JOINTS[giver.arm]:
-                    q_park[self.robot.q_index(j)] = PARKED.get(j, 0.0)
-                q_park = self._within_limits(q_park)
-                if self._path_clear(q_rel, cand, held_by_taker, skip_start=0.15) and \
-                        self._path_clear(cand, q_park, wide):
-                    qr = cand
+        if paths:
+            # The opening fingers hit the taker's hand (no way out: the retreat's first step
+            # below fails) or push the object it holds.
+            release_touches = objects and bool(self.collision.attached_collisions(q_rel, held_by_taker))
+            wide = self._held(receiver.arm, receiver.pose, hull_points, self.PATH_OBJECT_MARGIN) if objects else []
+            # A wide giver grasp's open fingers may brush the object on their way out (the
+            # sim's reset grasp of a mug leaves 4 mm a side): the taker holds it by then, so
+            # that stretch is then checked against the taker's arm only (release_touches).
+            for first_out in ((held_by_taker, []) if objects else ([],)):
+                for cand in self._backed_off(giver.arm, q_rel, first_out):
+                    q_park = cand.copy()
+                    for j in ARM_JOINTS[giver.arm]:
+                        q_park[self.robot.q_index(j)] = PARKED.get(j, 0.0)
+                    q_park = self._within_limits(q_park)
+                    if self._path_clear(q_rel, cand, first_out, skip_start=0.15, step=self.NEAR_STEP) and \
+                            (not objects or self._path_clear(cand, q_park, wide)):
+                        qr = cand
+                        break
+                if qr is not None:
+                    release_touches = release_touches or (objects and first_out is not held_by_taker)
                     break
         else:
             qr = next(self._backed_off(giver.arm, q_rel, held_by_taker), None)
