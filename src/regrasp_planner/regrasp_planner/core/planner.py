@@ -459,7 +459,8 @@ class Planner:
                                            getattr(sel, "predicted_for", None))
             return NextGraspResult(False, "no candidate: no handover has collision-free approach and "
                                           "retreat motions", [], graph, seconds=time.perf_counter() - t0)
-        checks = " (the giver's opening fingers may touch the object the taker holds)" if any(p.release_touches for p in plans) else ""
+        touches = any(p.release_touches for p in plans)
+        checks = " (the giver's opening fingers may touch the object the taker holds)" if touches else ""
         return self._planned(plans, graph, ranked, current, pts, q, seed, name, checks,
                              getattr(sel, "predicted_for", None), t0)
 
