@@ -354,28 +354,27 @@ class Planner:
         # the other arm only (a grasp near the center that may brush the object beats one
         # 70 mm off it that holds, measured: the spray bottle slipped out of that one); the
         # postures alone only when nothing else is left.
-        first_unchecked = None
+        first_unchecked = group_unchecked = None    # (round, its stash) with candidates but no checked plan
         for k, ((relax, min_support), with_walls) in enumerate(zip(rounds, walls)):
             self._per_call.pop("unchecked", None)
             result = self._plan_with(pts, hull, current, hist, sel, name, seed, q, max_plans, limit * relax, t0,
                                      observed, min_support, with_walls)
             if "unchecked" in self._per_call:
-                self._per_call.setdefault("group_unchecked", (k, self._per_call["unchecked"]))
-                if first_unchecked is None:
-                    first_unchecked = (k, self._per_call["unchecked"])
+                group_unchecked = group_unchecked or (k, self._per_call["unchecked"])
+                first_unchecked = first_unchecked or group_unchecked
             if result.success or result.graph is None and "too big" in result.message and not with_walls:
                 break
             last_of_group = k + 1 == len(rounds) or rounds[k + 1][0] != relax
-            if last_of_group and "group_unchecked" in self._per_call:
-                j, stash = self._per_call.pop("group_unchecked")
-                fallback = self._unchecked_plans(stash, current, seed, t0, ("robot",))
+            if last_of_group and group_unchecked is not None:
+                (j, stash), group_unchecked = group_unchecked, None
+                fallback = self._unchecked_plans(stash, current, seed, t0, "robot")
                 if fallback is not None:
                     result = fallback
                     relax, min_support = rounds[j]
                     break
         if not result.success and first_unchecked is not None:
             j, stash = first_unchecked
-            fallback = self._unchecked_plans(stash, current, seed, t0, ("none",))
+            fallback = self._unchecked_plans(stash, current, seed, t0, "none")
             if fallback is not None:
                 result = fallback
                 relax, min_support = rounds[j]
@@ -394,7 +393,7 @@ class Planner:
                    t0, observed=None, min_support: float = 0.0, with_walls: bool = False) -> NextGraspResult:
         # The next grasp must fit beside the hand holding the object now.
         c = self.config
-        held_width = self._per_call.get("held_width") or self.grasp_width(current)
+        held_width = self._per_call["held_width"]
         avoid = [(current.arm, np.asarray(current.pose, float), held_width)]
         try:
             cands = grasp_candidates(pts, self.grippers, self.placement, c.max_candidates, seed,
@@ -465,27 +464,26 @@ class Planner:
                              getattr(sel, "predicted_for", None), t0)
 
     def _unchecked_plans(self, stash, current: HeldGrasp, seed: int, t0: float,
-                         levels: Sequence[str]) -> NextGraspResult | None:
+                         level: str) -> NextGraspResult | None:
         """A fallback from a round that had candidates but no checked motions: "robot", the
         motions checked against the other arm only (they may brush the object in the giver's
         hand), or "none", the postures alone. A taker that meets the giver's fingers stops
         the handover (the sim's code -4) and can knock the object out of the giver's hand."""
         graph, cur, ranked, hull, pts, skin_geom, name, q, max_plans, predicted = stash
-        messages = {"robot": " (motions checked against the other arm only: they may brush the object in the "
-                             "giver's hand)",
-                    "none": " (motions not collision-free: the arms may brush each other or the object on the way)"}
-        for level in levels:
-            checks = messages[level]
-            plans = []
-            for i in ranked:
-                p = self._handover_plan(graph, cur, graph.nodes[i], hull.points, q, level, skin_geom)
-                if p is not None:
-                    plans.append(p)
-                if len(plans) >= max_plans:
-                    break
-            if plans:
-                return self._planned(plans, graph, ranked, current, pts, q, seed, name, checks, predicted, t0)
-        return None
+        checks = {"robot": " (motions checked against the other arm only: they may brush the object in the "
+                           "giver's hand)",
+                  "none": " (motions not collision-free: the arms may brush each other or the object on the "
+                          "way)"}[level]
+        plans = []
+        for i in ranked:
+            p = self._handover_plan(graph, cur, graph.nodes[i], hull.points, q, level, skin_geom)
+            if p is not None:
+                plans.append(p)
+            if len(plans) >= max_plans:
+                break
+        if not plans:
+            return None
+        return self._planned(plans, graph, ranked, current, pts, q, seed, name, checks, predicted, t0)
 
     def _planned(self, plans, graph, ranked, current, pts, q, seed, name, checks, predicted, t0) -> NextGraspResult:
         if predicted is not None:
@@ -616,9 +614,8 @@ class Planner:
             except Exception:   # a hull too thin to erode: nothing is deep inside it
                 self._per_call["holds_wall"] = False
             else:
-                width = self._per_call.get("held_width") or self.grasp_width(g)
                 self._per_call["holds_wall"] = is_wall_grasp(self.placement, g.arm, np.asarray(g.pose, float),
-                                                             width, deep)
+                                                             self._per_call["held_width"], deep)
         return self._per_call["holds_wall"]
 
     def _near(self, arm: str, pose: np.ndarray, hull_points: np.ndarray, skin_geom, wall: bool):
@@ -628,6 +625,21 @@ class Planner:
             gm = self.grippers[arm]
             return [self.collision.attach_geometry(gm.hand_frame, skin_geom, gm.hand_links, np.linalg.inv(pose))]
         return self._held(arm, pose, hull_points)
+
+    def _retreat(self, arm: str, q_rel: np.ndarray, first_out, to_park) -> np.ndarray | None:
+        """The giver's backed-off posture: its first stretch out clear of the robot and of
+        `first_out`, its way on to the parking posture clear of `to_park` (None: unchecked)."""
+        for cand in self._backed_off(arm, q_rel, first_out):
+            if not self._path_clear(q_rel, cand, first_out, skip_start=0.15, step=self.NEAR_STEP):
+                continue
+            if to_park is not None:
+                q_park = cand.copy()
+                for j in ARM_JOINTS[arm]:
+                    q_park[self.robot.q_index(j)] = PARKED.get(j, 0.0)
+                if not self._path_clear(cand, self._within_limits(q_park), to_park):
+                    continue
+            return cand
+        return None
 
     def _handover_plan(self, graph: ObservationGraph, giver: Node, receiver: Node,
                        hull_points: np.ndarray, q_now: np.ndarray | None = None,
@@ -688,23 +700,14 @@ class Planner:
             # The opening fingers hit the taker's hand (no way out: the retreat's first step
             # below fails) or push the object it holds.
             release_touches = objects and bool(self.collision.attached_collisions(q_rel, held_by_taker))
-            wide = self._held(receiver.arm, receiver.pose, hull_points, self.PATH_OBJECT_MARGIN) if objects else []
-            # A wide giver grasp's open fingers may brush the object on their way out (the
-            # sim's reset grasp of a mug leaves 4 mm a side): the taker holds it by then, so
-            # that stretch is then checked against the taker's arm only (release_touches).
-            for first_out in ((held_by_taker, []) if objects else ([],)):
-                for cand in self._backed_off(giver.arm, q_rel, first_out):
-                    q_park = cand.copy()
-                    for j in ARM_JOINTS[giver.arm]:
-                        q_park[self.robot.q_index(j)] = PARKED.get(j, 0.0)
-                    q_park = self._within_limits(q_park)
-                    if self._path_clear(q_rel, cand, first_out, skip_start=0.15, step=self.NEAR_STEP) and \
-                            (not objects or self._path_clear(cand, q_park, wide)):
-                        qr = cand
-                        break
-                if qr is not None:
-                    release_touches = release_touches or (objects and first_out is not held_by_taker)
-                    break
+            wide = self._held(receiver.arm, receiver.pose, hull_points, self.PATH_OBJECT_MARGIN) if objects else None
+            qr = self._retreat(giver.arm, q_rel, held_by_taker, wide)
+            if qr is None and objects:
+                # A wide giver grasp's open fingers may brush the object on their way out (the
+                # sim's reset grasp of a mug leaves 4 mm a side): the taker holds it by then, so
+                # that stretch is then checked against the taker's arm only.
+                qr = self._retreat(giver.arm, q_rel, [], wide)
+                release_touches = release_touches or qr is not None
         else:
             qr = next(self._backed_off(giver.arm, q_rel, held_by_taker), None)
         if qr is None:
