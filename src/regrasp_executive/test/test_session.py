@@ -28,6 +28,8 @@ class ScriptedPorts:
         self.hand_in_object = None     # what perception reports after each view (None: nothing)
         self.planned_from = []         # (current pose, history poses) of each plan_next_grasp
         self.planned_ids = []          # (current id, history ids) of each plan_next_grasp
+        self.registers_after_handover = True   # False: every view after a commit is rejected
+        self.committed = False
 
     def _log(self, name, *args):
         self.calls.append((name, *args))
@@ -52,6 +54,8 @@ class ScriptedPorts:
 
     def capture_and_add(self, object_may_have_moved=False):
         self._log("capture_and_add (object may have moved)" if object_may_have_moved else "capture_and_add")
+        if self.committed and not self.registers_after_handover:
+            return ViewAdded(self.model, False, None)
         self.model += 100
         return ViewAdded(self.model, True, self.hand_in_object)
 
@@ -90,6 +94,7 @@ class ScriptedPorts:
 
     def commit_grasp(self, new_arm):
         self._log("commit_grasp", new_arm)
+        self.committed = True
         return self.model
 
     def save_model(self, out_dir):
@@ -337,6 +342,21 @@ def test_relocating_keeps_the_pose_when_no_view_registers():
     # every view of the re-locating tour asked for a moved object (none was registered)
     assert [c[0] for c in ports.calls].count("capture_and_add (object may have moved)") == 3
     np.testing.assert_allclose(ports.planned_from[1][0], np.eye(4))
+
+
+def test_a_tour_with_no_view_registered_after_a_handover_does_not_finish():
+    """The object pivoted in the taking hand: nothing merged means u = 0, which must not
+    read as "nothing new to see"."""
+    ports = ScriptedPorts([1.0, 0.0], [[plan("right", 1)]], [-0.6])
+    ports.registers_after_handover = False
+    s = ModelingSession(SessionConfig("mug", output_dir="/tmp/x"), ports, log=lambda m: None)
+    stats = s.run()
+    assert stats.state == State.ABORTED and stats.regrasps == 1
+    assert "moved in the right hand at the handover" in stats.detail and "none of its 3 views" in stats.detail
+    assert ports.saved_to == "/tmp/x"           # the earlier grasps' model is kept
+    # one view registered is enough to trust the ratio
+    ports = ScriptedPorts([1.0, 0.0], [[plan("right", 1)]], [-0.6])
+    assert ModelingSession(SessionConfig("mug"), ports, log=lambda m: None).run().state == State.DONE
 
 
 def predicted_plan(arm, k, u):

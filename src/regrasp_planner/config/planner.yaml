@@ -25,6 +25,7 @@ regrasp_planner:
       max_overhang: 0.015    # m, centroid past the contact line along the fingers (with broad contacts)
     handover:
       approach_distance: 0.08  # m, back-off of receiving / releasing hand
+      hand_clearance: 0.004    # m, the two hands keep this far apart in planned postures and motions
       restarts: 2              # random restarts per handover IK
       center_tolerance: 0.08   # m, object center to the handover point
     graph:

@@ -51,6 +51,8 @@ PARAMS = {
     "grasps.max_overhang": (0.015, "Largest distance (m) of the model's centroid past the contact line along the "
                                    "fingers, with broad contacts; relaxed with them when nothing else fits."),
     "handover.approach_distance": (0.08, "Back-off of the receiving/releasing hand along its fingers (m)."),
+    "handover.hand_clearance": (0.004, "Clearance (m) the two hands keep from each other in planned postures and "
+                                       "motions (encoder bias puts the real hands a few mm off the model's)."),
     "handover.restarts": (2, "Random restarts per handover IK."),
     "handover.center_tolerance": (0.08, "How far the object center may be from the handover point (m)."),
     "graph.full": (False, "Compute every edge of the graph (slow) instead of the current node's only."),
@@ -102,6 +104,7 @@ class PlannerNode(Node):
             wall_grasp_tries=int(self.p("grasps.wall_tries")), wall_grasp_max=int(self.p("grasps.wall_max")),
             grasp_depths=self._depths(), max_overhang=float(self.p("grasps.max_overhang")),
             approach_distance=float(self.p("handover.approach_distance")),
+            hand_clearance=float(self.p("handover.hand_clearance")),
             handover_restarts=int(self.p("handover.restarts")),
             handover_center_tolerance=float(self.p("handover.center_tolerance")),
             min_model_points=int(self.p("min_model_points")), full_graph=bool(self.p("graph.full")),

@@ -1,5 +1,6 @@
 """Collision layer: broad phase == brute force; known self-collisions; SRDF; attached object."""
 import numpy as np
+import pytest
 
 from regrasp_planner.core.collision import CollisionModel, convex
 
@@ -90,3 +91,43 @@ def test_closed_grippers_are_not_self_collisions(planner):
     qn = robot.neutral()
     qn[robot.q_index(planner.grippers["left"].joint)] = planner.grippers["left"].closed_position
     assert ("arm_left_7_link", "leg_left_3_link") in cm.self_collisions(qn)   # hand in the thigh
+
+
+def test_hands_keep_their_clearance(planner, srdf):
+    """Hands closer than the clearance collide; farther apart they do not; the broad phase
+    (with the far-apart shortcut) still agrees with brute force."""
+    cm, robot = planner.collision, planner.robot
+    assert cm.hand_clearance == pytest.approx(0.004)
+    bare = CollisionModel(robot, srdf)
+    q = planner.rest_configuration()
+    gl, gr = planner.grippers["left"], planner.grippers["right"]
+
+    def facing(g, approach):     # hand rotation: fingers along `approach`, closing along z
+        A = np.stack([g.approach_axis, g.closing_axis, np.cross(g.approach_axis, g.closing_axis)], 1)
+        B = np.stack([approach, [0.0, 0.0, 1.0], np.cross(approach, [0.0, 0.0, 1.0])], 1)
+        return B @ A.T
+    c = (robot.hand_pose(q, "left")[:3, 3] + robot.hand_pose(q, "right")[:3, 3]) / 2 + [0.1, 0.0, 0.1]
+    TL, TR = np.eye(4), np.eye(4)
+    TL[:3, :3], TL[:3, 3] = facing(gl, np.array([0.0, -1.0, 0.0])), c + [0.0, 0.153, 0.0]
+    TR[:3, :3], TR[:3, 3] = facing(gr, np.array([0.0, 1.0, 0.0])), c - [0.0, 0.153, 0.0]
+    q = planner.kin.hand_ik("left", TL, q, restarts=3).q
+    q = planner.kin.hand_ik("right", TR, q, restarts=3).q      # fingertips a few mm apart
+    assert 0.0 < bare.hand_distance(q) < 0.02
+    rng = np.random.default_rng(5)
+    ti = planner.kin.arm_q["right"]
+    near, clear = 0, 0
+    for _ in range(150):
+        qq = q.copy()
+        qq[ti] += rng.normal(0.0, 0.01, len(ti))
+        d = bare.hand_distance(qq)
+        hands = [p for p in cm.self_collisions(qq) if {p[0][:12], p[1][:12]} == {"gripper_left", "gripper_righ"}]
+        assert cm.self_collisions(qq) == cm.self_collisions_brute_force(qq)
+        if d > cm.hand_clearance:
+            assert not hands, (d, hands)
+            clear += 1
+        elif d < 0.8 * cm.hand_clearance:   # the grown hulls are within 0.86 of the clearance
+            assert hands, d
+            near += 1
+    assert near > 10 and clear > 10          # both sides exercised
+    far = planner.rest_configuration()
+    assert bare.hand_distance(far) > 0.3 and cm.self_collisions(far) == []

@@ -4,6 +4,9 @@
   Pinocchio model (finger mimic joints follow the gripper joint), kept in a
   broad-phase manager (dynamic AABB tree).
 - Allowed pairs: the SRDF's disabled pairs plus parent/child links.
+- The two hands keep a clearance from each other (their links inflated by half of it):
+  where they meet at a handover, a joint encoder's bias puts the real hands a few
+  millimeters from where the model has them.
 - A held object is its convex hull attached to the holding hand; it may touch
   that hand's links (the fingertips hold it).
 - Placement checks in the object frame: gripper vs gripper (two grasps at once,
@@ -36,6 +39,20 @@ def convex(vertices: np.ndarray, faces: np.ndarray | None = None) -> fcl.Convex:
     f = np.asarray(faces, np.int64)
     flat = np.hstack([np.full((len(f), 1), 3), f]).ravel()
     return fcl.Convex(v, len(f), flat)
+
+
+# Directions of the 26 neighbours of a cube cell: a hull of every vertex moved this far
+# along each is the shape grown by about that distance (inscribed 0.86 of it at worst).
+_GROW = np.array([(x, y, z) for x in (-1, 0, 1) for y in (-1, 0, 1) for z in (-1, 0, 1)
+                  if (x, y, z) != (0, 0, 0)], float)
+_GROW /= np.linalg.norm(_GROW, axis=1, keepdims=True)
+
+
+def inflated_convex(vertices: np.ndarray, distance: float) -> fcl.Convex:
+    """The convex hull of `vertices` grown by `distance` on every side (each vertex moved
+    along 26 directions)."""
+    v = np.asarray(vertices, float).reshape(-1, 3)
+    return convex((v[:, None, :] + distance * _GROW[None]).reshape(-1, 3))
 
 
 def transform(T: np.ndarray) -> fcl.Transform:
@@ -73,8 +90,11 @@ class CollisionModel:
     """Self collision and held-object collision of the robot at a configuration."""
 
     def __init__(self, robot: RobotModel, srdf: str | None = None,
-                 shapes: list[LinkShape] | None = None):
+                 shapes: list[LinkShape] | None = None, hand_clearance: float = 0.0):
         self.robot = robot
+        if not hand_clearance >= 0.0:
+            raise ValueError(f"hand_clearance {hand_clearance} must be >= 0")
+        self.hand_clearance = float(hand_clearance)
         shapes = robot_shapes(robot.urdf) if shapes is None else shapes
         full = robot.full_model
         # Own data: the configuration cache below must not be invalidated by others' FK.
@@ -83,9 +103,11 @@ class CollisionModel:
         self.objects: list[fcl.CollisionObject] = []
         self.geoms: list[fcl.Convex] = []
         self._frame_ids: list[int] = []
+        vertices = []
         for s in shapes:
             if not full.existFrame(s.link):
                 continue
+            vertices.append(s.vertices)
             g = convex(s.vertices, s.faces)
             self.geoms.append(g)
             self.objects.append(fcl.CollisionObject(g, fcl.Transform()))
@@ -97,13 +119,43 @@ class CollisionModel:
         # The links of one gripper (its finger linkage, driven by one joint) never collide
         # with each other: closed on nothing the fingers interleave by design (-0.96 rad),
         # which the SRDF does not list, and every configuration would be "in collision".
-        for frame in HAND_FRAME.values():
-            if frame in parent or frame in children:
-                grip = subtree(children, frame)
-                self.allowed |= {frozenset((a, b)) for a in grip for b in grip if a != b}
+        self._hand_links = [set(subtree(children, frame)) if (frame in parent or frame in children) else set()
+                            for frame in HAND_FRAME.values()]
+        for grip in self._hand_links:
+            self.allowed |= {frozenset((a, b)) for a in grip for b in grip if a != b}
         self.manager = fcl.DynamicAABBTreeCollisionManager()
         self.manager.registerObjects(self.objects)
         self.manager.setup()
+        # Each hand's links inflated by half the clearance, one broad phase per hand: the
+        # two are tested against each other only.
+        self._hands: list[tuple[fcl.DynamicAABBTreeCollisionManager, list]] = []
+        if self.hand_clearance > 0:
+            for grip in self._hand_links:
+                members = []
+                for v, link, f in zip(vertices, self.links, self._frame_ids):
+                    if link in grip:
+                        big = inflated_convex(v, 0.5 * self.hand_clearance)
+                        self._link_of_geom[id(big)] = link
+                        members.append((fcl.CollisionObject(big, fcl.Transform()), f, big))
+                if members:
+                    m = fcl.DynamicAABBTreeCollisionManager()
+                    m.registerObjects([o for o, _, _ in members])
+                    m.setup()
+                    self._hands.append((m, members))
+            # Hands farther apart than twice their reach (from the hand frame to the farthest
+            # point of a link, at the neutral opening, plus 2 cm for any other opening) cannot
+            # meet: most path samples skip the narrow phase.
+            self._hand_ids = [full.getFrameId(frame) for frame in HAND_FRAME.values()]
+            data = full.createData()
+            pin.framesForwardKinematics(full, data, robot.full_configuration(robot.neutral()))
+            reach = 0.0
+            for hid, grip in zip(self._hand_ids, self._hand_links):
+                Hi = data.oMf[hid].inverse()
+                for v, l, f in zip(vertices, self.links, self._frame_ids):
+                    if l in grip:
+                        M = (Hi * data.oMf[f]).homogeneous
+                        reach = max(reach, float(np.linalg.norm(v @ M[:3, :3].T + M[:3, 3], axis=1).max()))
+            self._hand_reach = reach + 0.02
         self._q = None
         self._hull_cache: dict = {}
 
@@ -125,6 +177,12 @@ class CollisionModel:
             o.setRotation(M.rotation)
             o.setTranslation(M.translation)
         self.manager.update()
+        for m, members in self._hands:
+            for o, f, _ in members:
+                M = data.oMf[f]
+                o.setRotation(M.rotation)
+                o.setTranslation(M.translation)
+            m.update()
         self._q = q.copy()
 
     def is_allowed(self, a: str, b: str) -> bool:
@@ -148,7 +206,13 @@ class CollisionModel:
             return False
 
         self.manager.collide(fcl.CollisionData(), cb)
+        if len(self._hands) == 2 and not (first_only and found) and self._hands_near():
+            self._hands[0][0].collide(self._hands[1][0], fcl.CollisionData(), cb)
         return sorted(set(found))
+
+    def _hands_near(self) -> bool:
+        a, b = (self.data.oMf[h].translation for h in self._hand_ids)
+        return float(np.linalg.norm(a - b)) < 2.0 * self._hand_reach + self.hand_clearance
 
     def self_collisions_brute_force(self, q: np.ndarray) -> list[tuple[str, str]]:
         """Every pair tested directly (reference for the broad phase)."""
@@ -160,7 +224,24 @@ class CollisionModel:
                 a, b = self.links[i], self.links[j]
                 if not self.is_allowed(a, b) and _collide(self.objects[i], self.objects[j]):
                     found.add(tuple(sorted((a, b))))
+        if len(self._hands) == 2:
+            for oa, _, ga in self._hands[0][1]:
+                for ob, _, gb in self._hands[1][1]:
+                    a, b = self._link_of_geom[id(ga)], self._link_of_geom[id(gb)]
+                    if not self.is_allowed(a, b) and _collide(oa, ob):
+                        found.add(tuple(sorted((a, b))))
         return sorted(found)
+
+    def hand_distance(self, q: np.ndarray) -> float:
+        """Smallest distance (m) between the two hands' links at q (0 when they touch)."""
+        self.set_configuration(q)
+        sides = [[(o, l) for o, l in zip(self.objects, self.links) if l in hand] for hand in self._hand_links]
+        best = np.inf
+        req = fcl.DistanceRequest()
+        for oa, _ in sides[0]:
+            for ob, _ in sides[1]:
+                best = min(best, max(fcl.distance(oa, ob, req, fcl.DistanceResult()), 0.0))
+        return float(best)
 
     def attach(self, link: str, vertices: np.ndarray, allowed_links: Iterable[str],
                pose_in_link: np.ndarray | None = None) -> Attached:

@@ -64,6 +64,10 @@ class PlannerConfig:
     # held, 3 of 3), the bowl's (only grasps across its height) need the relaxed rounds anyway.
     max_overhang: float = 0.015
     approach_distance: float = 0.08
+    # Clearance (m) the two hands keep from each other in every planned posture and motion:
+    # joint encoder bias and tracking put the real hands a few millimeters off the model's
+    # (benchmark: the taker's inner links met the giver's, code -4, in 2 of 18 handovers at 0).
+    hand_clearance: float = 0.004
     handover_restarts: int = 2
     handover_center_tolerance: float = 0.08
     min_model_points: int = 30
@@ -157,7 +161,7 @@ class Planner:
         shapes = robot_shapes(urdf)
         self.grippers = gripper_models(self.robot)
         self.kin = Kinematics(self.robot)
-        self.collision = CollisionModel(self.robot, srdf, shapes=shapes)
+        self.collision = CollisionModel(self.robot, srdf, shapes=shapes, hand_clearance=c.hand_clearance)
         self.placement = PlacementChecker(self.grippers)
         self.views = ViewPlanner(self.kin, self.collision, self.grippers, c.view_min_distance,
                                  c.view_max_distance, c.view_restarts, c.view_max_iterations)
