@@ -189,8 +189,10 @@ class CollisionModel:
         return a == b or frozenset((a, b)) in self.allowed
 
     # -- queries -----------------------------------------------------------------------
-    def self_collisions(self, q: np.ndarray, first_only: bool = False) -> list[tuple[str, str]]:
-        """Colliding link pairs (not allowed by the SRDF) at q, via the broad phase."""
+    def self_collisions(self, q: np.ndarray, first_only: bool = False,
+                        hands_apart: bool = True) -> list[tuple[str, str]]:
+        """Colliding link pairs (not allowed by the SRDF) at q, via the broad phase; with
+        `hands_apart`, the two hands closer than the hand clearance count too."""
         self.set_configuration(q)
         found: list[tuple[str, str]] = []
         req = fcl.CollisionRequest(num_max_contacts=1, enable_contact=False)
@@ -206,7 +208,7 @@ class CollisionModel:
             return False
 
         self.manager.collide(fcl.CollisionData(), cb)
-        if len(self._hands) == 2 and not (first_only and found) and self._hands_near():
+        if hands_apart and len(self._hands) == 2 and not (first_only and found) and self._hands_near():
             self._hands[0][0].collide(self._hands[1][0], fcl.CollisionData(), cb)
         return sorted(set(found))
 
@@ -289,8 +291,8 @@ class CollisionModel:
             found.extend(("attached:" + at.link, h) for h in hits)
         return found
 
-    def in_collision(self, q: np.ndarray, attached: Sequence[Attached] = ()) -> bool:
-        if self.self_collisions(q, first_only=True):
+    def in_collision(self, q: np.ndarray, attached: Sequence[Attached] = (), hands_apart: bool = True) -> bool:
+        if self.self_collisions(q, first_only=True, hands_apart=hands_apart):
             return True
         return bool(attached) and bool(self.attached_collisions(q, attached))
 

@@ -64,9 +64,11 @@ class PlannerConfig:
     # held, 3 of 3), the bowl's (only grasps across its height) need the relaxed rounds anyway.
     max_overhang: float = 0.015
     approach_distance: float = 0.08
-    # Clearance (m) the two hands keep from each other in every planned posture and motion:
-    # joint encoder bias and tracking put the real hands a few millimeters off the model's
-    # (benchmark: the taker's inner links met the giver's, code -4, in 2 of 18 handovers at 0).
+    # Clearance (m) the two hands keep from each other at the handover posture and along the
+    # taker's motions and closing (the giver's way out is driven with contact allowed): joint
+    # encoder bias puts the real hands a few millimeters off the model's (benchmark: the
+    # taker's inner links met the giver's, code -4, in 2 of 18 handovers with none; the
+    # bottle's plan that did came within 2.4 mm).
     hand_clearance: float = 0.004
     handover_restarts: int = 2
     handover_center_tolerance: float = 0.08
@@ -547,20 +549,22 @@ class Planner:
     PATH_OBJECT_MARGIN = 0.012
 
     def _path_clear(self, qa: np.ndarray, qb: np.ndarray, attached, skip_start: float = 0.0,
-                    skip_end: float = 0.0, step: float | None = None) -> bool:
+                    skip_end: float = 0.0, step: float | None = None, hands_apart: bool = True) -> bool:
         """No collision (self, held object) along the joint-space line qa -> qb, sampled
         every `step` (PATH_STEP); in the first/last fractions `skip_start`/`skip_end`, where
         the hand is meant to touch the object, only the robot itself is checked (a fingertip
-        that meets the other hand's stops the motion: the sim's code -4)."""
+        that meets the other hand's stops the motion: the sim's code -4). `hands_apart`:
+        the hands also keep the hand clearance (the giver's way out, driven with contact
+        allowed, need not)."""
         qa, qb = np.asarray(qa, float), np.asarray(qb, float)
         n = max(int(np.ceil(float(np.max(np.abs(qb - qa))) / (step or self.PATH_STEP))), 1)
         for k in range(n + 1):
             s = k / n
             q = qa + s * (qb - qa)
             if s < skip_start or s > 1.0 - skip_end:
-                if self.collision.self_collisions(q, first_only=True):
+                if self.collision.self_collisions(q, first_only=True, hands_apart=hands_apart):
                     return False
-            elif self.collision.in_collision(q, attached):
+            elif self.collision.in_collision(q, attached, hands_apart=hands_apart):
                 return False
         return True
 
@@ -587,7 +591,7 @@ class Planner:
         pts = self._inflated(hull_points, margin) if margin > 0 else hull_points
         return [self.collision.attach(gm.hand_frame, pts, gm.hand_links, np.linalg.inv(pose))]
 
-    def _backed_off(self, arm: str, q: np.ndarray, attached):
+    def _backed_off(self, arm: str, q: np.ndarray, attached, hands_apart: bool = True):
         """Configurations with hand `arm` backed off along its fingers (open), collision-free:
         the full back-off first, shorter ones and other IK branches (the arm is redundant)
         after."""
@@ -606,7 +610,7 @@ class Planner:
                     rng = np.random.default_rng(attempt)
                     q0[qi] = np.clip(q[qi] + rng.normal(0, 0.4, len(qi)), self.robot.lower[qi], self.robot.upper[qi])
                 res = self.kin.hand_ik(arm, T @ off, q0, restarts=2 if attempt else 0, seed=attempt)
-                if res.success and not self.collision.in_collision(res.q, attached):
+                if res.success and not self.collision.in_collision(res.q, attached, hands_apart=hands_apart):
                     yield res.q
 
     def _holds_wall(self, g: HeldGrasp, hull: Hull) -> bool:
@@ -633,14 +637,14 @@ class Planner:
     def _retreat(self, arm: str, q_rel: np.ndarray, first_out, to_park) -> np.ndarray | None:
         """The giver's backed-off posture: its first stretch out clear of the robot and of
         `first_out`, its way on to the parking posture clear of `to_park` (None: unchecked)."""
-        for cand in self._backed_off(arm, q_rel, first_out):
-            if not self._path_clear(q_rel, cand, first_out, skip_start=0.15, step=self.NEAR_STEP):
+        for cand in self._backed_off(arm, q_rel, first_out, hands_apart=False):
+            if not self._path_clear(q_rel, cand, first_out, skip_start=0.15, step=self.NEAR_STEP, hands_apart=False):
                 continue
             if to_park is not None:
                 q_park = cand.copy()
                 for j in ARM_JOINTS[arm]:
                     q_park[self.robot.q_index(j)] = PARKED.get(j, 0.0)
-                if not self._path_clear(cand, self._within_limits(q_park), to_park):
+                if not self._path_clear(cand, self._within_limits(q_park), to_park, hands_apart=False):
                     continue
             return cand
         return None
@@ -713,7 +717,7 @@ class Planner:
                 qr = self._retreat(giver.arm, q_rel, [], wide)
                 release_touches = release_touches or qr is not None
         else:
-            qr = next(self._backed_off(giver.arm, q_rel, held_by_taker), None)
+            qr = next(self._backed_off(giver.arm, q_rel, held_by_taker, hands_apart=False), None)
         if qr is None:
             return None
         return HandoverPlanData(receiver, names, np.array(self.robot.positions(qh, names)),
