@@ -194,10 +194,23 @@ def test_noisy_capture_with_measured_camera_pose(world):
     assert len(far.points) < len(cap.points) and np.all(far.points[:, 2] <= 0.3 + 1e-6)
 
 
+@pytest.fixture(scope="module")
+def left_gripper(world):
+    from regrasp_planner.core.gripper import GripperModel
+    from regrasp_planner.core.robot_model import RobotModel
+    return GripperModel(RobotModel(world.urdf), "left")
+
+
 @pytest.mark.parametrize("name", list_objects())
-def test_every_builtin_object_is_held_and_renders_in_color(world, name):
+def test_every_builtin_object_is_held_and_renders_in_color(world, left_gripper, name):
     g = world.reset(name, "left", seed=0)
     assert 0.0 < g.width < 0.085
+    # The width reset reports is where the fingers closed: the pads' gap now, and what the
+    # URDF's gripper geometry gives for the finger joint (MuJoCo meshes vs Pinocchio + hulls).
+    assert g.width == pytest.approx(world.pad_gap("left"), abs=1e-9)
+    assert left_gripper.width(world.gripper_position("left")) == pytest.approx(g.width, abs=0.0025), name
+    if name == "mug":   # body and handle span 84.5 mm of the pads' length; they close on 78 mm
+        assert 0.075 < g.width < 0.081
     world.step_for(0.2)
     assert world.object_in_hand("left")
     cap = world.capture(noise=False, **SMALL)

@@ -48,7 +48,7 @@ class SimError(ValueError):
 class HeldGrasp:
     arm: str
     hand_in_object: np.ndarray   # 4x4, pose of gripper_<arm>_base_link in the object frame
-    width: float                 # m, object width between the pads
+    width: float                 # m, gap between the pads where the fingers closed on it
 
 
 @dataclasses.dataclass
@@ -259,6 +259,27 @@ class TalosWorld:
     def gripper_position(self, arm: str) -> float:
         return float(self.data.qpos[self.qadr[rd.GRIPPER_JOINT[arm]]])
 
+    def pad_gap(self, arm: str) -> float:
+        """Gap (m) between the two sides' fingertip pads along the hand's closing axis (its
+        y), from their collision meshes as they are now: the width the fingers hold."""
+        hand = self.frame_pose(rd.HAND_FRAME[arm])
+        y = hand[:3, 1]
+        pos, neg = [], []
+        for gid in self.pad_geoms[arm]:
+            mid = self.model.geom_dataid[gid]
+            if self.model.geom_type[gid] == mujoco.mjtGeom.mjGEOM_MESH and mid >= 0:
+                v = self.model.mesh_vert[self.model.mesh_vertadr[mid]:self.model.mesh_vertadr[mid]
+                                         + self.model.mesh_vertnum[mid]]
+            else:   # a primitive: its bounding box (exact for a box)
+                v = np.array([[x, y_, z] for x in (-1, 1) for y_ in (-1, 1) for z in (-1, 1)]) \
+                    * self.model.geom_size[gid]
+            R = self.data.geom_xmat[gid].reshape(3, 3)
+            along = (v @ R.T + self.data.geom_xpos[gid] - hand[:3, 3]) @ y
+            (pos if along.mean() > 0 else neg).append(along)
+        if not pos or not neg:
+            raise SimError(f"the {arm} gripper has no fingertip pads on both sides")
+        return float(min(a.min() for a in pos) - max(a.max() for a in neg))
+
     def camera_intrinsics(self, width: int, height: int) -> np.ndarray:
         fy = 0.5 * height / math.tan(math.radians(self.model.cam_fovy[self.camera_id]) / 2)
         return np.array([[fy, 0, (width - 1) / 2], [0, fy, (height - 1) / 2], [0, 0, 1.0]])
@@ -441,7 +462,10 @@ class TalosWorld:
                 raise SimError(f"object '{model_obj.name}' slipped out of the {arm} hand during reset "
                                f"({why}); try another grasp or seed")
             T_hand = self.frame_pose(rd.HAND_FRAME[arm])   # kinematics of the current qpos
-            self.grasp = HeldGrasp(arm, kin.inv(self.object_pose()) @ T_hand, width)
+            # The width where the fingers stopped, not the sampled pose's extent between the
+            # pads: the object settles, and a curved or tilted one spans more of the pads'
+            # length than their gap (the mug's body and handle 84.5 mm, the pads 78 mm apart).
+            self.grasp = HeldGrasp(arm, kin.inv(self.object_pose()) @ T_hand, self.pad_gap(arm))
             self._fresh_grasp = set(rd.ARMS) - {arm}
             self.encoders.reseed(seed)
             self.image_rng = np.random.default_rng(seed + 1)
