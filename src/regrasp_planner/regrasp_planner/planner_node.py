@@ -57,6 +57,8 @@ PARAMS = {
     "handover.center_tolerance": (0.08, "How far the object center may be from the handover point (m)."),
     "graph.full": (False, "Compute every edge of the graph (slow) instead of the current node's only."),
     "min_model_points": (30, "Fewer model points than this: no candidate."),
+    "time_budget": (40.0, "Seconds of candidate rounds after which no further round starts (what the rounds so far "
+                          "left unchecked is planned instead); keep it below the executive's planning timeout."),
     "max_plans": (5, "Ranked handover plans returned (choice + alternatives)."),
     "graph.dump_dir": ("", "When set, every planned graph is also written there as JSON and Graphviz .dot."),
 }
@@ -108,6 +110,7 @@ class PlannerNode(Node):
             handover_restarts=int(self.p("handover.restarts")),
             handover_center_tolerance=float(self.p("handover.center_tolerance")),
             min_model_points=int(self.p("min_model_points")), full_graph=bool(self.p("graph.full")),
+            time_budget=float(self.p("time_budget")),
             default_selector=str(self.p("selector")))
 
     def _depths(self) -> tuple:

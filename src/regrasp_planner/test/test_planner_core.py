@@ -266,3 +266,20 @@ def test_unchecked_handovers_wait_for_the_checked_rounds(planner, scene, monkeyp
     assert "all" in events[:first_robot]
     last_round = max(i for i, e in enumerate(events) if e == "round")
     assert first_robot < first_none and last_round < first_none
+
+
+def test_planning_stops_starting_rounds_when_its_budget_is_spent(planner, scene, monkeypatch):
+    """The executive waits a bounded time for an answer: past the budget no further round
+    of candidates starts, and what the rounds so far left is planned (or the failure says so)."""
+    cloud, cur = scene
+    rounds = []
+    orig = planner._plan_with
+    monkeypatch.setattr(planner, "_plan_with", lambda *a, **k: rounds.append(a[9]) or orig(*a, **k))
+    monkeypatch.setattr(planner.config, "time_budget", 0.0)
+    r = planner.plan_next_grasp(cloud, cur, [cur], "paper", seed=1)
+    assert len(rounds) == 1
+    assert "planning budget of 0 s spent after 1 of" in r.message, r.message
+    monkeypatch.setattr(planner.config, "time_budget", 1e9)
+    rounds.clear()
+    full = planner.plan_next_grasp(cloud, cur, [cur], "paper", seed=1)
+    assert full.success and len(rounds) > 1 and "budget" not in full.message

@@ -73,6 +73,10 @@ class PlannerConfig:
     handover_restarts: int = 2
     handover_center_tolerance: float = 0.08
     min_model_points: int = 30
+    # Seconds of candidate rounds after which no further round starts: what the rounds so
+    # far left unchecked is planned instead (the executive waits 60 s for an answer; the
+    # can's second plan once took 66 s, 2-core benchmark machine).
+    time_budget: float = 40.0
     full_graph: bool = False
     default_selector: str = "paper"
 
@@ -361,6 +365,7 @@ class Planner:
         # 70 mm off it that holds, measured: the spray bottle slipped out of that one); the
         # postures alone only when nothing else is left.
         first_unchecked = group_unchecked = None    # (round, its stash) with candidates but no checked plan
+        budget_note = ""
         for k, ((relax, min_support), with_walls) in enumerate(zip(rounds, walls)):
             self._per_call.pop("unchecked", None)
             result = self._plan_with(pts, hull, current, hist, sel, name, seed, q, max_plans, limit * relax, t0,
@@ -370,7 +375,8 @@ class Planner:
                 first_unchecked = first_unchecked or group_unchecked
             if result.success or result.graph is None and "too big" in result.message and not with_walls:
                 break
-            last_of_group = k + 1 == len(rounds) or rounds[k + 1][0] != relax
+            spent = k + 1 < len(rounds) and time.perf_counter() - t0 > self.config.time_budget
+            last_of_group = spent or k + 1 == len(rounds) or rounds[k + 1][0] != relax
             if last_of_group and group_unchecked is not None:
                 (j, stash), group_unchecked = group_unchecked, None
                 fallback = self._unchecked_plans(stash, current, seed, t0, "robot")
@@ -378,6 +384,10 @@ class Planner:
                     result = fallback
                     relax, min_support = rounds[j]
                     break
+            if spent:
+                budget_note = (f" (planning budget of {self.config.time_budget:g} s spent after {k + 1} of "
+                               f"{len(rounds)} candidate rounds)")
+                break
         if not result.success and first_unchecked is not None:
             j, stash = first_unchecked
             fallback = self._unchecked_plans(stash, current, seed, t0, "none")
@@ -392,6 +402,7 @@ class Planner:
         elif result.success and min_support <= 0 < support:
             result.message += (" (fingertips off the model: no grasp touching it with every fingertip "
                                "could be handed over)")
+        result.message += budget_note
         result.seconds = time.perf_counter() - t0
         return result
 
