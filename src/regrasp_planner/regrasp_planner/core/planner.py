@@ -75,8 +75,9 @@ class PlannerConfig:
     min_model_points: int = 30
     # Seconds of candidate rounds after which no further round starts: what the rounds so
     # far left unchecked is planned instead (the executive waits 60 s for an answer; the
-    # can's second plan once took 66 s, 2-core benchmark machine).
-    time_budget: float = 40.0
+    # can's second plan once took 66 s, 2-core benchmark machine; a round under way and the
+    # fallback after the budget took up to 19 s more).
+    time_budget: float = 30.0
     full_graph: bool = False
     default_selector: str = "paper"
 
