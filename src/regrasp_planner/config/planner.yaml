@@ -32,5 +32,5 @@ regrasp_planner:
       full: false            # true: every edge (slow); false: only the current node's edges
       dump_dir: ""           # write every planned graph as JSON + .dot there (empty: off)
     min_model_points: 30     # fewer model points -> "no candidate"
-    time_budget: 30.0        # s of candidate rounds, then what they left unchecked (executive waits 60 s)
+    time_budget: 25.0        # s: no new round, a round stops at its first handover; all stop at 1.6x (executive waits 60 s)
     max_plans: 5             # choice + alternatives returned by plan_next_grasp

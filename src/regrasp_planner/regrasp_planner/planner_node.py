@@ -57,8 +57,9 @@ PARAMS = {
     "handover.center_tolerance": (0.08, "How far the object center may be from the handover point (m)."),
     "graph.full": (False, "Compute every edge of the graph (slow) instead of the current node's only."),
     "min_model_points": (30, "Fewer model points than this: no candidate."),
-    "time_budget": (30.0, "Seconds of candidate rounds after which no further round starts (what the rounds so far "
-                          "left unchecked is planned instead); keep it below the executive's planning timeout."),
+    "time_budget": (25.0, "Seconds of planning after which no further round of candidates starts and a round stops "
+                          "at its first handover; every search stops at 1.6 times it. Keep 1.6 times it below the "
+                          "executive's planning timeout."),
     "max_plans": (5, "Ranked handover plans returned (choice + alternatives)."),
     "graph.dump_dir": ("", "When set, every planned graph is also written there as JSON and Graphviz .dot."),
 }

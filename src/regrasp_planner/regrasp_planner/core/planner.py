@@ -73,11 +73,12 @@ class PlannerConfig:
     handover_restarts: int = 2
     handover_center_tolerance: float = 0.08
     min_model_points: int = 30
-    # Seconds of candidate rounds after which no further round starts: what the rounds so
-    # far left unchecked is planned instead (the executive waits 60 s for an answer; the
-    # can's second plan once took 66 s, 2-core benchmark machine; a round under way and the
-    # fallback after the budget took up to 19 s more).
-    time_budget: float = 30.0
+    # Seconds of planning after which a round under way stops trying handovers once it has
+    # one, and no further round of candidates starts once the rounds so far left something
+    # unchecked to plan instead; every search stops at HARD_STOP times the budget (the
+    # executive waits 60 s for an answer; the can's second plan took 66 s in one round,
+    # 2-core benchmark machine).
+    time_budget: float = 25.0
     full_graph: bool = False
     default_selector: str = "paper"
 
@@ -376,7 +377,8 @@ class Planner:
                 first_unchecked = first_unchecked or group_unchecked
             if result.success or result.graph is None and "too big" in result.message and not with_walls:
                 break
-            spent = k + 1 < len(rounds) and time.perf_counter() - t0 > self.config.time_budget
+            # Past the budget only when the rounds so far left something to fall back on.
+            spent = k + 1 < len(rounds) and self._out_of_time(t0, first_unchecked is not None)
             last_of_group = spent or k + 1 == len(rounds) or rounds[k + 1][0] != relax
             if last_of_group and group_unchecked is not None:
                 (j, stash), group_unchecked = group_unchecked, None
@@ -465,7 +467,7 @@ class Planner:
         clear, touching = [], []
         skin_geom = skin(pts) if cur.wall or any(graph.nodes[i].wall for i in ranked) else None
         for i in ranked:
-            if len(clear) >= max_plans:
+            if len(clear) >= max_plans or self._out_of_time(t0, bool(clear or touching)):
                 break
             p = self._handover_plan(graph, cur, graph.nodes[i], hull.points, q, "all", skin_geom)
             if p is not None:
@@ -481,6 +483,16 @@ class Planner:
         return self._planned(plans, graph, ranked, current, pts, q, seed, name, checks,
                              getattr(sel, "predicted_for", None), t0)
 
+    # Every search for handover plans stops at this many times the time budget, plans or not
+    # (the postures-only fallback after it is quick).
+    HARD_STOP = 1.6
+
+    def _out_of_time(self, t0: float, have_plans: bool) -> bool:
+        """Stop trying handovers: the budget is spent and one is found, or it is spent
+        HARD_STOP times over."""
+        spent = time.perf_counter() - t0
+        return spent > self.config.time_budget * (1.0 if have_plans else self.HARD_STOP)
+
     def _unchecked_plans(self, stash, current: HeldGrasp, seed: int, t0: float,
                          level: str) -> NextGraspResult | None:
         """A fallback from a round that had candidates but no checked motions: "robot", the
@@ -494,6 +506,8 @@ class Planner:
                           "way)"}[level]
         plans = []
         for i in ranked:
+            if level != "none" and self._out_of_time(t0, bool(plans)):   # the postures alone are quick
+                break
             p = self._handover_plan(graph, cur, graph.nodes[i], hull.points, q, level, skin_geom)
             if p is not None:
                 plans.append(p)
