@@ -67,7 +67,7 @@ class PlannerConfig:
     # Clearance (m) the two hands keep from each other at the handover posture and along the
     # taker's motions and closing (the giver's way out is driven with contact allowed): joint
     # encoder bias puts the real hands a few millimeters off the model's (benchmark: the
-    # taker's inner links met the giver's, code -4, in 2 of 18 handovers with none; the
+    # taker's inner links met the giver's, code -4, in 2 of 18 sessions with none; the
     # bottle's plan that did came within 2.4 mm).
     hand_clearance: float = 0.004
     handover_restarts: int = 2
