@@ -209,7 +209,7 @@ class ModelingSession:
         self.initial_grasp_truth: Optional[GraspSpec] = None
         self.saved: dict = {}
         self._disturbed = False    # the last handover attempt may have moved the object in the hand
-        self._registered = self._captured = 0   # views of the last tour merged into the model / captured
+        self._tour = (0, 0)        # views of the last tour (merged into the model, captured)
 
     # -- control ---------------------------------------------------------------------
     def cancel(self) -> None:
@@ -250,12 +250,13 @@ class ModelingSession:
                 self._enter(State.CHECK_FINISH, "computing the update ratio")
                 fc = self.ports.check_finish(cfg.update_ratio_threshold)
                 s.last_update_ratio, s.points_in_model = fc.update_ratio, fc.model_voxels
-                if len(history) > 1 and self._registered == 0:
+                registered, captured = self._tour
+                if len(history) > 1 and registered == 0:
                     # No view of this grasp agreed with the model: the object moved in the
                     # taking hand (it pivots when the giver lets go), its pose there is lost,
                     # and u (nothing merged, nothing new) would end the session as if done.
                     raise ObjectLost(f"the object moved in the {current.arm} hand at the handover: none of "
-                                     f"its {self._captured} views registered with the model (u = "
+                                     f"its {captured} views registered with the model (u = "
                                      f"{fc.update_ratio:.4f} says nothing); the model keeps what the earlier "
                                      f"grasps saw")
                 # The first grasp has no earlier model: u = 1 by definition, never finished.
@@ -334,8 +335,7 @@ class ModelingSession:
         views = self.ports.plan_views(grasp)
         if len(views) < self.cfg.min_views_per_grasp:
             raise PortError(f"only {len(views)} reachable views for the {grasp.arm} hand")
-        captured, located, pose = 0, not relocalize, None
-        self._registered = 0
+        captured, registered, located, pose = 0, 0, not relocalize, None
         for k, view in enumerate(views):
             self._check_cancel()
             self._detail(f"view {k + 1}/{len(views)} (sphere face {view.index})")
@@ -347,13 +347,13 @@ class ModelingSession:
             self._check_cancel()
             added = self.ports.capture_and_add(object_may_have_moved=not located)
             s.points_in_model = added.points_in_model
-            self._registered += int(added.accepted)
+            registered += int(added.accepted)
             if added.accepted and added.hand_in_object is not None:
                 located, pose = True, np.asarray(added.hand_in_object, float)
             s.views_captured += 1
             captured += 1
             self.on_status(s)
-        self._captured = captured
+        self._tour = (registered, captured)
         if captured == 0:
             raise PortError(f"no view of the {grasp.arm} hand could be captured")
         self._check_hold(grasp.arm, "during the view tour")

@@ -126,6 +126,7 @@ class CollisionModel:
         self.manager = fcl.DynamicAABBTreeCollisionManager()
         self.manager.registerObjects(self.objects)
         self.manager.setup()
+        self._q = None   # the configuration the objects are posed at
         # Each hand's links inflated by half the clearance, one broad phase per hand: the
         # two are tested against each other only.
         self._hands: list[tuple[fcl.DynamicAABBTreeCollisionManager, list]] = []
@@ -146,17 +147,15 @@ class CollisionModel:
             # point of a link, at the neutral opening, plus 2 cm for any other opening) cannot
             # meet: most path samples skip the narrow phase.
             self._hand_ids = [full.getFrameId(frame) for frame in HAND_FRAME.values()]
-            data = full.createData()
-            pin.framesForwardKinematics(full, data, robot.full_configuration(robot.neutral()))
+            self.set_configuration(robot.neutral())
             reach = 0.0
             for hid, grip in zip(self._hand_ids, self._hand_links):
-                Hi = data.oMf[hid].inverse()
+                Hi = self.data.oMf[hid].inverse()
                 for v, l, f in zip(vertices, self.links, self._frame_ids):
                     if l in grip:
-                        M = (Hi * data.oMf[f]).homogeneous
+                        M = (Hi * self.data.oMf[f]).homogeneous
                         reach = max(reach, float(np.linalg.norm(v @ M[:3, :3].T + M[:3, 3], axis=1).max()))
             self._hand_reach = reach + 0.02
-        self._q = None
         self._hull_cache: dict = {}
 
     # -- configuration ---------------------------------------------------------------
