@@ -79,6 +79,10 @@ regrasp_perception:
       handover_max_rotation_deg: 40.0
       # Fitness needed to accept a correction within the wider handover bounds.
       handover_min_fitness: 0.6
+      # Largest rotation after a handover (deg) accepted with the stronger overlap below: the object can turn far in the taking hand.
+      handover_turn_max_rotation_deg: 75.0
+      # A rotation beyond handover_max_rotation_deg must fit better than the kinematic pose by this fitness.
+      handover_turn_min_gain: 0.2
       # On failure try point-to-plane ICP, then the kinematic pose.
       fallbacks: true
       # A view that should show fewer model voxels is new surface: its kinematic pose is kept.

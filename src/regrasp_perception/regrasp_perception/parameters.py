@@ -46,6 +46,8 @@ DESCRIPTIONS = {
     "registration.handover_max_translation": "Same, until a view of a new grasp has confirmed the handover pose (m).",
     "registration.handover_max_rotation_deg": "Same for the rotation (deg): the object can pivot in the taking hand.",
     "registration.handover_min_fitness": "Fitness needed to accept a correction within the wider handover bounds.",
+    "registration.handover_turn_max_rotation_deg": "Largest rotation after a handover (deg) accepted with the stronger overlap below: the object can turn far in the taking hand.",
+    "registration.handover_turn_min_gain": "A rotation beyond handover_max_rotation_deg must fit better than the kinematic pose by this fitness.",
     "registration.fallbacks": "On failure try point-to-plane ICP, then the kinematic pose.",
     "registration.min_expected_points": "A view that should show fewer model voxels is new surface: its kinematic pose is kept.",
     "registration.min_observability": "The hand's pose follows a correction only along motions the view observes with at least this fraction of the strongest (0 = all of it).",

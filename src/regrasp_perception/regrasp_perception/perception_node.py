@@ -70,6 +70,9 @@ class PerceptionNode(Node):
         with self._lock:
             self.builder = builder
         self.get_logger().info(f"robot model ready ({len(builder.body.links)} links with collision geometry)")
+        if builder.body.skipped:
+            self.get_logger().warning(f"{len(builder.body.skipped)} robot meshes not found, so the self filter "
+                                      f"keeps their points: {'; '.join(builder.body.skipped[:3])}")
 
     def _no_robot(self) -> str:
         return "no robot model yet: /robot_description (transient local) has not been received"
@@ -201,7 +204,8 @@ class PerceptionNode(Node):
         js.velocity, js.effort = list(req.joint_state.velocity), list(req.joint_state.effort)
         self.view_js_pub.publish(js)
         self._publish_event(recording.add_view_event(self._next_seq(), self._views, conv.stamp_to_ns(stamp),
-                                                     req.cloud.header.frame_id, cam, accepted, points_in_model))
+                                                     req.cloud.header.frame_id, cam, accepted, points_in_model,
+                                                     req.object_may_have_moved))
 
     def _publish_model(self) -> None:
         b = self.builder

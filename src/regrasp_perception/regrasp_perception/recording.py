@@ -8,8 +8,9 @@ The node publishes, for every request it serves that changes the model:
   state, with header.stamp set to the cloud's stamp;
 * ``/regrasp/perception/events`` (std_msgs/String, JSON): one object per operation, in
   the order served, numbered by "seq": reset (arm, hand_in_object, the full perception
-  config), add_view (cloud stamp, frame, camera pose, and the online verdict) and
-  commit_grasp (handover joint state, new arm).
+  config), add_view (cloud stamp, frame, camera pose, whether the executive said the
+  object may have moved in the hand -- that widens the registration's bounds -- and the
+  online verdict) and commit_grasp (handover joint state, new arm).
 
 A bag holding these three topics (and /robot_description) is enough to rebuild the model
 offline through the same ModelBuilder calls, in the same order.
@@ -36,10 +37,11 @@ def reset_event(seq: int, holding_arm: str, hand_in_object: np.ndarray, config_f
 
 
 def add_view_event(seq: int, view: int, stamp_ns: int, frame_id: str, camera_pose: np.ndarray | None,
-                   accepted: bool, points_in_model: int) -> dict:
+                   accepted: bool, points_in_model: int, object_may_have_moved: bool = False) -> dict:
     return {"event": "add_view", "seq": seq, "view": view, "stamp_ns": int(stamp_ns), "frame_id": frame_id,
             "camera_pose": None if camera_pose is None else np.asarray(camera_pose, float).tolist(),
-            "accepted": bool(accepted), "points_in_model": int(points_in_model)}
+            "accepted": bool(accepted), "points_in_model": int(points_in_model),
+            "object_may_have_moved": bool(object_may_have_moved)}
 
 
 def commit_event(seq: int, joint_names, positions, new_arm: str, success: bool) -> dict:
@@ -110,6 +112,8 @@ def replay(events: Iterable[dict], views: list[RecordedView], joint_states: list
                 report.messages.append(f"event {ev['seq']}: add_view before any reset (skipped)")
                 continue
             cam = None if ev.get("camera_pose") is None else np.asarray(ev["camera_pose"], float)
+            if ev.get("object_may_have_moved"):
+                builder.suspect_object_moved()
             r = builder.add_view(v.points, v.colors, v.frame_id, j.names, j.positions, cam)
             report.views += 1
             report.accepted += int(r.accepted)

@@ -123,3 +123,50 @@ def test_rebuild_errors_are_clear(session, tmp_path):
     with pytest.raises(BagError, match="no robot description"):
         rebuild(bag)
     assert rebuild_main(["--bag", str(bag), "--out", str(tmp_path / "x.ply")]) == 1
+
+
+def test_rebuild_refuses_a_description_whose_meshes_are_elsewhere(session, tmp_path):
+    # A bag recorded on another machine names its meshes by that machine's paths: the self
+    # filter would silently keep the robot's points, so the rebuild says so instead.
+    import re
+    urdf, ops = session
+    moved = re.sub(r'filename="(?:file://)?/', 'filename="/no/such/machine/', urdf)
+    assert moved != urdf
+    bag = tmp_path / "elsewhere"
+    write_bag(bag, moved, ops[:2], PerceptionConfig())
+    with pytest.raises(BagError, match="not on this machine.*--urdf"):
+        rebuild(bag)
+    offline, report = rebuild(bag, urdf=urdf)
+    assert report.views == 1 and report.accepted == 1
+
+
+class _CallLog:
+    """A stand-in ModelBuilder that records the calls a replay makes, in order."""
+
+    def __init__(self):
+        self.calls = []
+
+    def reset(self, arm, H):
+        self.calls.append("reset")
+
+    def suspect_object_moved(self):
+        self.calls.append("suspect")
+
+    def add_view(self, *args):
+        self.calls.append("view")
+        from regrasp_perception.core.model_builder import ViewResult
+        return ViewResult(True, "ok")
+
+
+def test_replay_repeats_the_executives_object_may_have_moved_flag():
+    # The flag widens the registration's bounds online (after a grasp failure pushed the
+    # object); a replay without it is another session from that view on.
+    log = _CallLog()
+    views = [recording.RecordedView(s, CAM, np.zeros((1, 3)), np.ones((1, 3))) for s in (1, 2)]
+    states = [recording.RecordedJointState(s, [], np.zeros(0)) for s in (1, 2)]
+    events = [recording.reset_event(1, "left", np.eye(4), {}),
+              recording.add_view_event(2, 0, 1, CAM, None, True, 0),
+              recording.add_view_event(3, 1, 2, CAM, None, True, 0, object_may_have_moved=True)]
+    events = [recording.loads(recording.dumps(e)) for e in events]
+    recording.replay(events, views, states, lambda cfg: log)
+    assert log.calls == ["reset", "view", "suspect", "view"]

@@ -109,6 +109,33 @@ def test_unverified_handover_allows_a_pivot(box_views):
     assert np.sqrt(np.mean(np.sum((transform_points(residual, sp) - sp) ** 2, axis=1))) < 0.001
 
 
+
+def test_a_large_turn_after_a_handover_needs_a_clearly_better_fit(box_views):
+    """Regression (mug, CI): the object turned 50 deg in the taking hand. Beyond the 40 deg
+    handover bound a turn is accepted only when it fits clearly better than the kinematic
+    pose (a turn a symmetric object cannot show fits no better, and stays refused)."""
+    (tp, tc, tn), (sp, sc, sn) = box_views
+    E = _about(sp.mean(axis=0), [np.radians(50.0), 0, 0])
+    src, srn = transform_points(E, sp), sn @ E[:3, :3].T
+    normal = Registrar(RegistrationParams()).register(src, sc, srn, tp, tc, tn)
+    assert not normal.accepted or normal.method == "kinematic", normal.message
+    res = Registrar(RegistrationParams()).register(src, sc, srn, tp, tc, tn, unverified_handover=True)
+    assert res.accepted and res.method == "colored_icp", res.message
+    assert np.degrees(rotation_angle(res.transformation)) > 45.0
+    residual = res.transformation @ E
+    assert np.sqrt(np.mean(np.sum((transform_points(residual, sp) - sp) ** 2, axis=1))) < 0.001
+    # The same turn, asked to beat the kinematic pose (fitness 0.57 here: flat faces still
+    # overlap) by more than it does, is refused and says why.
+    strict = Registrar(RegistrationParams(handover_turn_min_gain=0.5)).register(
+        src, sc, srn, tp, tc, tn, unverified_handover=True)
+    assert strict.method == "kinematic" or not strict.accepted
+    assert "not 0.50 above the kinematic pose's" in strict.message, strict.message
+    # Past the turn tier nothing is accepted, whatever the fit.
+    capped = Registrar(RegistrationParams(handover_turn_max_rotation_deg=45.0)).register(
+        src, sc, srn, tp, tc, tn, unverified_handover=True)
+    assert capped.method == "kinematic" or not capped.accepted
+    assert "rotation 50.0 deg > 45.0 deg" in capped.message, capped.message
+
 def _cylinder_patch(n=4000, seed=0, radius=0.04):
     """Points and outward normals of one side of a cylinder about z (a can's side)."""
     rng = np.random.default_rng(seed)

@@ -59,6 +59,13 @@ class RegistrationParams:
     handover_max_translation: float = 0.04
     handover_max_rotation_deg: float = 40.0
     handover_min_fitness: float = 0.6             # ... and a stricter overlap for the wide bounds
+    # A larger turn, up to this, must fit clearly better than the kinematic pose (by this
+    # much fitness): the mug of a CI run turned 50 deg in the taking hand; refused, the next
+    # views were merged at the kinematic pose, the model held two mugs and the planner found
+    # it too wide to grasp (F@5mm 0.81; replayed with this tier: 0.99). A turn a symmetric
+    # object cannot show fits no better than where it was, and stays refused.
+    handover_turn_max_rotation_deg: float = 75.0
+    handover_turn_min_gain: float = 0.2
     fallbacks: bool = True                        # point-to-plane, then kinematic
     min_expected_points: int = 150                # fewer model voxels should be in view: new surface
     target_margin: float = 0.02                   # model points farther from the view are ignored (m)
@@ -244,8 +251,10 @@ class Registrar:
         if unverified_handover:
             self._bounds = (p.handover_max_translation, p.handover_max_rotation_deg,
                             max(p.min_fitness, p.handover_min_fitness))
+            self._turn = (p.handover_turn_max_rotation_deg, p.handover_turn_min_gain)
         else:
             self._bounds = (p.max_translation, p.max_rotation_deg, p.min_fitness)
+            self._turn = None
         # Corrections are measured where the view is: a small rotation about the object
         # moves the object frame's origin (the first hand, ~16 cm away) by centimeters.
         self._centroid = np.asarray(src_points, float).reshape(-1, 3).mean(axis=0)
@@ -429,8 +438,14 @@ class Registrar:
         reasons = []
         if dt > max_t:
             reasons.append(f"correction {dt * 1000:.1f} mm > {max_t * 1000:.1f} mm")
-        if dr > max_r:
-            reasons.append(f"rotation {dr:.1f} deg > {max_r:.1f} deg")
+        turn = getattr(self, "_turn", None) if method != "kinematic" else None
+        if dr > max_r and turn is not None and dr <= turn[0]:
+            kin_fit = self._agreement(src, tgt, np.eye(4))[0]
+            if fit < kin_fit + turn[1]:
+                reasons.append(f"rotation {dr:.1f} deg > {max_r:.1f} deg and fitness {fit:.2f} not "
+                               f"{turn[1]:.2f} above the kinematic pose's {kin_fit:.2f}")
+        elif dr > max_r:
+            reasons.append(f"rotation {dr:.1f} deg > {(max_r if turn is None else turn[0]):.1f} deg")
         if fit < min_fit:
             reasons.append(f"fitness {fit:.2f} < {min_fit:.2f}")
         if fit > 0 and rmse > p.max_rmse:

@@ -105,7 +105,15 @@ def rebuild(bag: str | Path, urdf: str | None = None, overrides: dict | None = N
     def make_builder(config_flat: dict) -> ModelBuilder:
         flat = dict(config_flat)
         flat.update(overrides or {})
-        return ModelBuilder(urdf, PerceptionConfig.from_flat(flat))
+        builder = ModelBuilder(urdf, PerceptionConfig.from_flat(flat))
+        if builder.body.skipped:
+            # The description names meshes by absolute path on the recording machine: without
+            # them the self filter keeps the robot's points and the rebuild is another model.
+            raise BagError(f"{len(builder.body.skipped)} meshes of the robot description are not on this machine "
+                           f"(e.g. {builder.body.skipped[0]}); pass --urdf FILE with this machine's description "
+                           f"(the sim's: python3 -c 'from regrasp_sim.core.robot_description import "
+                           f"talos_urdf; print(talos_urdf())' > talos.urdf)")
+        return builder
 
     return recording.replay(events, views, states, make_builder)
 
