@@ -32,8 +32,10 @@ regrasp_perception:
     hand_remnant_radius: 0.008
     # Warn when AddView's camera_pose differs more from kinematics (m).
     camera_pose_tolerance: 0.01
-    # Apply each accepted registration correction to the hand-in-object pose.
+    # The first registered view after a handover (or a suspected push) corrects the hand-in-object pose.
     update_hand_from_registration: true
+    # Within a grasp, the fraction of each registered view's observed correction the hand-in-object pose follows (1: all, which carries each view's kinematic error to the next; 0: none, a slip is not tracked).
+    hand_follow_fraction: 0.5
     # Surface reconstruction for SaveModel: poisson or ball_pivoting.
     mesh_method: "poisson"
     # Octree depth of the Poisson reconstruction.

@@ -270,3 +270,30 @@ def test_an_object_suspected_moved_in_the_hand_is_relocated(world):
     assert deg < 1.5 and dist < 0.004, (deg, dist, r.message)
     # The bounds are the usual ones again for the next view.
     assert not mb.handover_unverified
+
+
+def test_within_a_grasp_the_hand_follows_a_fraction_of_each_correction(world):
+    """The encoder bias misplaces every view differently (its configuration differs):
+    following each correction whole, the hand's pose carries one view's error to the next.
+    hand_follow_fraction 0: the hand stays where the reset put it while the views are
+    corrected; 1: it moves; 0.5 (the default): in between."""
+    from regrasp_perception.core.transforms import rotation_angle
+
+    def build(fraction):
+        mb = ModelBuilder(world["urdf"], PerceptionConfig(hand_follow_fraction=fraction))
+        mb.reset("left", np.eye(4))
+        moved = []
+        for cap in world["caps"]:
+            r = mb.add_view(cap.points, cap.colors, CAM, world["names"], measured(world["names"], cap.positions))
+            assert r.accepted, r.message
+            moved.append(np.linalg.norm(r.correction[:3, 3]))
+        H = mb.hand_in_object()
+        # How far the hand's pose moved: meters, plus a millimeter per degree.
+        return H, max(moved), np.linalg.norm(H[:3, 3]) + 1e-3 * np.degrees(rotation_angle(H))
+
+    still, largest, _ = build(0.0)
+    assert largest > 0.001                      # the views were corrected ...
+    assert np.array_equal(still, np.eye(4))     # ... the hand stayed
+    _, _, whole = build(1.0)
+    _, _, half = build(0.5)
+    assert whole > 1e-4 and 0 < half < whole, (half, whole)

@@ -21,7 +21,7 @@ from . import meshing
 from .object_frame import FrameError, ObjectFrame, check_arm
 from .registration import Registrar, RegistrationParams, make_cloud
 from .self_filter import CONTACT_LINKS, DEFAULT_LINKS, RobotBody, SelfFilter
-from .transforms import invert, rotate_vectors, rotation_angle, transform_points
+from .transforms import fraction_of, invert, rotate_vectors, rotation_angle, transform_points
 from .voxel_map import VoxelMap, pack, update_ratio, voxel_coords, voxel_downsample
 
 
@@ -45,6 +45,13 @@ class PerceptionConfig:
     hand_remnant_radius: float = 0.008        # after a handover: unseen points this near the holding hand go (m, 0 = off)
     camera_pose_tolerance: float = 0.01       # warn when the given camera pose differs more (m)
     update_hand_from_registration: bool = True
+    # Within a grasp every view's correction holds that view's own kinematic error (the
+    # encoder bias differs per configuration) and sometimes a real slip. Followed whole,
+    # the hand's pose carried each view's error to the next: replayed from the bags of 9
+    # toy airplane sessions, F@5mm 0.58-0.99 (4 under 0.95); not followed, a banana sliding
+    # in the hand was lost (7 sessions: 0.95-0.99 -> 0.948-0.986). Half: toy 0.939-0.994
+    # (one under 0.95), banana 0.965-0.987. 0 = only the first view after a handover or push.
+    hand_follow_fraction: float = 0.5
     mesh_method: str = "poisson"
     poisson_depth: int = 8
     registration: RegistrationParams = field(default_factory=RegistrationParams)
@@ -254,6 +261,7 @@ class ModelBuilder:
                                   registration=reg.method, fitness=reg.fitness, rmse=reg.rmse, timings=timings)
             method, fit, rmse, delta, reg_msg = reg.method, reg.fitness, reg.rmse, reg.transformation, reg.message
             observed = delta if reg.observed is None else reg.observed
+            view_center = vp.mean(axis=0)
             vp, vn = transform_points(delta, vp), rotate_vectors(delta, vn)
         else:
             timings["registration"] = 0.0
@@ -266,10 +274,13 @@ class ModelBuilder:
         self.model.insert(vp, vc, vn)
         camera_in_object = delta @ T_obj_base @ T_base_sensor
         if method != "kinematic":
-            if cfg.update_hand_from_registration:
+            if cfg.update_hand_from_registration and self.handover_unverified:
                 # After a handover (or a suspected push) the whole correction: the pose is
-                # being found; otherwise only what the view observes (no slide accumulates).
-                self.frame.correct(delta if self.handover_unverified else observed)
+                # being found.
+                self.frame.correct(delta)
+            elif cfg.update_hand_from_registration and cfg.hand_follow_fraction > 0:
+                # Only what the view observes: no slide along a symmetry accumulates.
+                self.frame.correct(fraction_of(observed, min(cfg.hand_follow_fraction, 1.0), view_center))
             self.handover_unverified = False
         self.views_accepted += 1
         timings["merge"] = time.perf_counter() - t1

@@ -69,3 +69,15 @@ def is_rigid(T: np.ndarray, tol: float = 1e-6) -> bool:
     R = T[:3, :3]
     return (np.allclose(R @ R.T, np.eye(3), atol=tol) and abs(np.linalg.det(R) - 1.0) < tol
             and np.allclose(T[3], [0, 0, 0, 1], atol=tol))
+
+
+def fraction_of(T: np.ndarray, fraction: float, about: np.ndarray) -> np.ndarray:
+    """The rigid motion that turns by `fraction` of T's rotation and moves the point
+    `about` by `fraction` of T's displacement of it (0: identity, 1: T)."""
+    from scipy.spatial.transform import Rotation
+    c = np.asarray(about, float)
+    out = np.eye(4)
+    out[:3, :3] = Rotation.from_rotvec(fraction * Rotation.from_matrix(T[:3, :3]).as_rotvec()).as_matrix()
+    moved = c + fraction * (T[:3, :3] @ c + T[:3, 3] - c)
+    out[:3, 3] = moved - out[:3, :3] @ c
+    return out
