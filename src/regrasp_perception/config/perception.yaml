@@ -36,6 +36,10 @@ regrasp_perception:
     update_hand_from_registration: true
     # Within a grasp, the fraction of each registered view's observed correction the hand-in-object pose follows (1: all, which carries each view's kinematic error to the next; 0: none, a slip is not tracked).
     hand_follow_fraction: 0.5
+    # A view of mostly unseen surface (few model voxels in its view cone) keeps its kinematic pose in any grasp; false: only the first view after a handover.
+    new_surface_in_any_view: true
+    # ... provided this fraction of its points lies within 2 cm of the model (new surface of the object borders what was seen; a shifted frame does not).
+    new_surface_min_adjacent: 0.3
     # Surface reconstruction for SaveModel: poisson or ball_pivoting.
     mesh_method: "poisson"
     # Octree depth of the Poisson reconstruction.

@@ -27,6 +27,8 @@ DESCRIPTIONS = {
     "hand_remnant_radius": "After a handover, view points this near the holding hand that no earlier grasp saw are dropped as robot remnants (m, 0 = off).",
     "camera_pose_tolerance": "Warn when AddView's camera_pose differs more from kinematics (m).",
     "update_hand_from_registration": "The first registered view after a handover (or a suspected push) corrects the hand-in-object pose.",
+    "new_surface_in_any_view": "A view of mostly unseen surface (few model voxels in its view cone) keeps its kinematic pose in any grasp; false: only the first view after a handover.",
+    "new_surface_min_adjacent": "... provided this fraction of its points lies within 2 cm of the model (new surface of the object borders what was seen; a shifted frame does not).",
     "hand_follow_fraction": "Within a grasp, the fraction of each registered view's observed correction the hand-in-object pose follows (1: all, which carries each view's kinematic error to the next; 0: none, a slip is not tracked).",
     "mesh_method": "Surface reconstruction for SaveModel: poisson or ball_pivoting.",
     "poisson_depth": "Octree depth of the Poisson reconstruction.",

@@ -7,7 +7,7 @@ import pytest
 
 from regrasp_perception.core import evaluation as ev
 from regrasp_perception.core.model_builder import FrameError, ModelBuilder, PerceptionConfig
-from regrasp_perception.core.transforms import invert
+from regrasp_perception.core.transforms import invert, transform_points
 from regrasp_perception.synthetic import SyntheticScene, synthetic_handover, view_configurations, wrist_views
 
 CAM = "rgbd_optical_frame"
@@ -297,3 +297,36 @@ def test_within_a_grasp_the_hand_follows_a_fraction_of_each_correction(world):
     _, _, whole = build(1.0)
     _, _, half = build(0.5)
     assert whole > 1e-4 and 0 < half < whole, (half, whole)
+
+
+def test_a_view_of_new_surface_beside_the_model_keeps_its_kinematic_pose(world):
+    """In the first tour a view can show mostly a side no view has shown: it has nothing to
+    register against, and refusing it (the old rule, outside the first view after a
+    handover) left the toy airplane's first grasp with 5 of 8 views. Kept at its kinematic
+    pose it lands on the object; the same view shifted 5 cm (a bad frame) borders nothing
+    the model holds and is still refused."""
+    from regrasp_sim.core.objects import load_object
+    left, names, box = world["left"], world["names"], load_object("box")
+    qs = view_configurations(left, 6, seed=0, spread=0.9)
+    first, new = (left.render(names, qs[i], noise_std=0.0007, seed=i) for i in (4, 0))
+
+    def builder(flag):
+        mb = ModelBuilder(world["urdf"], PerceptionConfig(new_surface_in_any_view=flag))
+        mb.reset("left", np.eye(4))
+        r = mb.add_view(first.points, first.colors, CAM, names, measured(names, first.positions))
+        T_true = invert(left.hand_in_mesh) @ invert(first.T_base_object) @ first.T_base_camera
+        return mb, r.camera_in_object @ invert(T_true) @ invert(left.hand_in_mesh)
+
+    old, _ = builder(False)
+    r = old.add_view(new.points, new.colors, CAM, names, measured(names, new.positions))
+    assert not r.accepted and "disagrees" in r.message, r.message
+    mb, mesh_in_object = builder(True)
+    before = len(mb.model)
+    shifted = mb.add_view(new.points + np.array([0.05, 0.0, 0.0]), new.colors, CAM, names,
+                          measured(names, new.positions))
+    assert not shifted.accepted and len(mb.model) == before, shifted.message
+    r = mb.add_view(new.points, new.colors, CAM, names, measured(names, new.positions))
+    assert r.accepted and "kinematic pose kept" in r.message, r.message
+    assert len(mb.model) > before + 200
+    d = ev.point_to_mesh_distance(mb.model.points(), transform_points(mesh_in_object, box.vertices), box.faces)
+    assert np.percentile(d, 95) < 0.005, np.percentile(d, 95)

@@ -14,6 +14,7 @@ from typing import Sequence
 
 import numpy as np
 import open3d as o3d
+from scipy.spatial import cKDTree
 
 from regrasp_planner.core.robot_model import ARM_JOINTS, ARMS, CAMERA_FRAME, RobotModel
 
@@ -52,6 +53,15 @@ class PerceptionConfig:
     # in the hand was lost (7 sessions: 0.95-0.99 -> 0.948-0.986). Half: toy 0.939-0.994
     # (one under 0.95), banana 0.965-0.987. 0 = only the first view after a handover or push.
     hand_follow_fraction: float = 0.5
+    # A view of mostly unseen surface keeps its kinematic pose in any grasp (False: only the
+    # first view after a handover). The toy airplane's first tour refused 3 of 8 views that
+    # way (fitness 0.02-0.14 at the kinematic pose, 8-49 model voxels in view), so the first
+    # view after the handover had little to register against (F@5mm 0.941; replayed: 0.991).
+    new_surface_in_any_view: bool = True
+    # ... provided this fraction of its points lies within 2 cm of the model: new surface of
+    # the same object borders what was seen (toy airplane: 0.63); a frame shifted 5 cm did
+    # not (0.08) and would have been merged as "new".
+    new_surface_min_adjacent: float = 0.3
     mesh_method: str = "poisson"
     poisson_depth: int = 8
     registration: RegistrationParams = field(default_factory=RegistrationParams)
@@ -248,12 +258,13 @@ class ModelBuilder:
         method, fit, rmse, delta, reg_msg = "kinematic", 0.0, 0.0, np.eye(4), ""
         observed = delta
         if len(self.model):
-            # Only the first view of a new grasp may show mostly unseen surface (the side the
-            # previous hand hid); later views overlap what this grasp has seen and must agree.
-            first_after_handover = len(self.P_i) == 0 and len(self.P) > 0
+            # A view of mostly unseen surface (the side the previous hand hid; in the first
+            # tour, a side no view has shown yet) keeps its kinematic pose.
+            new_surface_ok = (len(self.P_i) == 0 and len(self.P) > 0) or (
+                cfg.new_surface_in_any_view and self._adjacent_fraction(vp) >= cfg.new_surface_min_adjacent)
             cam_obj = transform_points(T_obj_base, T_base_sensor[:3, 3][None])[0]
             reg = self.registrar.register(vp, vc, vn, self.model.points(), self.model.colors(), self.model.normals(),
-                                          camera_origin=cam_obj, allow_new_surface=first_after_handover,
+                                          camera_origin=cam_obj, allow_new_surface=new_surface_ok,
                                           unverified_handover=self.handover_unverified)
             timings["registration"] = time.perf_counter() - t1
             if not reg.accepted:
@@ -294,6 +305,14 @@ class ModelBuilder:
             msg += "; " + "; ".join(notes)
         return ViewResult(True, msg, points_in_view=n_view, registration=method, fitness=fit, rmse=rmse,
                           correction=delta, camera_in_object=camera_in_object, timings=timings)
+
+    def _adjacent_fraction(self, points_obj: np.ndarray, radius: float = 0.02) -> float:
+        """Fraction of the view's points (object frame) within `radius` of the model."""
+        model = self.model.points()
+        if len(model) == 0 or len(points_obj) == 0:
+            return 0.0
+        d, _ = cKDTree(model).query(points_obj, distance_upper_bound=radius)
+        return float(np.mean(np.isfinite(d)))
 
     def _hand_remnants(self, points_obj, points_base, names, positions) -> np.ndarray:
         """Mask of robot remnants: points near the holding hand that no earlier grasp saw.
