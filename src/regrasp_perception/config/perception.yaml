@@ -89,6 +89,8 @@ regrasp_perception:
       handover_turn_max_rotation_deg: 75.0
       # A rotation beyond handover_max_rotation_deg must fit better than the kinematic pose by this fitness.
       handover_turn_min_gain: 0.2
+      # Within a grasp, a correction past the normal bounds but within the handover bounds is a slip (the hand's pose follows it whole) when it fits better than the kinematic pose by this fitness (0 = off).
+      slip_min_gain: 0.0
       # On failure try point-to-plane ICP, then the kinematic pose.
       fallbacks: true
       # A view that should show fewer model voxels is new surface: its kinematic pose is kept.

@@ -52,6 +52,7 @@ DESCRIPTIONS = {
     "registration.handover_turn_max_rotation_deg": "Largest rotation after a handover (deg) accepted with the stronger overlap below: the object can turn far in the taking hand.",
     "registration.handover_turn_min_gain": "A rotation beyond handover_max_rotation_deg must fit better than the kinematic pose by this fitness.",
     "registration.fallbacks": "On failure try point-to-plane ICP, then the kinematic pose.",
+    "registration.slip_min_gain": "Within a grasp, a correction past the normal bounds but within the handover bounds is a slip (the hand's pose follows it whole) when it fits better than the kinematic pose by this fitness (0 = off).",
     "registration.min_expected_points": "A view that should show fewer model voxels is new surface: its kinematic pose is kept.",
     "registration.min_observability": "The hand's pose follows a correction only along motions the view observes with at least this fraction of the strongest (0 = all of it).",
     "registration.target_margin": "Model crop around the view for registration (m).",

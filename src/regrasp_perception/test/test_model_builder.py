@@ -33,8 +33,8 @@ def world():
     return dict(urdf=urdf, box=box, left=left, qs=qs, names=names, caps=caps)
 
 
-def fresh_builder(world, n_views=3):
-    mb = ModelBuilder(world["urdf"])
+def fresh_builder(world, n_views=3, config=None):
+    mb = ModelBuilder(world["urdf"], config)
     mb.reset("left", np.eye(4))
     for i, cap in enumerate(world["caps"][:n_views]):
         r = mb.add_view(cap.points, cap.colors, CAM, world["names"], measured(world["names"], cap.positions))
@@ -239,6 +239,7 @@ def test_an_object_suspected_moved_in_the_hand_is_relocated(world):
     executive says the object may have moved, the handover bounds apply, the view
     registers, and the hand's pose in the object frame follows the true motion (what the
     planner then plans from)."""
+    from regrasp_perception.core.registration import RegistrationParams
     from regrasp_perception.core.transforms import from_rotvec_translation, rotation_angle
     left, names = world["left"], world["names"]
     c = np.eye(4)
@@ -251,8 +252,9 @@ def test_an_object_suspected_moved_in_the_hand_is_relocated(world):
     cap = moved.render(names, world["qs"][3], noise_std=0.0007, seed=9)
     pos = measured(names, cap.positions)
 
-    def relocation_error(suspect: bool) -> float:
-        mb = fresh_builder(world, 3)
+    def relocation_error(suspect: bool, slip_min_gain: float = 0.0) -> float:
+        from regrasp_perception.core.registration import RegistrationParams
+        mb = fresh_builder(world, 3, PerceptionConfig(registration=RegistrationParams(slip_min_gain=slip_min_gain)))
         before = mb.hand_in_object()
         if suspect:
             mb.suspect_object_moved()
@@ -261,8 +263,8 @@ def test_an_object_suspected_moved_in_the_hand_is_relocated(world):
         err = invert(expected) @ mb.hand_in_object()
         return r, np.degrees(rotation_angle(err)), np.linalg.norm(err[:3, 3]), mb
 
-    # Unwarned, the usual bounds keep the correction small: the view is merged with the
-    # whole turn left over (a wrong pose; measured 12.0 deg off).
+    # Unwarned and without the slip tier, the usual bounds keep the correction small: the
+    # view is merged with the whole turn left over (a wrong pose; measured 12.0 deg off).
     r, deg, _, _ = relocation_error(False)
     assert deg > 5.0, r.message
     r, deg, dist, mb = relocation_error(True)
@@ -270,6 +272,11 @@ def test_an_object_suspected_moved_in_the_hand_is_relocated(world):
     assert deg < 1.5 and dist < 0.004, (deg, dist, r.message)
     # The bounds are the usual ones again for the next view.
     assert not mb.handover_unverified
+    # Unwarned with the slip tier on (off by default), the clear fit past the bounds is
+    # taken as a slip: the hand's pose follows it whole.
+    r, deg, dist, _ = relocation_error(False, 0.2)
+    assert r.accepted and "moved in the hand" in r.message, r.message
+    assert deg < 1.5 and dist < 0.004, (deg, dist, r.message)
 
 
 def test_within_a_grasp_the_hand_follows_a_fraction_of_each_correction(world):

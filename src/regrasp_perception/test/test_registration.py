@@ -100,13 +100,30 @@ def test_unverified_handover_allows_a_pivot(box_views):
     (tp, tc, tn), (sp, sc, sn) = box_views
     E = _about(sp.mean(axis=0), [0, 0, np.radians(14.0)])
     src, srn = transform_points(E, sp), sn @ E[:3, :3].T
-    normal = Registrar(RegistrationParams()).register(src, sc, srn, tp, tc, tn)
+    normal = Registrar(RegistrationParams(slip_min_gain=0.0)).register(src, sc, srn, tp, tc, tn)
     assert not (normal.accepted and normal.method != "kinematic") or \
         np.degrees(rotation_angle(normal.transformation)) <= 8.0
     res = Registrar(RegistrationParams()).register(src, sc, srn, tp, tc, tn, unverified_handover=True)
-    assert res.accepted and res.method == "colored_icp", res.message
+    assert res.accepted and res.method == "colored_icp" and not res.slip, res.message
     residual = res.transformation @ E
     assert np.sqrt(np.mean(np.sum((transform_points(residual, sp) - sp) ** 2, axis=1))) < 0.001
+
+
+def test_within_a_grasp_a_clear_fit_past_the_bounds_is_a_slip(box_views):
+    """With the slip tier on (slip_min_gain, off by default), within a grasp the same 14 deg
+    turn, fitting far better than the kinematic pose, is taken as the object having
+    slipped (the hand's pose then follows it whole); one that fits no better than where
+    the view was stays refused."""
+    (tp, tc, tn), (sp, sc, sn) = box_views
+    E = _about(sp.mean(axis=0), [0, 0, np.radians(14.0)])
+    src, srn = transform_points(E, sp), sn @ E[:3, :3].T
+    res = Registrar(RegistrationParams(slip_min_gain=0.2)).register(src, sc, srn, tp, tc, tn)
+    assert res.accepted and res.slip and res.method == "colored_icp", res.message
+    residual = res.transformation @ E
+    assert np.sqrt(np.mean(np.sum((transform_points(residual, sp) - sp) ** 2, axis=1))) < 0.001
+    strict = Registrar(RegistrationParams(slip_min_gain=0.9)).register(src, sc, srn, tp, tc, tn)
+    assert not strict.slip and (strict.method == "kinematic" or not strict.accepted)
+    assert "not 0.90 above the kinematic pose's" in strict.message, strict.message
 
 
 

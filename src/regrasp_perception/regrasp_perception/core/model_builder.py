@@ -256,7 +256,7 @@ class ModelBuilder:
         t1 = time.perf_counter()
         # Register against everything modeled so far (P and P_i).
         method, fit, rmse, delta, reg_msg = "kinematic", 0.0, 0.0, np.eye(4), ""
-        observed = delta
+        observed, slip = delta, False
         if len(self.model):
             # A view of mostly unseen surface (the side the previous hand hid; in the first
             # tour, a side no view has shown yet) keeps its kinematic pose.
@@ -272,6 +272,9 @@ class ModelBuilder:
                                   registration=reg.method, fitness=reg.fitness, rmse=reg.rmse, timings=timings)
             method, fit, rmse, delta, reg_msg = reg.method, reg.fitness, reg.rmse, reg.transformation, reg.message
             observed = delta if reg.observed is None else reg.observed
+            slip = reg.slip
+            if slip:
+                notes.append("the object moved in the hand: its pose follows")
             view_center = vp.mean(axis=0)
             vp, vn = transform_points(delta, vp), rotate_vectors(delta, vn)
         else:
@@ -285,9 +288,9 @@ class ModelBuilder:
         self.model.insert(vp, vc, vn)
         camera_in_object = delta @ T_obj_base @ T_base_sensor
         if method != "kinematic":
-            if cfg.update_hand_from_registration and self.handover_unverified:
-                # After a handover (or a suspected push) the whole correction: the pose is
-                # being found.
+            if cfg.update_hand_from_registration and (self.handover_unverified or slip):
+                # After a handover (or a suspected push), or a slip: the whole correction,
+                # the pose is being found.
                 self.frame.correct(delta)
             elif cfg.update_hand_from_registration and cfg.hand_follow_fraction > 0:
                 # Only what the view observes: no slide along a symmetry accumulates.

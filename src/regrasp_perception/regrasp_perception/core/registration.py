@@ -66,6 +66,13 @@ class RegistrationParams:
     # object cannot show fits no better than where it was, and stays refused.
     handover_turn_max_rotation_deg: float = 75.0
     handover_turn_min_gain: float = 0.2
+    # Within a grasp, a correction past the normal bounds but within the handover bounds
+    # is a slip when it fits better than the kinematic pose by this much (with fitness >=
+    # handover_min_fitness and colors agreeing): the view is merged there and the hand's
+    # pose follows it whole (0 = off, the default). Replayed from 75 recorded sessions at
+    # 0.2: a toy airplane turning on in the hand 0.934 -> 0.991, but a banana 0.98 -> 0.86
+    # (a wrong ICP optimum taken for a slip) and four spray bottles 0.004-0.035 lower.
+    slip_min_gain: float = 0.0
     fallbacks: bool = True                        # point-to-plane, then kinematic
     min_expected_points: int = 150                # fewer model voxels should be in view: new surface
     target_margin: float = 0.02                   # model points farther from the view are ignored (m)
@@ -96,6 +103,7 @@ class Attempt:
     accepted: bool
     reason: str = ""
     color_residual: float = 0.0   # mean chromaticity difference of the inlier pairs
+    tier: str = ""                # the bounds it was checked against ("", handover, turn, slip)
 
 
 @dataclass
@@ -111,6 +119,8 @@ class RegistrationResult:
     attempts: list = field(default_factory=list)
     # The correction without what the view cannot observe: what the hand's pose follows.
     observed: np.ndarray | None = None
+    # Accepted as a slip (past the normal bounds within a grasp): the hand's pose follows it whole.
+    slip: bool = False
 
 
 def chromaticity(colors: np.ndarray, dark: float = 0.05) -> np.ndarray:
@@ -248,13 +258,18 @@ class Registrar:
         hand): the handover bounds apply to the correction.
         """
         p = self.params
+        # Bounds of a correction, tier by tier: (translation, rotation deg, fitness, fitness
+        # gain over the kinematic pose, name). A larger correction needs a clearer case.
+        wide_fit = max(p.min_fitness, p.handover_min_fitness)
         if unverified_handover:
-            self._bounds = (p.handover_max_translation, p.handover_max_rotation_deg,
-                            max(p.min_fitness, p.handover_min_fitness))
-            self._turn = (p.handover_turn_max_rotation_deg, p.handover_turn_min_gain)
+            self._tiers = [(p.handover_max_translation, p.handover_max_rotation_deg, wide_fit, 0.0, "handover"),
+                           (p.handover_max_translation, p.handover_turn_max_rotation_deg, wide_fit,
+                            p.handover_turn_min_gain, "turn")]
         else:
-            self._bounds = (p.max_translation, p.max_rotation_deg, p.min_fitness)
-            self._turn = None
+            self._tiers = [(p.max_translation, p.max_rotation_deg, p.min_fitness, 0.0, "")]
+            if p.slip_min_gain > 0:
+                self._tiers.append((p.handover_max_translation, p.handover_max_rotation_deg, wide_fit,
+                                    p.slip_min_gain, "slip"))
         # Corrections are measured where the view is: a small rotation about the object
         # moves the object frame's origin (the first hand, ~16 cm away) by centimeters.
         self._centroid = np.asarray(src_points, float).reshape(-1, 3).mean(axis=0)
@@ -346,7 +361,7 @@ class Registrar:
                 if src_normals is not None and p.min_observability > 0:
                     observed = observable_correction(T, src_points, src_normals, p.min_observability)[0]
                 return RegistrationResult(True, method, T, a.fitness, a.rmse,
-                                          self._summary(attempts), attempts, observed)
+                                          self._summary(attempts), attempts, observed, slip=a.tier == "slip")
         if new_surface is not None:
             fit, rmse = evaluate(src, tgt, np.eye(4), p.eval_distance)
             return RegistrationResult(True, "kinematic", np.eye(4), fit, rmse,
@@ -429,28 +444,37 @@ class Registrar:
         p = self.params
         if not np.all(np.isfinite(T)):
             return Attempt(method, T, 0.0, 0.0, False, "non-finite transformation")
-        max_t, max_r, min_fit = getattr(self, "_bounds", (p.max_translation, p.max_rotation_deg, p.min_fitness))
-        if method == "kinematic":
-            min_fit = p.min_fitness
+        tiers = getattr(self, "_tiers", None) or [(p.max_translation, p.max_rotation_deg, p.min_fitness, 0.0, "")]
         fit, rmse, cres = self._agreement(src, tgt, T)
         dt = centroid_shift(T, getattr(self, "_centroid", np.zeros(3)))
         dr = np.degrees(rotation_angle(T))
-        reasons = []
-        if dt > max_t:
-            reasons.append(f"correction {dt * 1000:.1f} mm > {max_t * 1000:.1f} mm")
-        turn = getattr(self, "_turn", None) if method != "kinematic" else None
-        if dr > max_r and turn is not None and dr <= turn[0]:
-            kin_fit = self._agreement(src, tgt, np.eye(4))[0]
-            if fit < kin_fit + turn[1]:
-                reasons.append(f"rotation {dr:.1f} deg > {max_r:.1f} deg and fitness {fit:.2f} not "
-                               f"{turn[1]:.2f} above the kinematic pose's {kin_fit:.2f}")
-        elif dr > max_r:
-            reasons.append(f"rotation {dr:.1f} deg > {(max_r if turn is None else turn[0]):.1f} deg")
+        reasons, name = [], ""
+        if method == "kinematic":
+            min_fit = p.min_fitness
+        else:
+            tier = next((t for t in tiers if dt <= t[0] and dr <= t[1]), None)
+            if tier is None:
+                max_t, max_r = max(t[0] for t in tiers), max(t[1] for t in tiers)
+                if dt > max_t:
+                    reasons.append(f"correction {dt * 1000:.1f} mm > {max_t * 1000:.1f} mm")
+                if dr > max_r:
+                    reasons.append(f"rotation {dr:.1f} deg > {max_r:.1f} deg")
+                min_fit = tiers[0][2]
+            else:
+                _, _, min_fit, gain, name = tier
+                if gain > 0:
+                    kin_fit = self._agreement(src, tgt, np.eye(4))[0]
+                    if fit < kin_fit + gain:
+                        base = tiers[0] if tier is not tiers[0] else tier
+                        past = (f"rotation {dr:.1f} deg > {base[1]:.1f} deg" if dr > base[1]
+                                else f"correction {dt * 1000:.1f} mm > {base[0] * 1000:.1f} mm")
+                        reasons.append(f"{past} and fitness {fit:.2f} not {gain:.2f} above the kinematic "
+                                       f"pose's {kin_fit:.2f}")
         if fit < min_fit:
             reasons.append(f"fitness {fit:.2f} < {min_fit:.2f}")
         if fit > 0 and rmse > p.max_rmse:
             reasons.append(f"rmse {rmse * 1000:.2f} mm > {p.max_rmse * 1000:.2f} mm")
-        return Attempt(method, T, fit, rmse, not reasons, "; ".join(reasons), cres)
+        return Attempt(method, T, fit, rmse, not reasons, "; ".join(reasons), cres, name)
 
     def _agreement(self, src, tgt, T: np.ndarray) -> tuple[float, float, float]:
         """(fitness, inlier RMSE, mean chromaticity L1 difference of the inlier pairs) at T."""
