@@ -259,9 +259,14 @@ class ModelBuilder:
         observed, slip = delta, False
         if len(self.model):
             # A view of mostly unseen surface (the side the previous hand hid; in the first
-            # tour, a side no view has shown yet) keeps its kinematic pose.
-            new_surface_ok = (len(self.P_i) == 0 and len(self.P) > 0) or (
-                cfg.new_surface_in_any_view and self._adjacent_fraction(vp) >= cfg.new_surface_min_adjacent)
+            # tour, a side no view has shown yet) keeps its kinematic pose. Whether it borders
+            # the model is asked only of such a view (a KD-tree over the model).
+            if len(self.P_i) == 0 and len(self.P) > 0:
+                new_surface_ok = True
+            elif cfg.new_surface_in_any_view:
+                new_surface_ok = lambda pts=vp: self._adjacent_fraction(pts) >= cfg.new_surface_min_adjacent  # noqa: E731
+            else:
+                new_surface_ok = False
             cam_obj = transform_points(T_obj_base, T_base_sensor[:3, 3][None])[0]
             reg = self.registrar.register(vp, vc, vn, self.model.points(), self.model.colors(), self.model.normals(),
                                           camera_origin=cam_obj, allow_new_surface=new_surface_ok,

@@ -18,6 +18,7 @@ wreck the model.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Callable
 
 import numpy as np
 import open3d as o3d
@@ -246,18 +247,24 @@ class Registrar:
 
     # -- public ---------------------------------------------------------------------
     def register(self, src_points, src_colors, src_normals, tgt_points, tgt_colors, tgt_normals,
-                 camera_origin=None, allow_new_surface: bool = False,
+                 camera_origin=None, allow_new_surface: bool | Callable[[], bool] = False,
                  unverified_handover: bool = False) -> RegistrationResult:
         """Correction of the view (object frame) against the model.
 
         camera_origin (object frame): the model's back side (normals facing away from the
         camera) is left out -- the view cannot have seen it. allow_new_surface: a view of
         mostly unseen surface, which the model can neither confirm nor refute, keeps its
-        kinematic pose instead of being refused. unverified_handover: the kinematic pose
+        kinematic pose instead of being refused (a callable: asked only for such a view).
+        unverified_handover: the kinematic pose
         rests on a handover no view has confirmed yet (the object may have pivoted in the
         hand): the handover bounds apply to the correction.
         """
         p = self.params
+        may_allow = callable(allow_new_surface) or bool(allow_new_surface)
+
+        def new_surface_allowed() -> bool:
+            return bool(allow_new_surface()) if callable(allow_new_surface) else bool(allow_new_surface)
+
         # Bounds of a correction, tier by tier: (translation, rotation deg, fitness, fitness
         # gain over the kinematic pose, name). A larger correction needs a clearer case.
         wide_fit = max(p.min_fitness, p.handover_min_fitness)
@@ -315,9 +322,9 @@ class Registrar:
         # What the acceptance checks compare: positions, and the measured colors' chromaticity.
         self._agree = (tgt_tree, sp, chromaticity(raw_src_colors), chromaticity(raw_tgt_colors[near]))
         if len(tgt.points) < 10:
-            if allow_new_surface and camera_origin is not None and model_normals is not None and expected_in_view(
+            if may_allow and camera_origin is not None and model_normals is not None and expected_in_view(
                     np.asarray(src_points, float), model_points, np.asarray(model_normals, float),
-                    np.asarray(camera_origin, float)) < p.min_expected_points:
+                    np.asarray(camera_origin, float)) < p.min_expected_points and new_surface_allowed():
                 return RegistrationResult(True, "kinematic", np.eye(4), 0.0, 0.0,
                                           "kinematic pose kept: the view shows only new surface")
             return RegistrationResult(False, "none", message="the model has no points near this view")
@@ -328,10 +335,10 @@ class Registrar:
         # A view of mostly new surface (possible for the first view after a handover) gives
         # registration little to hold on to: a geometric fallback would slide along it.
         new_surface = None
-        if allow_new_surface and camera_origin is not None and model_normals is not None:
+        if may_allow and camera_origin is not None and model_normals is not None:
             n_exp = expected_in_view(np.asarray(src_points, float), model_points, np.asarray(model_normals, float),
                                      np.asarray(camera_origin, float))
-            if n_exp < max(p.min_expected_points, 0.2 * len(src_points)):
+            if n_exp < max(p.min_expected_points, 0.2 * len(src_points)) and new_surface_allowed():
                 new_surface = n_exp
         order = [p.method] + (["point_to_plane", "kinematic"] if p.fallbacks and new_surface is None else [])
         attempts = []
@@ -444,7 +451,7 @@ class Registrar:
         p = self.params
         if not np.all(np.isfinite(T)):
             return Attempt(method, T, 0.0, 0.0, False, "non-finite transformation")
-        tiers = getattr(self, "_tiers", None) or [(p.max_translation, p.max_rotation_deg, p.min_fitness, 0.0, "")]
+        tiers = self._tiers
         fit, rmse, cres = self._agreement(src, tgt, T)
         dt = centroid_shift(T, getattr(self, "_centroid", np.zeros(3)))
         dr = np.degrees(rotation_angle(T))
@@ -465,7 +472,7 @@ class Registrar:
                 if gain > 0:
                     kin_fit = self._agreement(src, tgt, np.eye(4))[0]
                     if fit < kin_fit + gain:
-                        base = tiers[0] if tier is not tiers[0] else tier
+                        base = tiers[0]
                         past = (f"rotation {dr:.1f} deg > {base[1]:.1f} deg" if dr > base[1]
                                 else f"correction {dt * 1000:.1f} mm > {base[0] * 1000:.1f} mm")
                         reasons.append(f"{past} and fitness {fit:.2f} not {gain:.2f} above the kinematic "

@@ -74,7 +74,6 @@ def is_rigid(T: np.ndarray, tol: float = 1e-6) -> bool:
 def fraction_of(T: np.ndarray, fraction: float, about: np.ndarray) -> np.ndarray:
     """The rigid motion that turns by `fraction` of T's rotation and moves the point
     `about` by `fraction` of T's displacement of it (0: identity, 1: T)."""
-    from scipy.spatial.transform import Rotation
     c = np.asarray(about, float)
     out = np.eye(4)
     out[:3, :3] = Rotation.from_rotvec(fraction * Rotation.from_matrix(T[:3, :3]).as_rotvec()).as_matrix()
