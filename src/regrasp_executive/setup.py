@@ -26,6 +26,7 @@ setup(
             'start_modeling = regrasp_executive.tools.start_modeling:main',
             'recorder = regrasp_executive.tools.recorder:main',
             'modeling_benchmark = regrasp_executive.benchmarks.modeling_benchmark:main',
+            'replay_benchmark = regrasp_executive.benchmarks.replay_benchmark:main',
             'in_process = regrasp_executive.tools.in_process:main',
         ],
     },

@@ -47,6 +47,9 @@ RECORDED_TOPICS = [
     "/robot_description", "/joint_states", "/regrasp/status",
     "/regrasp/perception/model", "/regrasp/perception/view_cloud", "/regrasp/perception/view_joint_state",
     "/regrasp/perception/events", "/regrasp/planner/observation_graph",
+    # Evaluation only, when the sim publishes them: where the object really was in the hand
+    # at every view (replay_benchmark scores the object frame's tracking with them).
+    "/regrasp/sim/ground_truth/object_pose", "/regrasp/sim/ground_truth/joint_states",
 ]
 # What rebuild_model needs from a bag (regrasp_perception's recording contract).
 REBUILD_TOPICS = ["/robot_description", "/regrasp/perception/view_cloud", "/regrasp/perception/view_joint_state",
@@ -478,6 +481,8 @@ class ExecutiveNode(Node):
                 ev = results.evaluate_model(session.saved["model"], self.true_mesh_path, truth.pose)
                 summary.update(ev)
                 summary["true_mesh"] = self.true_mesh_path
+                # The sim's first grasp (hand in the mesh frame): the model's frame against the truth offline.
+                summary["true_hand_in_mesh"] = np.asarray(truth.pose, float).round(9).tolist()
                 self.coverage = ev["coverage"]
             except Exception as e:
                 summary["evaluation_error"] = f"{type(e).__name__}: {e}"

@@ -140,6 +140,17 @@ def test_models_an_object_through_a_handover_and_rejects_bad_requests(graph, tmp
     b = np.asarray(o3d.io.read_point_cloud(str(rebuilt)).points)
     chamfer = 0.5 * (cKDTree(b).query(a)[0].mean() + cKDTree(a).query(b)[0].mean())
     assert chamfer < 0.0005, f"offline rebuild differs: Chamfer {chamfer * 1000:.2f} mm"
+    # The bag holds the sim's ground truth too: the replay benchmark scores the same model
+    # and checks where every view was placed against where the object really was.
+    assert len(summary["true_hand_in_mesh"]) == 4
+    replay = out / "replay.json"
+    subprocess.run([str(executable("regrasp_executive", "replay_benchmark")), str(out), "--out", str(replay)],
+                   check=True, timeout=300)
+    row = json.loads(replay.read_text())["sessions"][0]
+    assert abs(row["replay"]["f_score_5mm"] - summary["f_score_5mm"]) < 0.002, row["replay"]
+    assert row["ground_truth"] and row["tracking"]["views_checked"] >= 6, row.get("tracking")
+    # The object frame tracked through the handover: views land a few mm from the truth.
+    assert row["tracking"]["median_mm"] < 5.0, row["tracking"]
     # Status was published on every transition, in order.
     names = [s.state_name for s in c.statuses if s.session_id == first.session_id]
     for state in ("RESETTING", "OBSERVE", "CHECK_FINISH", "PLAN_NEXT_GRASP", "HANDOVER", "DONE"):

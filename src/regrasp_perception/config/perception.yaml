@@ -91,6 +91,18 @@ regrasp_perception:
       handover_turn_min_gain: 0.2
       # Within a grasp, a correction past the normal bounds but within the handover bounds is a slip (the hand's pose follows it whole) when it fits better than the kinematic pose by this fitness (0 = off).
       slip_min_gain: 0.0
+      # Until a new grasp is verified, ICP also starts from turns about the taking hand's jaw axis every this many degrees (0 = off): the object can pivot there far past the turn tier.
+      pivot_search_step_deg: 0.0
+      # Largest start turn of the pivot search (deg, both ways).
+      pivot_search_max_deg: 90.0
+      # A pivot must fit the whole model better than the kinematic pose by this fitness.
+      pivot_min_gain: 0.25
+      # A pivot may move the grasp center by at most this (m): the object stays between the pads.
+      pivot_max_offset: 0.03
+      # A pivot may tilt off the jaw axis by at most this (deg).
+      pivot_max_tilt_deg: 35.0
+      # A pivot must be reached from at least this many starts (a basin, not a lucky start).
+      pivot_min_seeds: 2
       # On failure try point-to-plane ICP, then the kinematic pose.
       fallbacks: true
       # A view that should show fewer model voxels is new surface: its kinematic pose is kept.

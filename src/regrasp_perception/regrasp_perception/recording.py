@@ -86,10 +86,13 @@ class ReplayReport:
 
 
 def replay(events: Iterable[dict], views: list[RecordedView], joint_states: list[RecordedJointState],
-           make_builder: Callable[[dict], object]) -> tuple[object, ReplayReport]:
+           make_builder: Callable[[dict], object],
+           on_view: Callable[[dict, object, object, object], None] | None = None) -> tuple[object, ReplayReport]:
     """Re-run a session: events in seq order; the k-th add_view takes the next recorded
     cloud and joint state with its stamp. make_builder(config_flat) returns a ModelBuilder
-    (called at each reset, so the recorded configuration is the one replayed)."""
+    (called at each reset, so the recorded configuration is the one replayed).
+    on_view(event, joint_state, hand_in_object_before, result), after each replayed view:
+    what an evaluation of the object frame's tracking needs."""
     report = ReplayReport()
     builder = None
     vi = ji = 0
@@ -114,7 +117,10 @@ def replay(events: Iterable[dict], views: list[RecordedView], joint_states: list
             cam = None if ev.get("camera_pose") is None else np.asarray(ev["camera_pose"], float)
             if ev.get("object_may_have_moved"):
                 builder.suspect_object_moved()
+            before = builder.hand_in_object() if on_view is not None else None
             r = builder.add_view(v.points, v.colors, v.frame_id, j.names, j.positions, cam)
+            if on_view is not None:
+                on_view(ev, j, before, r)
             report.views += 1
             report.accepted += int(r.accepted)
             if "accepted" in ev and bool(ev["accepted"]) != r.accepted:

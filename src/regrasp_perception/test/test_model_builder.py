@@ -234,7 +234,7 @@ def test_hand_remnants_after_a_handover_stay_out(world, radius):
 
 
 def test_an_object_suspected_moved_in_the_hand_is_relocated(world):
-    """A handover attempt turned the box 12 deg in the hand (about its grasp center): the
+    """A handover attempt turned the box 12 deg in the hand (about the jaw axis): the
     usual 8 deg bound refuses the view (a moved object looks like a bad frame); once the
     executive says the object may have moved, the handover bounds apply, the view
     registers, and the hand's pose in the object frame follows the true motion (what the
@@ -242,10 +242,12 @@ def test_an_object_suspected_moved_in_the_hand_is_relocated(world):
     from regrasp_perception.core.registration import RegistrationParams
     from regrasp_perception.core.transforms import from_rotvec_translation, rotation_angle
     left, names = world["left"], world["names"]
-    c = np.eye(4)
-    c[:3, 3] = -left.hand_in_mesh[:3, 3]                        # grasp center, mesh frame
-    turn = c @ from_rotvec_translation(np.radians([12.0, 0.0, 0.0]), np.zeros(3)) @ invert(c)
-    moved_hand_in_mesh = invert(turn @ invert(left.hand_in_mesh))   # the mesh turned in the hand
+    from regrasp_perception.core.self_filter import RobotBody
+    c = np.eye(4)                                                  # grasp center, hand frame
+    c[:3, 3] = RobotBody(world["urdf"]).grasp_center_in_hand("left")
+    jaw = np.array([0.0, 1.0, 0.0])                                # TALOS closes along the hand's y
+    turn = c @ from_rotvec_translation(np.radians(-12.0) * jaw, np.zeros(3)) @ invert(c)
+    moved_hand_in_mesh = invert(turn @ invert(left.hand_in_mesh))   # the mesh turned in the hand (turn: hand frame)
     box = world["box"]
     moved = SyntheticScene(world["urdf"], box.vertices, box.faces, box.vertex_colors, "left",
                            hand_in_mesh=moved_hand_in_mesh)
@@ -273,10 +275,40 @@ def test_an_object_suspected_moved_in_the_hand_is_relocated(world):
     # The bounds are the usual ones again for the next view.
     assert not mb.handover_unverified
     # Unwarned with the slip tier on (off by default), the clear fit past the bounds is
-    # taken as a slip: the hand's pose follows it whole.
+    # taken as a slip -- a turn about the jaw axis: the hand's pose follows it whole.
     r, deg, dist, _ = relocation_error(False, 0.2)
     assert r.accepted and "moved in the hand" in r.message, r.message
     assert deg < 1.5 and dist < 0.004, (deg, dist, r.message)
+
+
+def test_a_far_pivot_about_the_jaw_axis_is_found_when_searched(world):
+    """The box turned 90 deg about the jaw axis in the hand (a pivot at the handover): no
+    bounded correction reaches it and the view is refused. With the pivot search on (off
+    by default) the builder's jaw axis -- the holding hand's closing axis through its grasp
+    center, in the object frame -- is the right one: the turn is found and the hand's pose
+    follows it."""
+    from regrasp_perception.core.registration import RegistrationParams
+    from regrasp_perception.core.self_filter import RobotBody
+    from regrasp_perception.core.transforms import from_rotvec_translation, rotation_angle
+    left, names, box = world["left"], world["names"], world["box"]
+    c = np.eye(4)
+    c[:3, 3] = RobotBody(world["urdf"]).grasp_center_in_hand("left")
+    turn = c @ from_rotvec_translation(np.radians(-90.0) * np.array([0.0, 1.0, 0.0]), np.zeros(3)) @ invert(c)
+    moved_hand_in_mesh = invert(turn @ invert(left.hand_in_mesh))
+    moved = SyntheticScene(world["urdf"], box.vertices, box.faces, box.vertex_colors, "left",
+                           hand_in_mesh=moved_hand_in_mesh)
+    cap = moved.render(names, world["qs"][3], noise_std=0.0007, seed=9)
+    for step in (0.0, 15.0):
+        mb = fresh_builder(world, 3, PerceptionConfig(registration=RegistrationParams(pivot_search_step_deg=step)))
+        before = mb.hand_in_object()
+        mb.suspect_object_moved()
+        r = mb.add_view(cap.points, cap.colors, CAM, names, measured(names, cap.positions))
+        err = invert(before @ invert(left.hand_in_mesh) @ moved_hand_in_mesh) @ mb.hand_in_object()
+        if step == 0.0:
+            assert not r.accepted, r.message
+        else:
+            assert r.accepted and r.registration == "pivot", r.message
+            assert np.degrees(rotation_angle(err)) < 1.5 and np.linalg.norm(err[:3, 3]) < 0.004, r.message
 
 
 def test_within_a_grasp_the_hand_follows_a_fraction_of_each_correction(world):

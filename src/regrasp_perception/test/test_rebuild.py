@@ -157,6 +157,10 @@ class _CallLog:
         from regrasp_perception.core.model_builder import ViewResult
         return ViewResult(True, "ok")
 
+    def hand_in_object(self):
+        self.calls.append("hand")
+        return np.eye(4)
+
 
 def test_replay_repeats_the_executives_object_may_have_moved_flag():
     # The flag widens the registration's bounds online (after a grasp failure pushed the
@@ -170,3 +174,30 @@ def test_replay_repeats_the_executives_object_may_have_moved_flag():
     events = [recording.loads(recording.dumps(e)) for e in events]
     recording.replay(events, views, states, lambda cfg: log)
     assert log.calls == ["reset", "view", "suspect", "view"]
+
+
+def test_replay_reports_each_view_with_the_hand_pose_that_placed_it():
+    # What an evaluation against the sim's truth needs: per view, its event, its joint
+    # state, the hand's pose in the object frame before the view, and the verdict.
+    log, seen = _CallLog(), []
+    views = [recording.RecordedView(s, CAM, np.zeros((1, 3)), np.ones((1, 3))) for s in (1, 2)]
+    states = [recording.RecordedJointState(s, ["j"], np.array([0.1 * s])) for s in (1, 2)]
+    events = [recording.reset_event(1, "left", np.eye(4), {}),
+              recording.add_view_event(2, 0, 1, CAM, None, True, 0),
+              recording.add_view_event(3, 1, 2, CAM, None, True, 0)]
+    recording.replay(events, views, states, lambda cfg: log,
+                     on_view=lambda ev, js, H, r: seen.append((ev["view"], float(js.positions[0]), H.shape, r.message)))
+    assert seen == [(0, 0.1, (4, 4), "ok"), (1, 0.2, (4, 4), "ok")]
+    assert log.calls == ["reset", "hand", "view", "hand", "view"]
+
+
+def test_a_parameter_of_another_version_is_named_not_fatal(session):
+    # Bags outlive parameters: one this version lacks is left out of the replay and named;
+    # an override of a parameter that does not exist is still the caller's error.
+    from regrasp_perception.tools.rebuild_model import builder_factory
+    urdf, _ = session
+    make = builder_factory(urdf)
+    builder = make({"voxel_size": 0.004, "no_such_parameter": 1})
+    assert builder.config.voxel_size == 0.004 and make.dropped == ["no_such_parameter"]
+    with pytest.raises(KeyError, match="no_such_override"):
+        builder_factory(urdf, {"no_such_override": 1})({})

@@ -153,6 +153,35 @@ def test_a_large_turn_after_a_handover_needs_a_clearly_better_fit(box_views):
     assert capped.method == "kinematic" or not capped.accepted
     assert "rotation 50.0 deg > 45.0 deg" in capped.message, capped.message
 
+def test_a_pivot_about_the_jaw_axis_past_every_bound_is_found(box_views):
+    """Regression (toy airplane, benchmark): the object turned ~90 deg about the taking
+    hand's jaw axis at the handover, past the turn tier; every view was refused or merged
+    at the kinematic pose. Until the new grasp is verified, ICP also starts from turns about
+    the jaw axis (pivot_search_step_deg, off by default): the turn is found. A wrong axis
+    (the turn then tilts off it), the search off, or a view within a verified grasp, find nothing."""
+    (tp, tc, tn), (sp, sc, sn) = box_views
+    search = RegistrationParams(pivot_search_step_deg=15.0)
+    center = 0.5 * (tp.min(axis=0) + tp.max(axis=0))     # held across the box's thin side (x)
+    jaw = np.array([1.0, 0.0, 0.0])
+    E = _about(center, np.radians(80.0) * jaw)
+    src, srn = transform_points(E, sp), sn @ E[:3, :3].T
+    res = Registrar(search).register(src, sc, srn, tp, tc, tn, unverified_handover=True, pivot=(center, jaw))
+    assert res.accepted and res.method == "pivot", res.message
+    assert "turn -80 deg about the jaw axis" in res.message, res.message
+    residual = res.transformation @ E
+    assert np.sqrt(np.mean(np.sum((transform_points(residual, sp) - sp) ** 2, axis=1))) < 0.001
+    for params, kw in ((search, dict(unverified_handover=True)),                                  # no axis
+                       (RegistrationParams(), dict(unverified_handover=True, pivot=(center, jaw))),  # off
+                       (search, dict(pivot=(center, jaw)))):                                       # verified
+        r = Registrar(params).register(src, sc, srn, tp, tc, tn, **kw)
+        assert r.method != "pivot" and not (r.accepted and np.degrees(rotation_angle(r.transformation)) > 45)
+        assert "pivot:" not in r.message
+    wrong = Registrar(search).register(src, sc, srn, tp, tc, tn, unverified_handover=True,
+                                       pivot=(center, np.array([0.0, 0.0, 1.0])))
+    assert wrong.method != "pivot", wrong.message
+    assert "pivot:" in wrong.message and "rejected" in wrong.message.split("pivot:")[1], wrong.message
+
+
 def _cylinder_patch(n=4000, seed=0, radius=0.04):
     """Points and outward normals of one side of a cylinder about z (a can's side)."""
     rng = np.random.default_rng(seed)

@@ -110,6 +110,9 @@ class SimNode(Node):
         self.pub_depth = self.create_publisher(Image, "/regrasp/sim/camera/depth/image_raw", 2)
         self.pub_info = self.create_publisher(CameraInfo, "/regrasp/sim/camera/camera_info", 2)
         self.pub_gt_pose = self.create_publisher(PoseStamped, "/regrasp/sim/ground_truth/object_pose", 10)
+        # The true joint positions (no encoder noise): with the object pose, where the object
+        # really is in each hand -- what a recorded session is checked against offline.
+        self.pub_gt_joints = self.create_publisher(JointState, "/regrasp/sim/ground_truth/joint_states", 10)
         self.pub_gt_mesh = self.create_publisher(String, "/regrasp/sim/ground_truth/mesh_path", LATCHED)
         self.pub_description.publish(String(data=self.world.urdf))
 
@@ -184,6 +187,8 @@ class SimNode(Node):
             self.pub_joints.publish(conv.joint_state_msg(names, q, v, e, now))
         if self.world.obj is not None and self._due("gt", now, float(self.p["ground_truth_rate"]), force):
             self.pub_gt_pose.publish(conv.pose_stamped(self.world.object_pose(), rd.BASE_FRAME, now))
+            names, _, v, e = self.world.measured_joint_state()
+            self.pub_gt_joints.publish(conv.joint_state_msg(names, self.world.true_positions(), v, e, now))
 
     def publish_images(self) -> None:
         with self.lock:

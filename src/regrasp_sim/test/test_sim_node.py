@@ -54,6 +54,8 @@ def test_sim_node_over_dds(run_node, ros_node):
                              lambda m: got.__setitem__("mesh", m.data), latched)
     node.create_subscription(PoseStamped, "/regrasp/sim/ground_truth/object_pose",
                              lambda m: got.__setitem__("gt", m), 10)
+    node.create_subscription(JointState, "/regrasp/sim/ground_truth/joint_states",
+                             lambda m: got.__setitem__("gt_js", m), 10)
     node.create_subscription(CameraInfo, "/regrasp/sim/camera/camera_info", lambda m: got.__setitem__("info", m), 2)
     node.create_subscription(Image, "/regrasp/sim/camera/depth/image_raw", lambda m: got.__setitem__("depth", m), 2)
     clocks = []
@@ -84,6 +86,13 @@ def test_sim_node_over_dds(run_node, ros_node):
     assert 0.0 < res.object_diagonal < 0.31 and res.object_mass > 0
     spin_until(lambda: "mesh" in got and "gt" in got, 10.0, "ground truth")
     assert got["mesh"].endswith("mug.ply") and got["gt"].header.frame_id == "base_link"
+    # The true joint positions: the measured ones are off by the encoder error, never by much.
+    spin_until(lambda: "gt_js" in got and "js" in got, 10.0, "true joint states")
+    true_q = dict(zip(got["gt_js"].name, got["gt_js"].position))
+    meas_q = dict(zip(got["js"].name, got["js"].position))
+    assert set(true_q) == set(meas_q)
+    arm_err = [abs(true_q[n] - meas_q[n]) for n in meas_q if n.startswith("arm_right")]
+    assert 0.0 < max(arm_err) < 0.05
     spin_until(lambda: "info" in got and "depth" in got and len(clocks) > 20, 20.0, "images and /clock")
     assert got["info"].header.frame_id == "rgbd_optical_frame" and got["info"].k[0] > 0
     assert got["depth"].encoding == "32FC1" and np.all(np.diff(clocks) >= 0) and clocks[-1] > clocks[0]

@@ -89,6 +89,8 @@ def main(argv=None):
                              stdout=open(out / "run_nodes.txt", "w"), stderr=subprocess.STDOUT, env=env,
                              start_new_session=True)
     rows = []
+    # Stopped with SIGTERM (a timeout, a kill): the graph is stopped too, not left running.
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(128 + signal.SIGTERM))
     try:
         for obj in objects:
             row = run_session(obj, out / obj, args.selector, args.seed, args.timeout)

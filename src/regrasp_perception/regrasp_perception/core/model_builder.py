@@ -16,6 +16,7 @@ import numpy as np
 import open3d as o3d
 from scipy.spatial import cKDTree
 
+from regrasp_planner.core.gripper import gripper_models
 from regrasp_planner.core.robot_model import ARM_JOINTS, ARMS, CAMERA_FRAME, RobotModel
 
 from . import meshing
@@ -149,6 +150,7 @@ class ModelBuilder:
         # The hand's pose in the object frame rests on handover kinematics no view has
         # confirmed yet (set at commit_grasp, cleared by the first registered view).
         self.handover_unverified = False
+        self._grippers = None   # parallel-jaw models of both hands, built when first needed
 
     # -- session --------------------------------------------------------------------
     def reset(self, holding_arm: str, hand_in_object: np.ndarray | None = None) -> str:
@@ -270,7 +272,9 @@ class ModelBuilder:
             cam_obj = transform_points(T_obj_base, T_base_sensor[:3, 3][None])[0]
             reg = self.registrar.register(vp, vc, vn, self.model.points(), self.model.colors(), self.model.normals(),
                                           camera_origin=cam_obj, allow_new_surface=new_surface_ok,
-                                          unverified_handover=self.handover_unverified)
+                                          unverified_handover=self.handover_unverified,
+                                          pivot=(self._jaw_axis(names, positions) if self.handover_unverified
+                                                 and cfg.registration.pivot_search_step_deg > 0 else None))
             timings["registration"] = time.perf_counter() - t1
             if not reg.accepted:
                 return ViewResult(False, "view rejected: " + reg.message, points_in_view=n_view,
@@ -313,6 +317,21 @@ class ModelBuilder:
             msg += "; " + "; ".join(notes)
         return ViewResult(True, msg, points_in_view=n_view, registration=method, fitness=fit, rmse=rmse,
                           correction=delta, camera_in_object=camera_in_object, timings=timings)
+
+    def _jaw_axis(self, names, positions) -> tuple[np.ndarray, np.ndarray] | None:
+        """(grasp center, jaw axis) of the holding hand in the object frame, at the measured
+        gripper opening: what the object pivots about in a parallel-jaw grasp."""
+        if self._grippers is None:
+            try:
+                self._grippers = gripper_models(self.robot)
+            except (ValueError, KeyError):   # a description without a parallel-jaw gripper: no search
+                self._grippers = {}
+        g = self._grippers.get(self.frame.holding_arm)
+        if g is None:
+            return None
+        pos = dict(zip(names, positions)).get(g.joint, g.open_position)
+        H = self.frame.hand_in_object
+        return transform_points(H, g.grasp_center(float(pos))[None])[0], H[:3, :3] @ g.closing_axis
 
     def _adjacent_fraction(self, points_obj: np.ndarray, radius: float = 0.02) -> float:
         """Fraction of the view's points (object frame) within `radius` of the model."""

@@ -74,6 +74,24 @@ class RegistrationParams:
     # 0.2: a toy airplane turning on in the hand 0.934 -> 0.991, but a banana 0.98 -> 0.86
     # (a wrong ICP optimum taken for a slip) and four spray bottles 0.004-0.035 lower.
     slip_min_gain: float = 0.0
+    # Past even the turn tier: a parallel-jaw grasp lets the object pivot about the taking
+    # hand's jaw axis when the giver opens (a toy airplane and a spray bottle of benchmark
+    # runs turned ~90 deg; the views of the new grasp were refused or merged at the
+    # kinematic pose). Until the new grasp is verified, ICP is also started from turns about
+    # that axis every pivot_search_step_deg up to pivot_search_max_deg; the best result
+    # must fit the whole model better than the kinematic pose by pivot_min_gain, keep the
+    # grasp center within pivot_max_offset, tilt off the axis by at most pivot_max_tilt_deg,
+    # and be reached from pivot_min_seeds starts (a basin, not a lucky seed). Off (0) by
+    # default: replayed from 80 recorded sessions at 15 deg it found those pivots (the spray
+    # bottle's within 2.3 deg of the truth), but an object that pivoted that far went on
+    # moving in the hand and the grasp's later views were merged off: spray bottle F@5mm
+    # 0.973 -> 0.781, toy airplane 0.944 -> 0.902, no session better.
+    pivot_search_step_deg: float = 0.0
+    pivot_search_max_deg: float = 90.0
+    pivot_min_gain: float = 0.25
+    pivot_max_offset: float = 0.03
+    pivot_max_tilt_deg: float = 35.0
+    pivot_min_seeds: int = 2
     fallbacks: bool = True                        # point-to-plane, then kinematic
     min_expected_points: int = 150                # fewer model voxels should be in view: new surface
     target_margin: float = 0.02                   # model points farther from the view are ignored (m)
@@ -248,7 +266,7 @@ class Registrar:
     # -- public ---------------------------------------------------------------------
     def register(self, src_points, src_colors, src_normals, tgt_points, tgt_colors, tgt_normals,
                  camera_origin=None, allow_new_surface: bool | Callable[[], bool] = False,
-                 unverified_handover: bool = False) -> RegistrationResult:
+                 unverified_handover: bool = False, pivot=None) -> RegistrationResult:
         """Correction of the view (object frame) against the model.
 
         camera_origin (object frame): the model's back side (normals facing away from the
@@ -257,7 +275,9 @@ class Registrar:
         kinematic pose instead of being refused (a callable: asked only for such a view).
         unverified_handover: the kinematic pose
         rests on a handover no view has confirmed yet (the object may have pivoted in the
-        hand): the handover bounds apply to the correction.
+        hand): the handover bounds apply to the correction. pivot: (point, unit axis), the
+        holding hand's grasp center and jaw axis in the object frame; with
+        unverified_handover, turns about it are searched when the bounded attempts fail.
         """
         p = self.params
         may_allow = callable(allow_new_surface) or bool(allow_new_surface)
@@ -277,6 +297,8 @@ class Registrar:
             if p.slip_min_gain > 0:
                 self._tiers.append((p.handover_max_translation, p.handover_max_rotation_deg, wide_fit,
                                     p.slip_min_gain, "slip"))
+        self._pivot = None if pivot is None else (np.asarray(pivot[0], float),
+                                                   np.asarray(pivot[1], float) / np.linalg.norm(pivot[1]))
         # Corrections are measured where the view is: a small rotation about the object
         # moves the object frame's origin (the first hand, ~16 cm away) by centimeters.
         self._centroid = np.asarray(src_points, float).reshape(-1, 3).mean(axis=0)
@@ -340,9 +362,20 @@ class Registrar:
                                      np.asarray(camera_origin, float))
             if n_exp < max(p.min_expected_points, 0.2 * len(src_points)) and new_surface_allowed():
                 new_surface = n_exp
-        order = [p.method] + (["point_to_plane", "kinematic"] if p.fallbacks and new_surface is None else [])
+        search_pivot = (unverified_handover and pivot is not None and p.pivot_search_step_deg > 0
+                        and p.pivot_search_max_deg > 0 and p.method != "paper_icp")
+        order = [p.method] + (["point_to_plane"] if p.fallbacks and new_surface is None else []) \
+            + (["pivot"] if search_pivot else []) + (["kinematic"] if p.fallbacks and new_surface is None else [])
         attempts = []
         for method in order:
+            if method == "pivot":
+                a = self._pivot_search(pivot, model_points, raw_src_colors, raw_tgt_colors, src_normals,
+                                       tgt_normals)
+                attempts.append(a)
+                if a.accepted:
+                    return RegistrationResult(True, "pivot", a.transformation, a.fitness, a.rmse,
+                                              self._summary(attempts), attempts, a.transformation)
+                continue
             try:
                 T = self._run(method, self._icp_src, tgt)
             except RuntimeError as exc:  # Open3D raises on degenerate input
@@ -446,6 +479,86 @@ class Registrar:
             x = r.x
         return pose(x)
 
+    def _about_jaw_axis(self, T: np.ndarray) -> tuple[float, float, float]:
+        """(turn about the jaw axis deg, tilt off it deg, grasp center displacement m) of T."""
+        center, axis = self._pivot
+        rv = Rotation.from_matrix(T[:3, :3]).as_rotvec()
+        return (float(np.degrees(rv @ axis)), float(np.degrees(np.linalg.norm(rv - (rv @ axis) * axis))),
+                centroid_shift(T, center))
+
+    def _pivot_search(self, pivot, model_points, src_colors, tgt_colors, src_normals, tgt_normals) -> Attempt:
+        """The object turned about the jaw axis past the bounds: ICP from turns about it,
+        against the whole model (the part the view overlaps is not where the kinematic pose
+        puts it). Checked on its own terms: fit, gain over the kinematic pose, a grasp
+        center that stayed between the pads, little tilt off the axis, a basin of starts."""
+        p = self.params
+        center, axis = np.asarray(pivot[0], float), np.asarray(pivot[1], float)
+        axis = axis / np.linalg.norm(axis)
+        sp = np.asarray(self._agree[1])
+        fs, ft = color_features(src_colors, tgt_colors, p.color_mode, scalar=True)
+        src = make_cloud(sp, fs, src_normals)
+        tgt = ensure_normals(make_cloud(model_points, ft, tgt_normals), p.normal_radius_factor * p.voxel_sizes[-1])
+        tree = cKDTree(model_points)
+        sc, tc = chromaticity(src_colors), chromaticity(tgt_colors)
+
+        def agreement(T):
+            d, idx = tree.query(transform_points(T, sp), distance_upper_bound=p.eval_distance)
+            ok = np.isfinite(d)
+            if not ok.any():
+                return 0.0, 0.0, 0.0
+            return (float(ok.mean()), float(np.sqrt(np.mean(d[ok] ** 2))),
+                    float(np.abs(sc[ok] - tc[idx[ok]]).sum(axis=1).mean()))
+
+        kin_fit, _, kin_color = agreement(np.eye(4))
+        step, top = p.pivot_search_step_deg, p.pivot_search_max_deg
+        angles = [s * k * step for k in range(1, int(top // step) + 1) for s in (1, -1)]
+        results = []
+        for deg in angles:
+            T0 = np.eye(4)
+            T0[:3, :3] = Rotation.from_rotvec(np.radians(deg) * axis).as_matrix()
+            T0[:3, 3] = center - T0[:3, :3] @ center
+            try:
+                T = self.multiscale_icp(src, tgt, colored=(p.method == "colored_icp"), init=T0)
+            except RuntimeError:
+                continue
+            if np.all(np.isfinite(T)):
+                results.append((agreement(T), T))
+        if not results:
+            return Attempt("pivot", np.eye(4), 0.0, 0.0, False, "no start converged")
+        (fit, rmse, cres), T = max(results, key=lambda r: r[0][0])
+        # A start up to half a step away may stop short of the optimum in the iterations
+        # given: the best one is run again from where it stopped.
+        try:
+            U = self.multiscale_icp(src, tgt, colored=(p.method == "colored_icp"), init=T)
+            if np.all(np.isfinite(U)) and agreement(U)[0] >= fit:
+                (fit, rmse, cres), T = agreement(U), U
+        except RuntimeError:
+            pass
+        twist, tilt, offset = self._about_jaw_axis(T)
+        basin = sum(1 for _, U in results
+                    if centroid_shift(np.linalg.inv(T) @ U, self._centroid) <= 0.005
+                    and np.degrees(rotation_angle(np.linalg.inv(T) @ U)) <= 5.0)
+        reasons = []
+        if fit < max(p.min_fitness, p.handover_min_fitness):
+            reasons.append(f"fitness {fit:.2f} < {max(p.min_fitness, p.handover_min_fitness):.2f}")
+        if fit < kin_fit + p.pivot_min_gain:
+            reasons.append(f"fitness {fit:.2f} not {p.pivot_min_gain:.2f} above the kinematic pose's {kin_fit:.2f}")
+        if rmse > p.max_rmse:
+            reasons.append(f"rmse {rmse * 1000:.2f} mm > {p.max_rmse * 1000:.2f} mm")
+        if offset > p.pivot_max_offset:
+            reasons.append(f"grasp center moved {offset * 1000:.0f} mm > {p.pivot_max_offset * 1000:.0f} mm")
+        if tilt > p.pivot_max_tilt_deg:
+            reasons.append(f"tilt {tilt:.0f} deg off the jaw axis > {p.pivot_max_tilt_deg:.0f} deg")
+        if basin < p.pivot_min_seeds:
+            reasons.append(f"reached from {basin} of {len(results)} starts (< {p.pivot_min_seeds})")
+        if kin_fit > 0 and cres > kin_color + p.max_color_worsening:
+            reasons.append(f"colors agree worse than at the kinematic pose ({cres:.3f} vs {kin_color:.3f})")
+        a = Attempt("pivot", T, fit, rmse, not reasons, "; ".join(reasons), cres, "pivot")
+        a.reason = (a.reason + "; " if a.reason else "") + (f"turn {twist:.0f} deg about the jaw axis, tilt "
+                                                            f"{tilt:.0f} deg, grasp center {offset * 1000:.0f} mm, "
+                                                            f"{basin} of {len(results)} starts")
+        return a
+
     # -- acceptance -----------------------------------------------------------------
     def _check(self, method: str, src, tgt, T: np.ndarray) -> Attempt:
         p = self.params
@@ -509,5 +622,7 @@ class Registrar:
             s = f"{a.method}: fitness {a.fitness:.2f} rmse {a.rmse * 1000:.2f} mm"
             if not a.accepted:
                 s += f" rejected ({a.reason})"
+            elif a.reason:
+                s += f" ({a.reason})"
             parts.append(s)
         return "; ".join(parts)

@@ -93,17 +93,17 @@ def read_session(bag: str | Path):
     return urdf, events, views, states
 
 
-def rebuild(bag: str | Path, urdf: str | None = None, overrides: dict | None = None):
-    """(ModelBuilder, ReplayReport) of the session in the bag."""
-    bag_urdf, events, views, states = read_session(bag)
-    urdf = urdf or bag_urdf
-    if not urdf:
-        raise BagError("no robot description: the bag has no /robot_description; pass --urdf FILE")
-    if not any(e["event"] == "reset" for e in events):
-        raise BagError("the bag holds no reset event: nothing to rebuild")
+def builder_factory(urdf: str, overrides: dict | None = None):
+    """make_builder for recording.replay: the recorded configuration plus overrides, on
+    this description (refused when its meshes are not on this machine)."""
+
+    known = set(PerceptionConfig().to_flat())
 
     def make_builder(config_flat: dict) -> ModelBuilder:
-        flat = dict(config_flat)
+        # A parameter recorded by another version that this one lacks cannot be honoured:
+        # it is named in `dropped` (the caller warns) rather than failing the replay.
+        make_builder.dropped = sorted(set(config_flat) - known)
+        flat = {k: v for k, v in config_flat.items() if k in known}
         flat.update(overrides or {})
         builder = ModelBuilder(urdf, PerceptionConfig.from_flat(flat))
         if builder.body.skipped:
@@ -115,7 +115,24 @@ def rebuild(bag: str | Path, urdf: str | None = None, overrides: dict | None = N
                            f"talos_urdf; print(talos_urdf())' > talos.urdf)")
         return builder
 
-    return recording.replay(events, views, states, make_builder)
+    make_builder.dropped = []
+    return make_builder
+
+
+def rebuild(bag: str | Path, urdf: str | None = None, overrides: dict | None = None):
+    """(ModelBuilder, ReplayReport) of the session in the bag."""
+    bag_urdf, events, views, states = read_session(bag)
+    urdf = urdf or bag_urdf
+    if not urdf:
+        raise BagError("no robot description: the bag has no /robot_description; pass --urdf FILE")
+    if not any(e["event"] == "reset" for e in events):
+        raise BagError("the bag holds no reset event: nothing to rebuild")
+    make_builder = builder_factory(urdf, overrides)
+    builder, report = recording.replay(events, views, states, make_builder)
+    if make_builder.dropped:
+        report.messages.append("recorded parameters unknown to this version, replayed with their absence: "
+                               + ", ".join(make_builder.dropped))
+    return builder, report
 
 
 def main(argv=None) -> int:

@@ -1,0 +1,277 @@
+"""Replay recorded sessions through perception, with changed parameters, against the truth.
+
+    replay_benchmark DIR [DIR ...] [--set registration.slip_min_gain=0.2 ...]
+                     [--objects toy_airplane,banana] [--out replay.json]
+
+DIR is a session directory (summary.json and bag/) or any directory holding such
+directories (a modeling_benchmark output, results/): searched recursively. Each session's
+perception is re-run from its bag -- the same ModelBuilder calls in the same order, with
+the configuration recorded at reset plus the --set overrides -- and the model is scored
+against the sim's true mesh (coverage, Chamfer-L1, F@5mm, beside the online values).
+
+Where the bag holds the sim's ground truth (/regrasp/sim/ground_truth/object_pose and
+.../joint_states, recorded since they exist), every view is also checked for where it was
+placed: the camera's pose in the object frame from kinematics and registration against
+the true one, as the displacement of the object center and an angle. This is the object
+frame's tracking error through grasps and handovers: what a model's precision comes from.
+
+The robot's motions stay as recorded: a replay shows what a perception change does to
+the same views, not what the planner would then have done differently. About 8 s per
+session on these machines; a benchmark run of nine objects replays in about a minute.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from regrasp_perception import recording
+from regrasp_perception.core import evaluation
+from regrasp_perception.core.model_builder import PerceptionConfig
+from regrasp_perception.core.transforms import invert, rotation_angle
+from regrasp_perception.tools.rebuild_model import BagError, builder_factory, make_typestore, read_session
+
+TRUE_POSE_TOPIC = "/regrasp/sim/ground_truth/object_pose"
+TRUE_JOINTS_TOPIC = "/regrasp/sim/ground_truth/joint_states"
+MAX_TRUTH_AGE_NS = 250_000_000    # a view without ground truth this near in sim time is not checked
+BAD_PLACEMENT_MM = 5.0            # a view placed farther off than this is counted as misplaced
+
+
+def find_sessions(paths: list[str]) -> list[Path]:
+    """Session directories (summary.json beside a bag/) under the given paths, in order."""
+    out = []
+    for p in map(Path, paths):
+        if not p.exists():
+            raise FileNotFoundError(f"'{p}' does not exist")
+        cands = [p] if (p / "summary.json").exists() else sorted(s.parent for s in p.rglob("summary.json"))
+        out += [c for c in cands if (c / "bag").is_dir() and c not in out]
+    return out
+
+
+def parse_overrides(items: list[str]) -> dict:
+    """key=value pairs (values as JSON where they parse: numbers, true/false, lists)."""
+    out = {}
+    for it in items:
+        if "=" not in it:
+            raise ValueError(f"--set '{it}': expected key=value")
+        k, v = it.split("=", 1)
+        try:
+            out[k.strip()] = json.loads(v)
+        except json.JSONDecodeError:
+            out[k.strip()] = v
+    PerceptionConfig.from_flat(out)   # unknown keys are an error now, not per session
+    return out
+
+
+def read_ground_truth(bag: Path) -> tuple[list, list]:
+    """([(stamp_ns, T_base_mesh)], [(stamp_ns, names, positions)]) from the sim's
+    ground-truth topics (empty where the bag has none), in stamp order."""
+    from rosbags.highlevel import AnyReader
+    poses, joints = [], []
+    reader = AnyReader([bag], default_typestore=make_typestore())
+    reader.open()
+    try:
+        conns = [c for c in reader.connections if c.topic in (TRUE_POSE_TOPIC, TRUE_JOINTS_TOPIC)]
+        if not conns:   # (messages() with no connections would read every topic)
+            return poses, joints
+        for conn, _t, raw in reader.messages(connections=conns):
+            msg = reader.deserialize(raw, conn.msgtype)
+            stamp = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+            if conn.topic == TRUE_POSE_TOPIC:
+                p, q = msg.pose.position, msg.pose.orientation
+                poses.append((stamp, _pose_matrix([p.x, p.y, p.z], [q.x, q.y, q.z, q.w])))
+            else:
+                joints.append((stamp, list(msg.name), np.asarray(msg.position, float)))
+    finally:
+        reader.close()
+    poses.sort(key=lambda x: x[0])
+    joints.sort(key=lambda x: x[0])
+    return poses, joints
+
+
+def _pose_matrix(t, q_xyzw) -> np.ndarray:
+    from scipy.spatial.transform import Rotation
+    T = np.eye(4)
+    T[:3, :3] = Rotation.from_quat(q_xyzw).as_matrix()
+    T[:3, 3] = t
+    return T
+
+
+def _nearest(items: list, stamp: int):
+    if not items:
+        return None
+    stamps = np.fromiter((x[0] for x in items), dtype=np.int64, count=len(items))
+    k = int(np.argmin(np.abs(stamps - stamp)))
+    return items[k] if abs(int(stamps[k]) - stamp) <= MAX_TRUTH_AGE_NS else None
+
+
+class Truth:
+    """The true mesh and first grasp of a session: from its summary (recorded since
+    true_hand_in_mesh exists) or, for a built-in object, regenerated by the sim's seeded reset."""
+
+    def __init__(self):
+        self._world = None
+
+    def world(self):
+        if self._world is None:
+            from regrasp_sim.core.world import TalosWorld
+            self._world = TalosWorld()
+        return self._world
+
+    def __call__(self, summary: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        mesh = summary.get("true_mesh")
+        H = summary.get("true_hand_in_mesh")
+        if mesh and H is not None and Path(mesh).exists():
+            import trimesh
+            m = trimesh.load(mesh, force="mesh", process=False)
+            return np.asarray(m.vertices), np.asarray(m.faces), np.asarray(H, float)
+        seq = summary.get("grasp_sequence") or [{}]
+        arm = seq[0].get("arm", "left")
+        w = self.world()
+        g = w.reset(summary["object"], arm, seed=int(summary.get("seed", 0)))
+        return np.asarray(w.obj.vertices), np.asarray(w.obj.faces), np.asarray(g.hand_in_object, float)
+
+
+def replay_session(session: Path, overrides: dict, urdf: str, truth: Truth) -> dict:
+    summary = json.loads((session / "summary.json").read_text())
+    row = {"session": str(session), "object": summary.get("object"), "seed": summary.get("seed"),
+           "status": summary.get("status"), "grasp_failures": summary.get("grasp_failures"),
+           "online": {k: summary.get(k) for k in ("coverage", "chamfer_l1_mm", "f_score_5mm")}}
+    _, events, views, states = read_session(session / "bag")
+    resets = [e for e in events if e["event"] == "reset"]
+    if not resets:
+        raise BagError("the bag holds no reset event: nothing to replay")
+    poses, joints = read_ground_truth(session / "bag")
+    vertices, faces, hand_in_mesh = truth(summary)
+    H0 = np.asarray(resets[-1]["hand_in_object"], float)
+    T_mesh_O = hand_in_mesh @ invert(H0)           # the object frame, fixed to the object
+    builders, placements = [], []
+    factory = builder_factory(urdf, overrides)
+
+    def make_builder(flat: dict):
+        builders.append(factory(flat))
+        return builders[-1]
+
+    def on_view(ev, js, hand_before, result):
+        b = builders[-1]
+        place = {"view": ev.get("view"), "grasp": b.grasp_index, "accepted": bool(result.accepted),
+                 "message": result.message}
+        pose, gj = _nearest(poses, int(ev["stamp_ns"])), _nearest(joints, int(ev["stamp_ns"]))
+        if pose is not None and gj is not None:
+            try:
+                q_meas = b.frame.configuration(js.names, js.positions)
+                q_true = b.robot.configuration(gj[1], list(gj[2]))
+                frame = ev.get("frame_id") or "rgbd_optical_frame"
+                arm = b.holding_arm
+                cam_true = invert(T_mesh_O) @ invert(pose[1]) @ b.robot.frame_pose(q_true, frame)
+                cam_kin = hand_before @ invert(b.robot.hand_pose(q_meas, arm)) @ b.robot.frame_pose(q_meas, frame)
+                place["kinematic"] = _placement_error(cam_kin, cam_true, b.crop_center)
+                if result.accepted and result.camera_in_object is not None:
+                    place["placed"] = _placement_error(result.camera_in_object, cam_true, b.crop_center)
+            except (KeyError, ValueError) as exc:
+                place["truth_error"] = str(exc)
+        placements.append(place)
+
+    builder, report = recording.replay(events, views, states, make_builder, on_view)
+    if factory.dropped:
+        report.messages.append("recorded parameters unknown to this version: " + ", ".join(factory.dropped))
+    points = builder.model_arrays()[0]
+    m = evaluation.evaluate(points, vertices, faces, T_object_mesh=invert(T_mesh_O))
+    row["replay"] = {"coverage": m.coverage, "chamfer_l1_mm": m.chamfer_l1_mm, "f_score_5mm": m.f_score,
+                     "precision": m.precision, "points": int(len(points))}
+    row.update(views=report.views, accepted=report.accepted, handovers=report.commits,
+               verdicts_changed=len(report.mismatches), messages=report.messages)
+    checked = [p for p in placements if "placed" in p]
+    row["ground_truth"] = bool(checked)
+    if checked:
+        mm = [p["placed"]["mm"] for p in checked]
+        row["tracking"] = {
+            "views_checked": len(checked), "median_mm": statistics.median(mm), "max_mm": max(mm),
+            "misplaced": sum(1 for x in mm if x > BAD_PLACEMENT_MM),
+            "per_grasp": {str(g): round(statistics.median([p["placed"]["mm"] for p in checked if p["grasp"] == g]), 2)
+                          for g in sorted({p["grasp"] for p in checked})}}
+    row["placements"] = placements
+    return row
+
+
+def _placement_error(cam_est: np.ndarray, cam_true: np.ndarray, point: np.ndarray) -> dict:
+    """How far a view's points near `point` (object frame) land from where they belong."""
+    E = cam_est @ invert(cam_true)
+    p = np.asarray(point, float)
+    return {"mm": round(float(np.linalg.norm(E[:3, :3] @ p + E[:3, 3] - p)) * 1000, 2),
+            "deg": round(float(np.degrees(rotation_angle(E))), 2)}
+
+
+def _fmt(v, f=".3f"):
+    return "-" if v is None else format(v, f)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("paths", nargs="+", help="session directories, or directories holding them")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="perception parameter override, e.g. registration.slip_min_gain=0.2 (repeatable)")
+    ap.add_argument("--objects", default="", help="only these objects (comma-separated)")
+    ap.add_argument("--urdf", default="", help="robot description file (default: the sim's TALOS)")
+    ap.add_argument("--out", default="", help="JSON results file")
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if "--ros-args" in argv:
+        argv = argv[:argv.index("--ros-args")]
+    a = ap.parse_args(argv)
+    try:
+        overrides = parse_overrides(a.set)
+        sessions = find_sessions(a.paths)
+        if a.urdf:
+            urdf = Path(a.urdf).read_text()
+        else:
+            from regrasp_sim.core.robot_description import talos_urdf
+            urdf = talos_urdf()
+    except (ValueError, KeyError, OSError) as exc:
+        print(f"replay_benchmark: error: {exc}", file=sys.stderr)
+        return 2
+    only = {o for o in a.objects.split(",") if o}
+    truth, rows = Truth(), []
+    print(f"{'object':14} {'online F5':>9} {'replay F5':>9} {'coverage':>8} {'track med/max mm':>17} "
+          f"{'misplaced':>9}  session")
+    for s in sessions:
+        obj = json.loads((s / "summary.json").read_text()).get("object")
+        if only and obj not in only:
+            continue
+        try:
+            row = replay_session(s, overrides, urdf, truth)
+        except (BagError, OSError, ValueError, KeyError) as exc:
+            print(f"{obj or '?':14} cannot replay {s}: {exc}", file=sys.stderr)
+            rows.append({"session": str(s), "object": obj, "error": str(exc)})
+            continue
+        rows.append(row)
+        tr = row.get("tracking")
+        track = f"{tr['median_mm']:.1f}/{tr['max_mm']:.1f}" if tr else "no truth"
+        print(f"{row['object']:14} {_fmt(row['online']['f_score_5mm']):>9} {_fmt(row['replay']['f_score_5mm']):>9} "
+              f"{_fmt(row['replay']['coverage']):>8} {track:>17} {tr['misplaced'] if tr else '-':>9}  {s}",
+              flush=True)
+    done = [r for r in rows if "replay" in r]
+    changed = [r for r in done if r["online"]["f_score_5mm"] is not None
+               and abs(r["replay"]["f_score_5mm"] - r["online"]["f_score_5mm"]) > 0.002]
+    agg = {"sessions": len(done), "errors": len(rows) - len(done), "overrides": overrides,
+           "f5_below_0.95": sum(1 for r in done if r["replay"]["f_score_5mm"] < 0.95),
+           "coverage_below_0.98": sum(1 for r in done if r["replay"]["coverage"] < 0.98),
+           "f5_changed": len(changed),
+           "f5_mean_online": statistics.mean([r["online"]["f_score_5mm"] for r in done
+                                              if r["online"]["f_score_5mm"] is not None] or [0.0]),
+           "f5_mean_replay": statistics.mean([r["replay"]["f_score_5mm"] for r in done] or [0.0])}
+    print(json.dumps(agg))
+    for r in changed:
+        print(f"changed: {r['object']} {r['online']['f_score_5mm']:.4f} -> {r['replay']['f_score_5mm']:.4f}  "
+              f"{r['session']}")
+    if a.out:
+        Path(a.out).parent.mkdir(parents=True, exist_ok=True)
+        Path(a.out).write_text(json.dumps({"summary": agg, "sessions": rows}, indent=1))
+    return 0 if done and len(done) == len(rows) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
