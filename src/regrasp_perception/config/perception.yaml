@@ -40,6 +40,8 @@ regrasp_perception:
     new_surface_in_any_view: true
     # ... provided this fraction of its points lies within 2 cm of the model (new surface of the object borders what was seen; a shifted frame does not).
     new_surface_min_adjacent: 0.3
+    # After a handover or a suspected push, this many refused views in a row are registered together against the model from rotations all over SO(3): the object moved past every bound but held still since (0 = off).
+    relocate_after_views: 3
     # Surface reconstruction for SaveModel: poisson or ball_pivoting.
     mesh_method: "poisson"
     # Octree depth of the Poisson reconstruction.
@@ -91,18 +93,10 @@ regrasp_perception:
       handover_turn_min_gain: 0.2
       # Within a grasp, a correction past the normal bounds but within the handover bounds is a slip (the hand's pose follows it whole) when it fits better than the kinematic pose by this fitness (0 = off).
       slip_min_gain: 0.0
-      # Until a new grasp is verified, ICP also starts from turns about the taking hand's jaw axis every this many degrees (0 = off): the object can pivot there far past the turn tier.
-      pivot_search_step_deg: 0.0
-      # Largest start turn of the pivot search (deg, both ways).
-      pivot_search_max_deg: 90.0
-      # A pivot must fit the whole model better than the kinematic pose by this fitness.
-      pivot_min_gain: 0.25
-      # A pivot may move the grasp center by at most this (m): the object stays between the pads.
-      pivot_max_offset: 0.03
-      # A pivot may tilt off the jaw axis by at most this (deg).
-      pivot_max_tilt_deg: 35.0
-      # A pivot must be reached from at least this many starts (a basin, not a lucky start).
-      pivot_min_seeds: 2
+      # Re-locating (the refused views of a grasp together): the best fit must reach this fitness.
+      relocate_min_fitness: 0.5
+      # Re-locating: this many best coarse starts are refined at every scale.
+      relocate_refine: 3
       # On failure try point-to-plane ICP, then the kinematic pose.
       fallbacks: true
       # A view that should show fewer model voxels is new surface: its kinematic pose is kept.

@@ -281,34 +281,41 @@ def test_an_object_suspected_moved_in_the_hand_is_relocated(world):
     assert deg < 1.5 and dist < 0.004, (deg, dist, r.message)
 
 
-def test_a_far_pivot_about_the_jaw_axis_is_found_when_searched(world):
-    """The box turned 90 deg about the jaw axis in the hand (a pivot at the handover): no
-    bounded correction reaches it and the view is refused. With the pivot search on (off
-    by default) the builder's jaw axis -- the holding hand's closing axis through its grasp
-    center, in the object frame -- is the right one: the turn is found and the hand's pose
-    follows it."""
-    from regrasp_perception.core.registration import RegistrationParams
+def test_views_refused_after_a_handover_relocate_the_object_together(world):
+    """Regression (bowl, benchmark): the object turned 72 deg in the taking hand and held
+    still; every view of the grasp was refused ("object lost"). Three refused views in a
+    row are registered together against the model from rotations all over SO(3): the turn
+    is found, the hand's pose follows, the set-aside views are merged, and the next views
+    register (as after a handover, until the next one). Off (relocate_after_views 0), the
+    views stay refused."""
     from regrasp_perception.core.self_filter import RobotBody
     from regrasp_perception.core.transforms import from_rotvec_translation, rotation_angle
     left, names, box = world["left"], world["names"], world["box"]
     c = np.eye(4)
     c[:3, 3] = RobotBody(world["urdf"]).grasp_center_in_hand("left")
-    turn = c @ from_rotvec_translation(np.radians(-90.0) * np.array([0.0, 1.0, 0.0]), np.zeros(3)) @ invert(c)
+    turn = c @ from_rotvec_translation([0.0, np.radians(60.0), 0.0], np.zeros(3)) @ invert(c)
     moved_hand_in_mesh = invert(turn @ invert(left.hand_in_mesh))
     moved = SyntheticScene(world["urdf"], box.vertices, box.faces, box.vertex_colors, "left",
                            hand_in_mesh=moved_hand_in_mesh)
-    cap = moved.render(names, world["qs"][3], noise_std=0.0007, seed=9)
-    for step in (0.0, 15.0):
-        mb = fresh_builder(world, 3, PerceptionConfig(registration=RegistrationParams(pivot_search_step_deg=step)))
+    caps = [moved.render(names, world["qs"][k], noise_std=0.0007, seed=20 + k) for k in (3, 4, 0, 1)]
+    for after in (0, 3):
+        mb = fresh_builder(world, 5, PerceptionConfig(relocate_after_views=after))
         before = mb.hand_in_object()
         mb.suspect_object_moved()
-        r = mb.add_view(cap.points, cap.colors, CAM, names, measured(names, cap.positions))
+        n_model = len(mb.model)
+        results = [mb.add_view(cap.points, cap.colors, CAM, names, measured(names, cap.positions)) for cap in caps]
         err = invert(before @ invert(left.hand_in_mesh) @ moved_hand_in_mesh) @ mb.hand_in_object()
-        if step == 0.0:
-            assert not r.accepted, r.message
+        assert not results[0].accepted and not results[1].accepted
+        if after == 0:
+            assert not any(r.accepted for r in results) and len(mb.model) == n_model
+            assert np.degrees(rotation_angle(err)) > 50.0
         else:
-            assert r.accepted and r.registration == "pivot", r.message
-            assert np.degrees(rotation_angle(err)) < 1.5 and np.linalg.norm(err[:3, 3]) < 0.004, r.message
+            assert results[2].accepted and results[2].registration == "relocate", results[2].message
+            assert "the 3 refused views of this grasp together" in results[2].message
+            assert results[3].accepted and results[3].registration == "colored_icp", results[3].message
+            assert np.degrees(rotation_angle(err)) < 1.5 and np.linalg.norm(err[:3, 3]) < 0.004, results[2].message
+            # The object moved once in this grasp and may again: its views keep the wide bounds.
+            assert len(mb.P_i) > 0 and mb.handover_unverified
 
 
 def test_within_a_grasp_the_hand_follows_a_fraction_of_each_correction(world):

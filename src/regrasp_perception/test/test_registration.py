@@ -153,33 +153,42 @@ def test_a_large_turn_after_a_handover_needs_a_clearly_better_fit(box_views):
     assert capped.method == "kinematic" or not capped.accepted
     assert "rotation 50.0 deg > 45.0 deg" in capped.message, capped.message
 
-def test_a_pivot_about_the_jaw_axis_past_every_bound_is_found(box_views):
-    """Regression (toy airplane, benchmark): the object turned ~90 deg about the taking
-    hand's jaw axis at the handover, past the turn tier; every view was refused or merged
-    at the kinematic pose. Until the new grasp is verified, ICP also starts from turns about
-    the jaw axis (pivot_search_step_deg, off by default): the turn is found. A wrong axis
-    (the turn then tilts off it), the search off, or a view within a verified grasp, find nothing."""
+def test_relocate_finds_a_turn_from_any_start_and_refuses_a_stranger(box_views):
+    """The refused views of a grasp, together, against the model: a turn of 130 deg and a
+    7 cm shift (no bounded search reaches it) is found from the fixed starts over SO(3); a
+    cloud of another shape fits nowhere and is refused."""
     (tp, tc, tn), (sp, sc, sn) = box_views
-    search = RegistrationParams(pivot_search_step_deg=15.0)
-    center = 0.5 * (tp.min(axis=0) + tp.max(axis=0))     # held across the box's thin side (x)
-    jaw = np.array([1.0, 0.0, 0.0])
-    E = _about(center, np.radians(80.0) * jaw)
+    E = _about(sp.mean(axis=0), np.radians(130.0) * np.array([0.6, 0.0, 0.8]), [0.05, 0.05, 0.0])
     src, srn = transform_points(E, sp), sn @ E[:3, :3].T
-    res = Registrar(search).register(src, sc, srn, tp, tc, tn, unverified_handover=True, pivot=(center, jaw))
-    assert res.accepted and res.method == "pivot", res.message
-    assert "turn -80 deg about the jaw axis" in res.message, res.message
+    res = Registrar(RegistrationParams()).relocate(src, sc, srn, tp, tc, tn)
+    assert res.accepted and res.method == "relocate", res.message
     residual = res.transformation @ E
     assert np.sqrt(np.mean(np.sum((transform_points(residual, sp) - sp) ** 2, axis=1))) < 0.001
-    for params, kw in ((search, dict(unverified_handover=True)),                                  # no axis
-                       (RegistrationParams(), dict(unverified_handover=True, pivot=(center, jaw))),  # off
-                       (search, dict(pivot=(center, jaw)))):                                       # verified
-        r = Registrar(params).register(src, sc, srn, tp, tc, tn, **kw)
-        assert r.method != "pivot" and not (r.accepted and np.degrees(rotation_angle(r.transformation)) > 45)
-        assert "pivot:" not in r.message
-    wrong = Registrar(search).register(src, sc, srn, tp, tc, tn, unverified_handover=True,
-                                       pivot=(center, np.array([0.0, 0.0, 1.0])))
-    assert wrong.method != "pivot", wrong.message
-    assert "pivot:" in wrong.message and "rejected" in wrong.message.split("pivot:")[1], wrong.message
+    from regrasp_perception.core import evaluation as ev
+    from regrasp_sim.core.objects import load_object
+    mug = load_object("mug")                       # another object's surface, in the box's place
+    mp, fi = ev.sample_surface(mug.vertices, mug.faces, 0.0012, seed=0, return_faces=True)
+    mp, mc, _ = voxel_downsample(mp - mp.mean(axis=0) + sp.mean(axis=0),
+                                 mug.vertex_colors[mug.faces[fi]].mean(axis=1), 0.003)
+    from regrasp_perception.core.registration import make_cloud
+    mug_cloud = make_cloud(mp)
+    mug_cloud.estimate_normals()
+    stranger = Registrar(RegistrationParams()).relocate(mp, mc, np.asarray(mug_cloud.normals), tp, tc, tn)
+    assert not stranger.accepted and "rejected" in stranger.message, stranger.message
+
+
+def test_where_the_object_is_known_to_move_the_kinematic_pose_needs_a_clear_overlap(box_views):
+    """A view 14 deg off (past the normal bounds) is kept at its kinematic pose when its
+    overlap there (fitness 0.51) passes min_fitness; in a grasp the object already moved
+    in (trust_kinematics False) that pose needs the wide bounds' overlap and is refused."""
+    (tp, tc, tn), (sp, sc, sn) = box_views
+    E = _about(sp.mean(axis=0), [0, 0, np.radians(14.0)])
+    src, srn = transform_points(E, sp), sn @ E[:3, :3].T
+    trusted = Registrar(RegistrationParams()).register(src, sc, srn, tp, tc, tn)
+    assert trusted.accepted and trusted.method == "kinematic", trusted.message
+    doubted = Registrar(RegistrationParams()).register(src, sc, srn, tp, tc, tn, trust_kinematics=False)
+    assert not doubted.accepted and "kinematic: fitness 0.51 rmse 3.29 mm rejected (fitness 0.51 < 0.60)" \
+        in doubted.message, doubted.message
 
 
 def _cylinder_patch(n=4000, seed=0, radius=0.04):

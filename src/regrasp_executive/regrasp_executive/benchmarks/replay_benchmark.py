@@ -14,6 +14,8 @@ Where the bag holds the sim's ground truth (/regrasp/sim/ground_truth/object_pos
 placed: the camera's pose in the object frame from kinematics and registration against
 the true one, as the displacement of the object center and an angle. This is the object
 frame's tracking error through grasps and handovers: what a model's precision comes from.
+The true hand pose on the object at every view also gives how far the object really moved
+in the hand within each grasp (the physics, apart from what perception made of it).
 
 The robot's motions stay as recorded: a replay shows what a perception change does to
 the same views, not what the planner would then have done differently. About 8 s per
@@ -149,7 +151,7 @@ def replay_session(session: Path, overrides: dict, urdf: str, truth: Truth) -> d
     vertices, faces, hand_in_mesh = truth(summary)
     H0 = np.asarray(resets[-1]["hand_in_object"], float)
     T_mesh_O = hand_in_mesh @ invert(H0)           # the object frame, fixed to the object
-    builders, placements = [], []
+    builders, placements, first_hand = [], [], {}
     factory = builder_factory(urdf, overrides)
 
     def make_builder(flat: dict):
@@ -170,6 +172,11 @@ def replay_session(session: Path, overrides: dict, urdf: str, truth: Truth) -> d
                 cam_true = invert(T_mesh_O) @ invert(pose[1]) @ b.robot.frame_pose(q_true, frame)
                 cam_kin = hand_before @ invert(b.robot.hand_pose(q_meas, arm)) @ b.robot.frame_pose(q_meas, frame)
                 place["kinematic"] = _placement_error(cam_kin, cam_true, b.crop_center)
+                # Where the holding hand really was on the object: its change over a grasp's
+                # views is how far the object moved in the hand (physics, not perception).
+                hand_true = invert(T_mesh_O) @ invert(pose[1]) @ b.robot.hand_pose(q_true, arm)
+                first = first_hand.setdefault(b.grasp_index, hand_true)
+                place["moved_in_hand"] = _placement_error(hand_true, first, b.crop_center)
                 if result.accepted and result.camera_in_object is not None:
                     place["placed"] = _placement_error(result.camera_in_object, cam_true, b.crop_center)
             except (KeyError, ValueError) as exc:
@@ -193,7 +200,11 @@ def replay_session(session: Path, overrides: dict, urdf: str, truth: Truth) -> d
             "views_checked": len(checked), "median_mm": statistics.median(mm), "max_mm": max(mm),
             "misplaced": sum(1 for x in mm if x > BAD_PLACEMENT_MM),
             "per_grasp": {str(g): round(statistics.median([p["placed"]["mm"] for p in checked if p["grasp"] == g]), 2)
-                          for g in sorted({p["grasp"] for p in checked})}}
+                          for g in sorted({p["grasp"] for p in checked})},
+            # The object's largest true motion in the hand within each grasp (mm at its center, deg).
+            "moved_in_hand": {str(g): {u: max(p["moved_in_hand"][u] for p in checked if p["grasp"] == g)
+                                       for u in ("mm", "deg")}
+                              for g in sorted({p["grasp"] for p in checked})}}
     row["placements"] = placements
     return row
 
@@ -236,7 +247,7 @@ def main(argv=None) -> int:
     only = {o for o in a.objects.split(",") if o}
     truth, rows = Truth(), []
     print(f"{'object':14} {'online F5':>9} {'replay F5':>9} {'coverage':>8} {'track med/max mm':>17} "
-          f"{'misplaced':>9}  session")
+          f"{'misplaced':>9} {'moved in hand':>14}  session")
     for s in sessions:
         obj = json.loads((s / "summary.json").read_text()).get("object")
         if only and obj not in only:
@@ -250,8 +261,10 @@ def main(argv=None) -> int:
         rows.append(row)
         tr = row.get("tracking")
         track = f"{tr['median_mm']:.1f}/{tr['max_mm']:.1f}" if tr else "no truth"
+        moved = (f"{max(e['mm'] for e in tr['moved_in_hand'].values()):.0f}mm/"
+                 f"{max(e['deg'] for e in tr['moved_in_hand'].values()):.0f}deg") if tr else "-"
         print(f"{row['object']:14} {_fmt(row['online']['f_score_5mm']):>9} {_fmt(row['replay']['f_score_5mm']):>9} "
-              f"{_fmt(row['replay']['coverage']):>8} {track:>17} {tr['misplaced'] if tr else '-':>9}  {s}",
+              f"{_fmt(row['replay']['coverage']):>8} {track:>17} {tr['misplaced'] if tr else '-':>9} {moved:>14}  {s}",
               flush=True)
     done = [r for r in rows if "replay" in r]
     changed = [r for r in done if r["online"]["f_score_5mm"] is not None

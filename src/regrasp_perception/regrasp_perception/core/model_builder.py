@@ -16,7 +16,6 @@ import numpy as np
 import open3d as o3d
 from scipy.spatial import cKDTree
 
-from regrasp_planner.core.gripper import gripper_models
 from regrasp_planner.core.robot_model import ARM_JOINTS, ARMS, CAMERA_FRAME, RobotModel
 
 from . import meshing
@@ -63,6 +62,13 @@ class PerceptionConfig:
     # the same object borders what was seen (toy airplane: 0.63); a frame shifted 5 cm did
     # not (0.08) and would have been merged as "new".
     new_surface_min_adjacent: float = 0.3
+    # After a handover (or a suspected push), when this many views in a row are refused, they
+    # are registered together against the model from rotations all over SO(3) (0 = off): the
+    # object moved in the hand past every bound but held still since, so the views agree
+    # among themselves. A bowl of a benchmark run turned 72 deg / 91 mm in the taking hand
+    # and stayed there (traced against the sim's truth); all 7 views of the grasp were
+    # refused and the session ended "object lost".
+    relocate_after_views: int = 3
     mesh_method: str = "poisson"
     poisson_depth: int = 8
     registration: RegistrationParams = field(default_factory=RegistrationParams)
@@ -150,7 +156,8 @@ class ModelBuilder:
         # The hand's pose in the object frame rests on handover kinematics no view has
         # confirmed yet (set at commit_grasp, cleared by the first registered view).
         self.handover_unverified = False
-        self._grippers = None   # parallel-jaw models of both hands, built when first needed
+        self._unplaced: list = []   # refused views of an unverified grasp, set aside for _relocate
+        self._relocated_grasp = False   # the object was re-located in this grasp (it moved past every bound)
 
     # -- session --------------------------------------------------------------------
     def reset(self, holding_arm: str, hand_in_object: np.ndarray | None = None) -> str:
@@ -165,6 +172,8 @@ class ModelBuilder:
         self.crop_center = transform_points(H, self.body.grasp_center_in_hand(arm)[None])[0]
         self.views_accepted = self.views_rejected = self.grasp_index = 0
         self.handover_unverified = False
+        self._unplaced = []
+        self._relocated_grasp = False
         return f"model cleared; object frame fixed at the {arm} hand"
 
     @property
@@ -273,11 +282,19 @@ class ModelBuilder:
             reg = self.registrar.register(vp, vc, vn, self.model.points(), self.model.colors(), self.model.normals(),
                                           camera_origin=cam_obj, allow_new_surface=new_surface_ok,
                                           unverified_handover=self.handover_unverified,
-                                          pivot=(self._jaw_axis(names, positions) if self.handover_unverified
-                                                 and cfg.registration.pivot_search_step_deg > 0 else None))
+                                          trust_kinematics=not self._relocated_grasp)
             timings["registration"] = time.perf_counter() - t1
             if not reg.accepted:
-                return ViewResult(False, "view rejected: " + reg.message, points_in_view=n_view,
+                message = "view rejected: " + reg.message
+                if self.handover_unverified and cfg.relocate_after_views > 0:
+                    self._unplaced.append((vp, vc, vn, np.asarray(pcd.points), list(names), list(positions),
+                                           T_obj_base @ T_base_sensor))
+                    if len(self._unplaced) >= cfg.relocate_after_views:
+                        relocated = self._relocate(n_view, timings)
+                        if isinstance(relocated, ViewResult):
+                            return relocated
+                        message += f"; the {len(self._unplaced)} refused views of this grasp together: {relocated}"
+                return ViewResult(False, message, points_in_view=n_view,
                                   registration=reg.method, fitness=reg.fitness, rmse=reg.rmse, timings=timings)
             method, fit, rmse, delta, reg_msg = reg.method, reg.fitness, reg.rmse, reg.transformation, reg.message
             observed = delta if reg.observed is None else reg.observed
@@ -289,12 +306,9 @@ class ModelBuilder:
         else:
             timings["registration"] = 0.0
         t1 = time.perf_counter()
-        if cfg.hand_remnant_radius > 0 and len(self.P):
-            keep = ~self._hand_remnants(vp, np.asarray(pcd.points), names, positions)
-            vp, vc, vn = vp[keep], vc[keep], vn[keep]
-            timings["remnants"] = time.perf_counter() - t1
-        self.P_i.insert(vp, vc, vn)
-        self.model.insert(vp, vc, vn)
+        self._merge(vp, vc, vn, np.asarray(pcd.points), names, positions)
+        timings["remnants"] = time.perf_counter() - t1
+        self._unplaced = []
         camera_in_object = delta @ T_obj_base @ T_base_sensor
         if method != "kinematic":
             if cfg.update_hand_from_registration and (self.handover_unverified or slip):
@@ -304,7 +318,10 @@ class ModelBuilder:
             elif cfg.update_hand_from_registration and cfg.hand_follow_fraction > 0:
                 # Only what the view observes: no slide along a symmetry accumulates.
                 self.frame.correct(fraction_of(observed, min(cfg.hand_follow_fraction, 1.0), view_center))
-            self.handover_unverified = False
+            # In a grasp the object had to be re-located in, it may move on: every view is
+            # registered as the first after a handover (and the kinematic pose needs the
+            # stricter overlap), until the next handover.
+            self.handover_unverified = self._relocated_grasp
         self.views_accepted += 1
         timings["merge"] = time.perf_counter() - t1
         if reg_msg.startswith("kinematic pose kept"):
@@ -318,20 +335,47 @@ class ModelBuilder:
         return ViewResult(True, msg, points_in_view=n_view, registration=method, fitness=fit, rmse=rmse,
                           correction=delta, camera_in_object=camera_in_object, timings=timings)
 
-    def _jaw_axis(self, names, positions) -> tuple[np.ndarray, np.ndarray] | None:
-        """(grasp center, jaw axis) of the holding hand in the object frame, at the measured
-        gripper opening: what the object pivots about in a parallel-jaw grasp."""
-        if self._grippers is None:
-            try:
-                self._grippers = gripper_models(self.robot)
-            except (ValueError, KeyError):   # a description without a parallel-jaw gripper: no search
-                self._grippers = {}
-        g = self._grippers.get(self.frame.holding_arm)
-        if g is None:
-            return None
-        pos = dict(zip(names, positions)).get(g.joint, g.open_position)
-        H = self.frame.hand_in_object
-        return transform_points(H, g.grasp_center(float(pos))[None])[0], H[:3, :3] @ g.closing_axis
+    def _merge(self, vp, vc, vn, points_base, names, positions) -> None:
+        """Into P_i and the model, without the holding hand's remnants (after a handover)."""
+        if self.config.hand_remnant_radius > 0 and len(self.P):
+            keep = ~self._hand_remnants(vp, points_base, names, positions)
+            vp, vc, vn = vp[keep], vc[keep], vn[keep]
+        self.P_i.insert(vp, vc, vn)
+        self.model.insert(vp, vc, vn)
+
+    def _relocate(self, n_view: int, timings: dict) -> "ViewResult | str":
+        """The refused views of this grasp, together, against the model: where the object
+        moved to in the hand. Found: the hand's pose follows, every view is registered again
+        from there (normal bounds) and merged, and the current view is accepted. Not found:
+        why (the views stay set aside; the next refused one joins them)."""
+        cfg, t1 = self.config, time.perf_counter()
+        views = self._unplaced[-8:]
+        pts, cols, nrms = voxel_downsample(np.vstack([u[0] for u in views]), np.vstack([u[1] for u in views]),
+                                           cfg.voxel_size, np.vstack([u[2] for u in views]))
+        r = self.registrar.relocate(pts, cols, nrms, self.model.points(), self.model.colors(), self.model.normals())
+        timings["relocate"] = time.perf_counter() - t1
+        if not r.accepted:
+            return r.message
+        T = r.transformation
+        self.frame.correct(T)
+        self.handover_unverified = False
+        self._relocated_grasp = True
+        merged = 0
+        for vp, vc, vn, points_base, names, positions, cam in views:
+            vp, vn = transform_points(T, vp), rotate_vectors(T, vn)
+            reg = self.registrar.register(vp, vc, vn, self.model.points(), self.model.colors(), self.model.normals(),
+                                          camera_origin=transform_points(T @ cam, np.zeros((1, 3)))[0])
+            if not reg.accepted:
+                continue
+            vp, vn = transform_points(reg.transformation, vp), rotate_vectors(reg.transformation, vn)
+            self._merge(vp, vc, vn, points_base, names, positions)
+            merged += 1
+        self._unplaced = []
+        self.views_accepted += 1
+        return ViewResult(True, f"view accepted (relocated: the {len(views)} refused views of this grasp together, "
+                                f"{r.message}; {merged} merged)", points_in_view=n_view, registration="relocate",
+                          fitness=r.fitness, rmse=r.rmse, correction=T, camera_in_object=T @ views[-1][6],
+                          timings=timings)
 
     def _adjacent_fraction(self, points_obj: np.ndarray, radius: float = 0.02) -> float:
         """Fraction of the view's points (object frame) within `radius` of the model."""
@@ -370,6 +414,7 @@ class ModelBuilder:
         hand's pose in the object frame follows them."""
         if self.is_set:
             self.handover_unverified = True
+            self._unplaced = []
 
     def commit_grasp(self, joint_names: Sequence[str], positions: Sequence[float], new_arm: str) -> str:
         """End grasp i: P <- P + P_i; the new hand's pose in the object frame from both
@@ -385,6 +430,8 @@ class ModelBuilder:
         self.P_i.clear()
         self.grasp_index += 1
         self.handover_unverified = True
+        self._unplaced = []
+        self._relocated_grasp = False
         return f"grasp {self.grasp_index - 1} committed ({len(self.P)} voxels); the {arm} hand holds the object"
 
     def check_finish(self, threshold: float) -> FinishResult:

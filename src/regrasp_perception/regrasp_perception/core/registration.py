@@ -74,24 +74,13 @@ class RegistrationParams:
     # 0.2: a toy airplane turning on in the hand 0.934 -> 0.991, but a banana 0.98 -> 0.86
     # (a wrong ICP optimum taken for a slip) and four spray bottles 0.004-0.035 lower.
     slip_min_gain: float = 0.0
-    # Past even the turn tier: a parallel-jaw grasp lets the object pivot about the taking
-    # hand's jaw axis when the giver opens (a toy airplane and a spray bottle of benchmark
-    # runs turned ~90 deg; the views of the new grasp were refused or merged at the
-    # kinematic pose). Until the new grasp is verified, ICP is also started from turns about
-    # that axis every pivot_search_step_deg up to pivot_search_max_deg; the best result
-    # must fit the whole model better than the kinematic pose by pivot_min_gain, keep the
-    # grasp center within pivot_max_offset, tilt off the axis by at most pivot_max_tilt_deg,
-    # and be reached from pivot_min_seeds starts (a basin, not a lucky seed). Off (0) by
-    # default: replayed from 80 recorded sessions at 15 deg it found those pivots (the spray
-    # bottle's within 2.3 deg of the truth), but an object that pivoted that far went on
-    # moving in the hand and the grasp's later views were merged off: spray bottle F@5mm
-    # 0.973 -> 0.781, toy airplane 0.944 -> 0.902, no session better.
-    pivot_search_step_deg: float = 0.0
-    pivot_search_max_deg: float = 90.0
-    pivot_min_gain: float = 0.25
-    pivot_max_offset: float = 0.03
-    pivot_max_tilt_deg: float = 35.0
-    pivot_min_seeds: int = 2
+    # Re-locating an object that moved past every bound (see ModelBuilder: the refused views
+    # of a new grasp, together): the best fit from rotations all over SO(3) must reach this
+    # fitness (and beat the kinematic pose by min_fitness_gain). Not higher: the new grasp
+    # shows surface the model lacks (a synthetic box turned 60 deg, found to 0.2 deg / 0.8 mm,
+    # fit 0.55 with three views; a bowl with a nearly complete model 1.00).
+    relocate_min_fitness: float = 0.5
+    relocate_refine: int = 3                      # best coarse starts refined at every scale
     fallbacks: bool = True                        # point-to-plane, then kinematic
     min_expected_points: int = 150                # fewer model voxels should be in view: new surface
     target_margin: float = 0.02                   # model points farther from the view are ignored (m)
@@ -266,7 +255,7 @@ class Registrar:
     # -- public ---------------------------------------------------------------------
     def register(self, src_points, src_colors, src_normals, tgt_points, tgt_colors, tgt_normals,
                  camera_origin=None, allow_new_surface: bool | Callable[[], bool] = False,
-                 unverified_handover: bool = False, pivot=None) -> RegistrationResult:
+                 unverified_handover: bool = False, trust_kinematics: bool = True) -> RegistrationResult:
         """Correction of the view (object frame) against the model.
 
         camera_origin (object frame): the model's back side (normals facing away from the
@@ -275,9 +264,9 @@ class Registrar:
         kinematic pose instead of being refused (a callable: asked only for such a view).
         unverified_handover: the kinematic pose
         rests on a handover no view has confirmed yet (the object may have pivoted in the
-        hand): the handover bounds apply to the correction. pivot: (point, unit axis), the
-        holding hand's grasp center and jaw axis in the object frame; with
-        unverified_handover, turns about it are searched when the bounded attempts fail.
+        hand): the handover bounds apply to the correction. trust_kinematics False: the
+        object is known to move in this grasp, so the kinematic pose is kept only with the
+        stricter overlap of the wide bounds.
         """
         p = self.params
         may_allow = callable(allow_new_surface) or bool(allow_new_surface)
@@ -297,8 +286,7 @@ class Registrar:
             if p.slip_min_gain > 0:
                 self._tiers.append((p.handover_max_translation, p.handover_max_rotation_deg, wide_fit,
                                     p.slip_min_gain, "slip"))
-        self._pivot = None if pivot is None else (np.asarray(pivot[0], float),
-                                                   np.asarray(pivot[1], float) / np.linalg.norm(pivot[1]))
+        self._trust_kinematics = trust_kinematics
         # Corrections are measured where the view is: a small rotation about the object
         # moves the object frame's origin (the first hand, ~16 cm away) by centimeters.
         self._centroid = np.asarray(src_points, float).reshape(-1, 3).mean(axis=0)
@@ -362,20 +350,9 @@ class Registrar:
                                      np.asarray(camera_origin, float))
             if n_exp < max(p.min_expected_points, 0.2 * len(src_points)) and new_surface_allowed():
                 new_surface = n_exp
-        search_pivot = (unverified_handover and pivot is not None and p.pivot_search_step_deg > 0
-                        and p.pivot_search_max_deg > 0 and p.method != "paper_icp")
-        order = [p.method] + (["point_to_plane"] if p.fallbacks and new_surface is None else []) \
-            + (["pivot"] if search_pivot else []) + (["kinematic"] if p.fallbacks and new_surface is None else [])
+        order = [p.method] + (["point_to_plane", "kinematic"] if p.fallbacks and new_surface is None else [])
         attempts = []
         for method in order:
-            if method == "pivot":
-                a = self._pivot_search(pivot, model_points, raw_src_colors, raw_tgt_colors, src_normals,
-                                       tgt_normals)
-                attempts.append(a)
-                if a.accepted:
-                    return RegistrationResult(True, "pivot", a.transformation, a.fitness, a.rmse,
-                                              self._summary(attempts), attempts, a.transformation)
-                continue
             try:
                 T = self._run(method, self._icp_src, tgt)
             except RuntimeError as exc:  # Open3D raises on degenerate input
@@ -479,85 +456,71 @@ class Registrar:
             x = r.x
         return pose(x)
 
-    def _about_jaw_axis(self, T: np.ndarray) -> tuple[float, float, float]:
-        """(turn about the jaw axis deg, tilt off it deg, grasp center displacement m) of T."""
-        center, axis = self._pivot
-        rv = Rotation.from_matrix(T[:3, :3]).as_rotvec()
-        return (float(np.degrees(rv @ axis)), float(np.degrees(np.linalg.norm(rv - (rv @ axis) * axis))),
-                centroid_shift(T, center))
-
-    def _pivot_search(self, pivot, model_points, src_colors, tgt_colors, src_normals, tgt_normals) -> Attempt:
-        """The object turned about the jaw axis past the bounds: ICP from turns about it,
-        against the whole model (the part the view overlaps is not where the kinematic pose
-        puts it). Checked on its own terms: fit, gain over the kinematic pose, a grasp
-        center that stayed between the pads, little tilt off the axis, a basin of starts."""
+    def relocate(self, src_points, src_colors, src_normals, tgt_points, tgt_colors, tgt_normals) -> RegistrationResult:
+        """Where an object is that moved in the hand past every bound, from several views of
+        the grasp (placed by kinematics: consistent among themselves, all off by the same
+        motion). ICP against the whole model from 120 rotations spread over SO(3) (the
+        icosahedral group and a copy turned 22 deg), centroids aligned, at the coarse scale;
+        the best few are refined at every scale; the best fit must reach
+        relocate_min_fitness. Deterministic: the starts are fixed."""
         p = self.params
-        center, axis = np.asarray(pivot[0], float), np.asarray(pivot[1], float)
-        axis = axis / np.linalg.norm(axis)
-        sp = np.asarray(self._agree[1])
-        fs, ft = color_features(src_colors, tgt_colors, p.color_mode, scalar=True)
+        sp, tp = np.asarray(src_points, float), np.asarray(tgt_points, float)
+        fs, ft = color_features(np.asarray(src_colors, float), np.asarray(tgt_colors, float), p.color_mode,
+                                scalar=True)
         src = make_cloud(sp, fs, src_normals)
-        tgt = ensure_normals(make_cloud(model_points, ft, tgt_normals), p.normal_radius_factor * p.voxel_sizes[-1])
-        tree = cKDTree(model_points)
-        sc, tc = chromaticity(src_colors), chromaticity(tgt_colors)
+        tgt = ensure_normals(make_cloud(tp, ft, tgt_normals), p.normal_radius_factor * p.voxel_sizes[-1])
+        tree = cKDTree(tp)
 
-        def agreement(T):
-            d, idx = tree.query(transform_points(T, sp), distance_upper_bound=p.eval_distance)
+        def fitness(T):
+            d, _ = tree.query(transform_points(T, sp), distance_upper_bound=p.eval_distance)
             ok = np.isfinite(d)
-            if not ok.any():
-                return 0.0, 0.0, 0.0
-            return (float(ok.mean()), float(np.sqrt(np.mean(d[ok] ** 2))),
-                    float(np.abs(sc[ok] - tc[idx[ok]]).sum(axis=1).mean()))
+            return float(ok.mean()), float(np.sqrt(np.mean(d[ok] ** 2))) if ok.any() else 0.0
 
-        kin_fit, _, kin_color = agreement(np.eye(4))
-        step, top = p.pivot_search_step_deg, p.pivot_search_max_deg
-        angles = [s * k * step for k in range(1, int(top // step) + 1) for s in (1, -1)]
+        kin_fit = fitness(np.eye(4))[0]
+        group = Rotation.create_group("I")
+        starts = Rotation.concatenate([group, group * Rotation.from_rotvec([0.22, 0.22, 0.22])])
+        cs, ct = sp.mean(axis=0), tp.mean(axis=0)
+        coarse = RegistrationParams(**{**p.__dict__, "voxel_sizes": p.voxel_sizes[:1],
+                                       "max_correspondence": p.max_correspondence[:1],
+                                       "iterations": p.iterations[:1], "tukey_k": p.tukey_k[:1]})
+        rough = Registrar(coarse)
+        v0 = p.voxel_sizes[0]
+        src_c = src.voxel_down_sample(v0)
+        tgt_c = ensure_normals(tgt.voxel_down_sample(v0), p.normal_radius_factor * v0)
         results = []
-        for deg in angles:
+        for R in starts.as_matrix():
             T0 = np.eye(4)
-            T0[:3, :3] = Rotation.from_rotvec(np.radians(deg) * axis).as_matrix()
-            T0[:3, 3] = center - T0[:3, :3] @ center
+            T0[:3, :3], T0[:3, 3] = R, ct - R @ cs
             try:
-                T = self.multiscale_icp(src, tgt, colored=(p.method == "colored_icp"), init=T0)
+                T = rough.multiscale_icp(src_c, tgt_c, colored=True, init=T0)
             except RuntimeError:
                 continue
             if np.all(np.isfinite(T)):
-                results.append((agreement(T), T))
-        if not results:
-            return Attempt("pivot", np.eye(4), 0.0, 0.0, False, "no start converged")
-        (fit, rmse, cres), T = max(results, key=lambda r: r[0][0])
-        # A start up to half a step away may stop short of the optimum in the iterations
-        # given: the best one is run again from where it stopped.
-        try:
-            U = self.multiscale_icp(src, tgt, colored=(p.method == "colored_icp"), init=T)
-            if np.all(np.isfinite(U)) and agreement(U)[0] >= fit:
-                (fit, rmse, cres), T = agreement(U), U
-        except RuntimeError:
-            pass
-        twist, tilt, offset = self._about_jaw_axis(T)
-        basin = sum(1 for _, U in results
-                    if centroid_shift(np.linalg.inv(T) @ U, self._centroid) <= 0.005
-                    and np.degrees(rotation_angle(np.linalg.inv(T) @ U)) <= 5.0)
+                results.append((fitness(T)[0], T))
+        results.sort(key=lambda r: -r[0])
+        best = None
+        for _, T in results[:max(p.relocate_refine, 1)]:
+            try:
+                U = self.multiscale_icp(src, tgt, colored=True, init=T)
+            except RuntimeError:
+                continue
+            fit, rmse = fitness(U)
+            if best is None or fit > best[0]:
+                best = (fit, rmse, U)
+        if best is None:
+            return RegistrationResult(False, "relocate", message="no start converged")
+        fit, rmse, T = best
         reasons = []
-        if fit < max(p.min_fitness, p.handover_min_fitness):
-            reasons.append(f"fitness {fit:.2f} < {max(p.min_fitness, p.handover_min_fitness):.2f}")
-        if fit < kin_fit + p.pivot_min_gain:
-            reasons.append(f"fitness {fit:.2f} not {p.pivot_min_gain:.2f} above the kinematic pose's {kin_fit:.2f}")
+        if fit < p.relocate_min_fitness:
+            reasons.append(f"fitness {fit:.2f} < {p.relocate_min_fitness:.2f}")
+        if fit < kin_fit + p.min_fitness_gain:
+            reasons.append(f"fitness {fit:.2f} not better than the kinematic pose's {kin_fit:.2f}")
         if rmse > p.max_rmse:
             reasons.append(f"rmse {rmse * 1000:.2f} mm > {p.max_rmse * 1000:.2f} mm")
-        if offset > p.pivot_max_offset:
-            reasons.append(f"grasp center moved {offset * 1000:.0f} mm > {p.pivot_max_offset * 1000:.0f} mm")
-        if tilt > p.pivot_max_tilt_deg:
-            reasons.append(f"tilt {tilt:.0f} deg off the jaw axis > {p.pivot_max_tilt_deg:.0f} deg")
-        if basin < p.pivot_min_seeds:
-            reasons.append(f"reached from {basin} of {len(results)} starts (< {p.pivot_min_seeds})")
-        if kin_fit > 0 and cres > kin_color + p.max_color_worsening:
-            reasons.append(f"colors agree worse than at the kinematic pose ({cres:.3f} vs {kin_color:.3f})")
-        a = Attempt("pivot", T, fit, rmse, not reasons, "; ".join(reasons), cres, "pivot")
-        a.reason = (a.reason + "; " if a.reason else "") + (f"turn {twist:.0f} deg about the jaw axis, tilt "
-                                                            f"{tilt:.0f} deg, grasp center {offset * 1000:.0f} mm, "
-                                                            f"{basin} of {len(results)} starts")
-        return a
+        msg = (f"fitness {fit:.2f} (kinematic {kin_fit:.2f}), rmse {rmse * 1000:.2f} mm, turn "
+               f"{np.degrees(rotation_angle(T)):.0f} deg, center moved {centroid_shift(T, cs) * 1000:.0f} mm")
+        return RegistrationResult(not reasons, "relocate", T, fit, rmse,
+                                  msg + ("" if not reasons else " rejected (" + "; ".join(reasons) + ")"))
 
     # -- acceptance -----------------------------------------------------------------
     def _check(self, method: str, src, tgt, T: np.ndarray) -> Attempt:
@@ -570,7 +533,7 @@ class Registrar:
         dr = np.degrees(rotation_angle(T))
         reasons, name = [], ""
         if method == "kinematic":
-            min_fit = p.min_fitness
+            min_fit = p.min_fitness if self._trust_kinematics else max(p.min_fitness, p.handover_min_fitness)
         else:
             tier = next((t for t in tiers if dt <= t[0] and dr <= t[1]), None)
             if tier is None:
@@ -622,7 +585,5 @@ class Registrar:
             s = f"{a.method}: fitness {a.fitness:.2f} rmse {a.rmse * 1000:.2f} mm"
             if not a.accepted:
                 s += f" rejected ({a.reason})"
-            elif a.reason:
-                s += f" ({a.reason})"
             parts.append(s)
         return "; ".join(parts)
