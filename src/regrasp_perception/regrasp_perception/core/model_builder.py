@@ -156,7 +156,8 @@ class ModelBuilder:
         # The hand's pose in the object frame rests on handover kinematics no view has
         # confirmed yet (set at commit_grasp, cleared by the first registered view).
         self.handover_unverified = False
-        self._unplaced: list = []   # refused views of an unverified grasp, set aside for _relocate
+        self._unplaced: list = []   # refused views of an unverified grasp, set aside for _relocate (last 8)
+        self._refused_in_a_row = 0
         self._relocated_grasp = False   # the object was re-located in this grasp (it moved past every bound)
 
     # -- session --------------------------------------------------------------------
@@ -172,7 +173,7 @@ class ModelBuilder:
         self.crop_center = transform_points(H, self.body.grasp_center_in_hand(arm)[None])[0]
         self.views_accepted = self.views_rejected = self.grasp_index = 0
         self.handover_unverified = False
-        self._unplaced = []
+        self._unplaced, self._refused_in_a_row = [], 0
         self._relocated_grasp = False
         return f"model cleared; object frame fixed at the {arm} hand"
 
@@ -289,7 +290,11 @@ class ModelBuilder:
                 if self.handover_unverified and cfg.relocate_after_views > 0:
                     self._unplaced.append((vp, vc, vn, np.asarray(pcd.points), list(names), list(positions),
                                            T_obj_base @ T_base_sensor))
-                    if len(self._unplaced) >= cfg.relocate_after_views:
+                    self._refused_in_a_row += 1
+                    self._unplaced = self._unplaced[-8:]
+                    # At the N-th refused view, then at every third one more (each try ~2 s).
+                    k = self._refused_in_a_row - cfg.relocate_after_views
+                    if k >= 0 and k % 3 == 0:
                         relocated = self._relocate(n_view, timings)
                         if isinstance(relocated, ViewResult):
                             return relocated
@@ -308,7 +313,7 @@ class ModelBuilder:
         t1 = time.perf_counter()
         self._merge(vp, vc, vn, np.asarray(pcd.points), names, positions)
         timings["remnants"] = time.perf_counter() - t1
-        self._unplaced = []
+        self._unplaced, self._refused_in_a_row = [], 0
         camera_in_object = delta @ T_obj_base @ T_base_sensor
         if method != "kinematic":
             if cfg.update_hand_from_registration and (self.handover_unverified or slip):
@@ -347,9 +352,9 @@ class ModelBuilder:
         """The refused views of this grasp, together, against the model: where the object
         moved to in the hand. Found: the hand's pose follows, every view is registered again
         from there (normal bounds) and merged, and the current view is accepted. Not found:
-        why (the views stay set aside; the next refused one joins them)."""
+        why (the views stay set aside, the last 8; tried again at every third refused view)."""
         cfg, t1 = self.config, time.perf_counter()
-        views = self._unplaced[-8:]
+        views = self._unplaced
         pts, cols, nrms = voxel_downsample(np.vstack([u[0] for u in views]), np.vstack([u[1] for u in views]),
                                            cfg.voxel_size, np.vstack([u[2] for u in views]))
         r = self.registrar.relocate(pts, cols, nrms, self.model.points(), self.model.colors(), self.model.normals())
@@ -370,7 +375,7 @@ class ModelBuilder:
             vp, vn = transform_points(reg.transformation, vp), rotate_vectors(reg.transformation, vn)
             self._merge(vp, vc, vn, points_base, names, positions)
             merged += 1
-        self._unplaced = []
+        self._unplaced, self._refused_in_a_row = [], 0
         self.views_accepted += 1
         return ViewResult(True, f"view accepted (relocated: the {len(views)} refused views of this grasp together, "
                                 f"{r.message}; {merged} merged)", points_in_view=n_view, registration="relocate",
@@ -414,7 +419,7 @@ class ModelBuilder:
         hand's pose in the object frame follows them."""
         if self.is_set:
             self.handover_unverified = True
-            self._unplaced = []
+            self._unplaced, self._refused_in_a_row = [], 0
 
     def commit_grasp(self, joint_names: Sequence[str], positions: Sequence[float], new_arm: str) -> str:
         """End grasp i: P <- P + P_i; the new hand's pose in the object frame from both
@@ -430,7 +435,7 @@ class ModelBuilder:
         self.P_i.clear()
         self.grasp_index += 1
         self.handover_unverified = True
-        self._unplaced = []
+        self._unplaced, self._refused_in_a_row = [], 0
         self._relocated_grasp = False
         return f"grasp {self.grasp_index - 1} committed ({len(self.P)} voxels); the {arm} hand holds the object"
 
