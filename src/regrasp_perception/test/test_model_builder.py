@@ -316,6 +316,22 @@ def test_views_refused_after_a_handover_relocate_the_object_together(world):
             assert np.degrees(rotation_angle(err)) < 1.5 and np.linalg.norm(err[:3, 3]) < 0.004, results[2].message
             # The object moved once in this grasp and may again: its views keep the wide bounds.
             assert len(mb.P_i) > 0 and mb.handover_unverified
+    # Not found (a fit asked of it that it cannot reach): the views stay set aside and the
+    # search is tried again at every third refused view, not at each (each try ~2 s).
+    from regrasp_perception.core.registration import RegistrationParams
+    mb = fresh_builder(world, 5, PerceptionConfig(registration=RegistrationParams(relocate_min_fitness=0.99)))
+    mb.suspect_object_moved()
+    tries = []
+    relocate = mb.registrar.relocate
+    mb.registrar.relocate = lambda *a: tries.append(len(a[0])) or relocate(*a)
+    msgs = []
+    for cap in caps + caps[:3]:
+        r = mb.add_view(cap.points, cap.colors, CAM, names, measured(names, cap.positions))
+        assert not r.accepted, r.message
+        msgs.append(r.message)
+    assert len(tries) == 2
+    together = [i + 1 for i, m in enumerate(msgs) if "refused views of this grasp together" in m]
+    assert together == [3, 6] and "the 6 refused views of this grasp together" in msgs[5], msgs[5]
 
 
 def test_within_a_grasp_the_hand_follows_a_fraction_of_each_correction(world):
