@@ -13,8 +13,10 @@ from regrasp_executive.core.session import (FinishCheck, GraspSpec, GripperResul
 
 class ScriptedPorts:
     def __init__(self, update_ratios, plans_per_call, gripper_close_positions, fail_on=None,
-                 drop_on_release=False, slip_on_loosen=0):
+                 drop_on_release=False, slip_on_loosen=0, settle_on_loosen=()):
         self.drop_on_release = drop_on_release
+        # Successive loosenings move the taker's fingers to these positions (still on the object).
+        self.settle_on_loosen = list(settle_on_loosen)
         # The first `slip_on_loosen` times a giver loosens its grip, the taker's fingers
         # close fully: the taker does not hold the object (the giver still encloses it).
         self.slip_on_loosen = slip_on_loosen
@@ -83,6 +85,11 @@ class ScriptedPorts:
                 for other, value in self.closed.items():
                     if other != arm and value is not None:
                         self.closed[other] = -0.959931088597
+            elif self.settle_on_loosen:
+                to = self.settle_on_loosen.pop(0)
+                for other, value in self.closed.items():
+                    if other != arm and value is not None:
+                        self.closed[other] = to
             return GripperResult(True, target, False)
         was_holding = self.closed.get(arm) is not None
         self.closed[arm] = None
@@ -271,6 +278,32 @@ def test_taker_not_holding_when_the_giver_loosens_is_a_grasp_failure_and_the_giv
     # the failed taker opened and backed off to its approach posture (contact allowed)
     taker = [(c[2][0], c[3]) for c in ports.calls if c[0] == "move" and c[1] == ("arm_right_1_joint",)]
     assert taker[:3] == [(2.0, False), (3.0, False), (2.0, True)]
+
+
+@pytest.mark.parametrize("settles, reprobe, held", [((-0.75, -0.75), True, True),     # settled, then held
+                                                    ((-0.75, -0.85), True, False),    # kept sliding
+                                                    ((-0.75,), False, False)])        # no second probe
+def test_a_taker_that_settles_onto_the_object_is_probed_once_more(settles, reprobe, held):
+    # Regression (bowl, benchmark): the taker's fingers closed 0.11 rad further when the
+    # giver loosened, still on the object; taken back at once, the bowl fell from the giver.
+    # Probed again with the giver loosened twice as far, fingers that stay hold it: the
+    # handover goes on. Fingers that keep closing did not: the giver takes it back.
+    logs = []
+    ports = ScriptedPorts([1.0, 0.01], [[plan("right", 1), plan("right", 2)]], [-0.6, -0.6],
+                          settle_on_loosen=settles)
+    stats = ModelingSession(SessionConfig("mug", relocalize_after_disturbance=False, release_reprobe=reprobe),
+                            ports, log=logs.append).run()
+    assert stats.state == State.DONE and stats.regrasps == 1
+    left = [c[2] for c in ports.calls if c[0] == "gripper" and c[1] == "left"]
+    if held:
+        assert stats.grasp_failures == 0 and stats.grasp_sequence[-1]["id"] == 1
+        loosen = left.index(pytest.approx(-0.55))
+        assert left[loosen + 1:loosen + 3] == [pytest.approx(-0.5), 0.0]     # looser, then let go
+        assert any("settled from -0.600 to -0.750 rad" in m for m in logs), logs
+    else:
+        assert stats.grasp_failures == 1 and stats.grasp_sequence[-1]["id"] == 2
+        assert (pytest.approx(-0.5) in left) == reprobe       # the second, looser probe
+        assert not any("settled" in m for m in logs)
 
 
 def test_release_probe_off_opens_at_once():

@@ -164,6 +164,12 @@ class SessionConfig:
     # 0 = open at once.
     release_probe: float = 0.05
     release_slip_tolerance: float = 0.05
+    # Fingers that closed further but stopped on the object again may have settled (the
+    # object turned into the pads): probed once more, the giver loosened twice as far;
+    # fingers that now stay hold it, and the handover goes on (perception re-locates an
+    # object that moved in the new hand). A bowl whose taker slid this way was taken back by
+    # the giver and fell from it in 2 of 2 benchmark runs. False: taken back at once.
+    release_reprobe: bool = True
     # A handover attempt that may have pushed the object in the holding hand (the taker's
     # fingers closed past or stopped before the grasp width, the release probe failed, the
     # reach collided) ends that plan: the holding hand tours its views again, registration
@@ -505,6 +511,18 @@ class ModelingSession:
         slid = sign * (t.measured_position - taker_position)
         if not self._closed_on_nothing(t.measured_position) and slid <= cfg.release_slip_tolerance:
             return None
+        if cfg.release_reprobe and not self._closed_on_nothing(t.measured_position):
+            looser = hold.measured_position - 2.0 * sign * cfg.release_probe
+            looser = min(max(looser, min(cfg.gripper_open, cfg.gripper_closed)),
+                         max(cfg.gripper_open, cfg.gripper_closed))
+            self.ports.gripper(giver, looser)
+            t2 = self.ports.gripper(taker, cfg.gripper_closed)
+            if not self._closed_on_nothing(t2.measured_position) and \
+                    sign * (t2.measured_position - t.measured_position) <= cfg.release_slip_tolerance:
+                self.log(f"the {taker} fingers settled from {taker_position:.3f} to {t.measured_position:.3f} rad "
+                         f"when the {giver} hand loosened its grip, and held when it loosened further")
+                return None
+            t = t2
         back = self.ports.gripper(giver, cfg.gripper_closed)
         if self._closed_on_nothing(back.measured_position):
             raise ObjectLost(f"the object slipped out of both hands when the {giver} hand loosened its grip")
