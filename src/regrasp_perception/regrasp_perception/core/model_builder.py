@@ -363,7 +363,9 @@ class ModelBuilder:
             return r.message
         T = r.transformation
         self.frame.correct(T)
-        self.handover_unverified = False
+        # Found, but it moved once in this grasp and may again: the next views keep the
+        # handover bounds (see _add_view); one that moved far again is re-located again.
+        self.handover_unverified = True
         self._relocated_grasp = True
         merged = 0
         for vp, vc, vn, points_base, names, positions, cam in views:
