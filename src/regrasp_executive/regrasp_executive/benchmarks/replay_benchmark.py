@@ -31,6 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
+from regrasp_perception import conversions as conv
 from regrasp_perception import recording
 from regrasp_perception.core import evaluation
 from regrasp_perception.core.model_builder import PerceptionConfig
@@ -69,9 +70,24 @@ def parse_overrides(items: list[str]) -> dict:
     return out
 
 
-def read_ground_truth(bag: Path) -> tuple[list, list]:
-    """([(stamp_ns, T_base_mesh)], [(stamp_ns, names, positions)]) from the sim's
-    ground-truth topics (empty where the bag has none), in stamp order."""
+class Samples:
+    """Time-stamped ground-truth samples in stamp order: the one nearest a stamp, if it is
+    within MAX_TRUTH_AGE_NS (the stamps are indexed once, not per view)."""
+
+    def __init__(self, samples: list):
+        self.samples = sorted(samples, key=lambda x: x[0])
+        self.stamps = np.array([x[0] for x in self.samples], dtype=np.int64)
+
+    def near(self, stamp: int):
+        if not len(self.samples):
+            return None
+        k = int(np.argmin(np.abs(self.stamps - stamp)))
+        return self.samples[k] if abs(int(self.stamps[k]) - stamp) <= MAX_TRUTH_AGE_NS else None
+
+
+def read_ground_truth(bag: Path) -> tuple[Samples, Samples]:
+    """(Samples of (stamp_ns, T_base_mesh), Samples of (stamp_ns, names, positions)) from
+    the sim's ground-truth topics (empty where the bag has none)."""
     from rosbags.highlevel import AnyReader
     poses, joints = [], []
     reader = AnyReader([bag], default_typestore=make_typestore())
@@ -79,36 +95,17 @@ def read_ground_truth(bag: Path) -> tuple[list, list]:
     try:
         conns = [c for c in reader.connections if c.topic in (TRUE_POSE_TOPIC, TRUE_JOINTS_TOPIC)]
         if not conns:   # (messages() with no connections would read every topic)
-            return poses, joints
+            return Samples(poses), Samples(joints)
         for conn, _t, raw in reader.messages(connections=conns):
             msg = reader.deserialize(raw, conn.msgtype)
-            stamp = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+            stamp = conv.stamp_to_ns(msg.header.stamp)
             if conn.topic == TRUE_POSE_TOPIC:
-                p, q = msg.pose.position, msg.pose.orientation
-                poses.append((stamp, _pose_matrix([p.x, p.y, p.z], [q.x, q.y, q.z, q.w])))
+                poses.append((stamp, conv.pose_msg_to_matrix(msg.pose)))
             else:
-                joints.append((stamp, list(msg.name), np.asarray(msg.position, float)))
+                joints.append((stamp, *conv.joint_state_arrays(msg)))
     finally:
         reader.close()
-    poses.sort(key=lambda x: x[0])
-    joints.sort(key=lambda x: x[0])
-    return poses, joints
-
-
-def _pose_matrix(t, q_xyzw) -> np.ndarray:
-    from scipy.spatial.transform import Rotation
-    T = np.eye(4)
-    T[:3, :3] = Rotation.from_quat(q_xyzw).as_matrix()
-    T[:3, 3] = t
-    return T
-
-
-def _nearest(items: list, stamp: int):
-    if not items:
-        return None
-    stamps = np.fromiter((x[0] for x in items), dtype=np.int64, count=len(items))
-    k = int(np.argmin(np.abs(stamps - stamp)))
-    return items[k] if abs(int(stamps[k]) - stamp) <= MAX_TRUTH_AGE_NS else None
+    return Samples(poses), Samples(joints)
 
 
 class Truth:
@@ -162,7 +159,7 @@ def replay_session(session: Path, overrides: dict, urdf: str, truth: Truth) -> d
         b = builders[-1]
         place = {"view": ev.get("view"), "grasp": b.grasp_index, "accepted": bool(result.accepted),
                  "message": result.message}
-        pose, gj = _nearest(poses, int(ev["stamp_ns"])), _nearest(joints, int(ev["stamp_ns"]))
+        pose, gj = poses.near(int(ev["stamp_ns"])), joints.near(int(ev["stamp_ns"]))
         if pose is not None and gj is not None:
             try:
                 q_meas = b.frame.configuration(js.names, js.positions)

@@ -498,27 +498,20 @@ class ModelingSession:
         fingers are re-closed; fingers that close further did not hold the object, and the
         giver closes again on it (ObjectLost if it is gone from both hands). Returns why the
         taker's grasp failed, or None when the taker holds the object."""
-        cfg, sign = self.cfg, self._closing_sign
+        cfg = self.cfg
         if cfg.release_probe <= 0:
             return None
         hold = self.ports.gripper(giver, cfg.gripper_closed)
         if not hold.ok or self._closed_on_nothing(hold.measured_position):
             return None     # nothing to probe with; the full release decides (and reports)
-        loose = hold.measured_position - sign * cfg.release_probe
-        loose = min(max(loose, min(cfg.gripper_open, cfg.gripper_closed)), max(cfg.gripper_open, cfg.gripper_closed))
-        self.ports.gripper(giver, loose)
+        self.ports.gripper(giver, self._loosened(hold.measured_position, cfg.release_probe))
         t = self.ports.gripper(taker, cfg.gripper_closed)
-        slid = sign * (t.measured_position - taker_position)
-        if not self._closed_on_nothing(t.measured_position) and slid <= cfg.release_slip_tolerance:
+        if self._stayed(t.measured_position, taker_position):
             return None
         if cfg.release_reprobe and not self._closed_on_nothing(t.measured_position):
-            looser = hold.measured_position - 2.0 * sign * cfg.release_probe
-            looser = min(max(looser, min(cfg.gripper_open, cfg.gripper_closed)),
-                         max(cfg.gripper_open, cfg.gripper_closed))
-            self.ports.gripper(giver, looser)
+            self.ports.gripper(giver, self._loosened(hold.measured_position, 2.0 * cfg.release_probe))
             t2 = self.ports.gripper(taker, cfg.gripper_closed)
-            if not self._closed_on_nothing(t2.measured_position) and \
-                    sign * (t2.measured_position - t.measured_position) <= cfg.release_slip_tolerance:
+            if self._stayed(t2.measured_position, t.measured_position):
                 self.log(f"the {taker} fingers settled from {taker_position:.3f} to {t.measured_position:.3f} rad "
                          f"when the {giver} hand loosened its grip, and held when it loosened further")
                 return None
@@ -528,6 +521,17 @@ class ModelingSession:
             raise ObjectLost(f"the object slipped out of both hands when the {giver} hand loosened its grip")
         return (f"the {taker} fingers closed from {taker_position:.3f} to {t.measured_position:.3f} rad when "
                 f"the {giver} hand loosened its grip: not held; the {giver} hand took it back")
+
+    def _stayed(self, position: float, before: float) -> bool:
+        """The taker's fingers, re-closed, still stop on the object near where they were."""
+        return (not self._closed_on_nothing(position)
+                and self._closing_sign * (position - before) <= self.cfg.release_slip_tolerance)
+
+    def _loosened(self, position: float, by: float) -> float:
+        """A hold `by` rad more open, within the gripper's range."""
+        cfg = self.cfg
+        lo, hi = min(cfg.gripper_open, cfg.gripper_closed), max(cfg.gripper_open, cfg.gripper_closed)
+        return min(max(position - self._closing_sign * by, lo), hi)
 
     @staticmethod
     def _must(result: GripperResult, what: str) -> None:
