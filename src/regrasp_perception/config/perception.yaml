@@ -42,6 +42,8 @@ regrasp_perception:
     new_surface_min_adjacent: 0.3
     # After a handover or a suspected push, this many refused views in a row are registered together against the model from rotations all over SO(3): the object moved past every bound but held still since (0 = off).
     relocate_after_views: 3
+    # After a suspected push (a failed handover attempt), the rest of the grasp is registered like a re-located one: handover bounds, the hand follows each correction whole, the kinematic pose needs a clear overlap.
+    pushed_grasp_keeps_bounds: true
     # Surface reconstruction for SaveModel: poisson or ball_pivoting.
     mesh_method: "poisson"
     # Octree depth of the Poisson reconstruction.
@@ -97,6 +99,10 @@ regrasp_perception:
       relocate_min_fitness: 0.5
       # Re-locating: this many best coarse starts are refined at every scale.
       relocate_refine: 3
+      # Under the handover bounds, a fit from the kinematic pose below this fitness is tried again from turns about the view (0 = off); the best fit is kept.
+      handover_restart_below: 0.9
+      # Turns (deg) of those restarts, about three axes each way through the view's centroid.
+      handover_restart_deg: [15.0, 30.0]
       # On failure try point-to-plane ICP, then the kinematic pose.
       fallbacks: true
       # A view that should show fewer model voxels is new surface: its kinematic pose is kept.

@@ -272,8 +272,29 @@ def test_an_object_suspected_moved_in_the_hand_is_relocated(world):
     r, deg, dist, mb = relocation_error(True)
     assert r.accepted, r.message
     assert deg < 1.5 and dist < 0.004, (deg, dist, r.message)
-    # The bounds are the usual ones again for the next view.
-    assert not mb.handover_unverified
+    # A pushed object may move on (the toy airplane of a benchmark run): the rest of the
+    # grasp keeps the handover bounds, and a further 12 deg turn is followed too ...
+    assert mb.handover_unverified
+    turn2 = c @ from_rotvec_translation(np.radians(-24.0) * jaw, np.zeros(3)) @ invert(c)
+    moved2_hand_in_mesh = invert(turn2 @ invert(left.hand_in_mesh))
+    moved2 = SyntheticScene(world["urdf"], box.vertices, box.faces, box.vertex_colors, "left",
+                            hand_in_mesh=moved2_hand_in_mesh)
+    cap2 = moved2.render(names, world["qs"][3], noise_std=0.0007, seed=10)
+
+    def after_second_turn(keeps_bounds: bool) -> float:
+        mb = fresh_builder(world, 3, PerceptionConfig(pushed_grasp_keeps_bounds=keeps_bounds))
+        before = mb.hand_in_object()
+        mb.suspect_object_moved()
+        assert mb.add_view(cap.points, cap.colors, CAM, names, pos).accepted
+        r2 = mb.add_view(cap2.points, cap2.colors, CAM, names, measured(names, cap2.positions))
+        err = invert(before @ invert(left.hand_in_mesh) @ moved2_hand_in_mesh) @ mb.hand_in_object()
+        return r2, np.degrees(rotation_angle(err)), mb
+
+    r2, deg2, mb = after_second_turn(True)
+    assert r2.accepted and r2.registration == "colored_icp" and deg2 < 1.5, (deg2, r2.message)
+    # ... which the usual bounds of a grasp refuse (kinematic pose kept, 12 deg off).
+    r2, deg2, mb = after_second_turn(False)
+    assert not mb.handover_unverified and deg2 > 5.0, (deg2, r2.message)
     # Unwarned with the slip tier on (off by default), the clear fit past the bounds is
     # taken as a slip -- a turn about the jaw axis: the hand's pose follows it whole.
     r, deg, dist, _ = relocation_error(False, 0.2)

@@ -191,6 +191,66 @@ def test_where_the_object_is_known_to_move_the_kinematic_pose_needs_a_clear_over
         in doubted.message, doubted.message
 
 
+@pytest.fixture(scope="module")
+def airplane_views():
+    """The sim's toy airplane: a whole model and one side of it (3 mm voxels). Its wings
+    and tail give ICP local optima a box does not have."""
+    from regrasp_sim.core.objects import load_object
+    from regrasp_perception.core import evaluation as ev
+    toy = load_object("toy_airplane")
+    pts, fi = ev.sample_surface(toy.vertices, toy.faces, 0.0012, seed=0, return_faces=True)
+    tri = toy.vertices[toy.faces[fi]]
+    nrm = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
+    cols = toy.vertex_colors[toy.faces[fi]].mean(axis=1)
+    side = nrm @ (np.array([0.7, 0.8, 0.2]) / np.linalg.norm([0.7, 0.8, 0.2])) > 0.2
+    return voxel_downsample(pts, cols, 0.003, nrm), voxel_downsample(pts[side], cols[side], 0.003, nrm[side])
+
+
+@pytest.mark.parametrize("deg, axis, t", [(20.0, [0.7975, 0.5822, 0.1582], [-0.0121, 0.0, 0.0066]),
+                                          (20.0, [0.8526, 0.495, 0.1675], [-0.0031, 0.0146, 0.0196])])
+def test_after_a_push_a_weak_fit_is_tried_again_from_turned_starts(airplane_views, deg, axis, t):
+    """Regression (toy airplane, benchmark): pushed 20 deg in the hand by a failed handover
+    attempt, its first view was placed 13 deg short by ICP from the kinematic pose. A fit
+    below handover_restart_below is tried again from turns about the view, the best kept."""
+    (tp, tc, tn), (sp, sc, sn) = airplane_views
+    axis = np.asarray(axis) / np.linalg.norm(axis)
+    E = _about(sp.mean(axis=0), np.radians(deg) * axis, t)
+    src, srn = transform_points(E, sp), sn @ E[:3, :3].T
+
+    def error_mm(res):
+        return 1000 * np.sqrt(np.mean(np.sum((transform_points(res.transformation @ E, sp) - sp) ** 2, axis=1)))
+
+    once = Registrar(RegistrationParams(handover_restart_below=0.0)).register(
+        src, sc, srn, tp, tc, tn, unverified_handover=True)
+    assert once.accepted and error_mm(once) > 3.0, (once.message, error_mm(once))   # stopped short
+    again = Registrar(RegistrationParams()).register(src, sc, srn, tp, tc, tn, unverified_handover=True)
+    assert again.accepted and again.method == "colored_icp", again.message
+    assert error_mm(again) < 1.0 and again.fitness > once.fitness
+
+
+def test_a_good_fit_or_normal_bounds_are_not_tried_again(airplane_views, monkeypatch):
+    """The restarts cost a dozen ICP runs: only a weak fit under the handover bounds pays them."""
+    (tp, tc, tn), (sp, sc, sn) = airplane_views
+    calls = []
+    orig = Registrar.multiscale_icp
+    monkeypatch.setattr(Registrar, "multiscale_icp", lambda self, *a, **k: calls.append(1) or orig(self, *a, **k))
+    E = _about(sp.mean(axis=0), [0.0, 0.0, np.radians(5.0)])
+    src, srn = transform_points(E, sp), sn @ E[:3, :3].T
+    res = Registrar(RegistrationParams()).register(src, sc, srn, tp, tc, tn, unverified_handover=True)
+    assert res.accepted and res.fitness >= 0.9 and len(calls) == 1, (res.message, len(calls))
+    # A weak fit (the 20 deg push above): under the normal bounds colored ICP and its
+    # point-to-plane fallback only; under the handover bounds the restarts too.
+    E = _about(sp.mean(axis=0), np.radians(20.0) * np.array([0.7975, 0.5822, 0.1582]), [-0.0121, 0.0, 0.0066])
+    src, srn = transform_points(E, sp), sn @ E[:3, :3].T
+    calls.clear()
+    Registrar(RegistrationParams()).register(src, sc, srn, tp, tc, tn)
+    assert len(calls) <= 2, len(calls)
+    calls.clear()
+    Registrar(RegistrationParams()).register(src, sc, srn, tp, tc, tn, unverified_handover=True)
+    assert len(calls) == 1 + 6 * len(RegistrationParams().handover_restart_deg)
+
+
 def _cylinder_patch(n=4000, seed=0, radius=0.04):
     """Points and outward normals of one side of a cylinder about z (a can's side)."""
     rng = np.random.default_rng(seed)

@@ -283,3 +283,37 @@ def test_planning_stops_starting_rounds_when_its_budget_is_spent(planner, scene,
     rounds.clear()
     full = planner.plan_next_grasp(cloud, cur, [cur], "paper", seed=1)
     assert full.success and len(rounds) > 1 and "budget" not in full.message
+
+
+def test_steadiest_first_orders_bands_and_keeps_the_selectors_order_within_one():
+    from regrasp_planner.core.graph import Node
+    from regrasp_planner.core.planner import steadiest_first
+    offsets = {1: 0.066, 2: 0.040, 3: 0.048, 4: 0.030, 5: float("nan"), 6: 0.055}
+    nodes = {i: Node(i, i, "right", np.eye(4), 0.05, com_offset=o) for i, o in offsets.items()}
+    # limit 35 mm: bands [0, 52.5), [52.5, 70), ...; unknown offsets last.
+    assert steadiest_first([1, 5, 2, 6, 3, 4], nodes, 0.035) == [2, 3, 4, 1, 6, 5]
+
+
+def test_a_relaxed_round_tries_contact_lines_nearer_the_center_first(planner, scene, monkeypatch):
+    """Regression (spray bottle, benchmark): when no grasp within the center-of-mass limit
+    can be handed over, the relaxed round's handovers are tried nearest the center first
+    (the view-aware order had put a grasp 66 mm off it first; it slipped out in the tour)."""
+    from regrasp_planner.core.grasps import Hull
+    from regrasp_planner.core.selectors import make_selector
+    cloud, cur = scene
+    limit = planner.config.max_com_offset
+    tried = []
+
+    def spy_plan(self, graph, giver, receiver, *a, **k):
+        tried.append(receiver.com_offset)
+        return None                 # every handover fails: the whole order is tried
+
+    monkeypatch.setattr(type(planner), "_handover_plan", spy_plan)
+    monkeypatch.setattr(planner.config, "time_budget", 1e9)
+    planner._per_call = {"held_width": planner._held_width(cur, None)}
+    pts = planner.cleaned(cloud, cur, [cur])
+    planner._plan_with(pts, Hull.of(pts), cur, [cur], make_selector("view_aware"), "view_aware", 1,
+                       planner.q_rest, 5, 2.0 * limit, time.perf_counter(), cloud, 0.0)
+    bands = [np.floor(max(o - limit, 0.0) / (0.5 * limit)) for o in tried]
+    assert len(set(bands)) >= 2, tried                      # both bands are there: the order can fail
+    assert all(np.isfinite(tried)) and bands == sorted(bands), np.round(tried, 3)

@@ -69,6 +69,12 @@ class PerceptionConfig:
     # and stayed there (traced against the sim's truth); all 7 views of the grasp were
     # refused and the session ended "object lost".
     relocate_after_views: int = 3
+    # After a suspected push (a failed handover attempt), the rest of the grasp is registered
+    # as a re-located one: handover bounds, the hand's pose follows each correction whole and
+    # the kinematic pose needs a clear overlap. A toy airplane pushed 20 deg in the giver's
+    # hand was placed 13 deg short by its first view; the next views fitted the model at 1.00
+    # with the remaining 12-14 deg, past the normal 8 deg, and fell back to kinematics.
+    pushed_grasp_keeps_bounds: bool = True
     mesh_method: str = "poisson"
     poisson_depth: int = 8
     registration: RegistrationParams = field(default_factory=RegistrationParams)
@@ -421,6 +427,7 @@ class ModelBuilder:
         hand's pose in the object frame follows them."""
         if self.is_set:
             self.handover_unverified = True
+            self._relocated_grasp = self._relocated_grasp or self.config.pushed_grasp_keeps_bounds
             self._unplaced, self._refused_in_a_row = [], 0
 
     def commit_grasp(self, joint_names: Sequence[str], positions: Sequence[float], new_arm: str) -> str:

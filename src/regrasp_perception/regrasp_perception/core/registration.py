@@ -81,6 +81,14 @@ class RegistrationParams:
     # fit 0.55 with three views; a bowl with a nearly complete model 1.00).
     relocate_min_fitness: float = 0.5
     relocate_refine: int = 3                      # best coarse starts refined at every scale
+    # Under the handover bounds, a fit from the kinematic pose below this fitness is tried
+    # again from turns of handover_restart_deg about three axes through the view (6 starts
+    # per angle), the best fit kept (0 = off). A toy airplane pushed 20 deg in the hand by a
+    # failed handover attempt: from the kinematic pose ICP stopped 13 deg short (fitness
+    # 0.66), from a 15 deg turn it found 19.4 deg (0.92); the views after it had fitted the
+    # model at 1.00 with the remaining 12-14 deg (F@5mm 0.894; replayed: 0.989).
+    handover_restart_below: float = 0.9
+    handover_restart_deg: tuple = (15.0, 30.0)
     fallbacks: bool = True                        # point-to-plane, then kinematic
     min_expected_points: int = 150                # fewer model voxels should be in view: new surface
     target_margin: float = 0.02                   # model points farther from the view are ignored (m)
@@ -359,6 +367,9 @@ class Registrar:
                 attempts.append(Attempt(method, np.eye(4), 0.0, 0.0, False, f"failed: {exc}"))
                 continue
             a = self._check(method, src, tgt, T)
+            if unverified_handover and method == p.method and method != "paper_icp" \
+                    and a.fitness < p.handover_restart_below:
+                T, a = self._restarted(method, src, tgt, T, a)
             if a.accepted and method != "kinematic":
                 # ICP can slide along flat or symmetric surfaces onto a wrong overlap (more
                 # overlap, not the right one): the colors then disagree. A move away from
@@ -388,6 +399,27 @@ class Registrar:
         best = max(attempts, key=lambda a: a.fitness)
         return RegistrationResult(False, best.method, best.transformation, best.fitness, best.rmse,
                                   "view disagrees with the model: " + self._summary(attempts), attempts)
+
+    def _restarted(self, method: str, src, tgt, T: np.ndarray, a: Attempt) -> tuple[np.ndarray, Attempt]:
+        """The best of ICP from turns about the view's centroid (handover_restart_deg, about
+        three axes each way) and the fit from the kinematic pose: after a push or a
+        handover the object may have turned far, and ICP from where it was stops short."""
+        p = self.params
+        best = (T, a)
+        c = self._centroid
+        for deg in p.handover_restart_deg:
+            for axis in np.vstack([np.eye(3), -np.eye(3)]):
+                S = np.eye(4)
+                S[:3, :3] = Rotation.from_rotvec(np.radians(deg) * axis).as_matrix()
+                S[:3, 3] = c - S[:3, :3] @ c
+                try:
+                    U = self.multiscale_icp(self._icp_src, tgt, colored=(method == "colored_icp"), init=S)
+                except RuntimeError:
+                    continue
+                b = self._check(method, src, tgt, U)
+                if (b.accepted, b.fitness) > (best[1].accepted, best[1].fitness):
+                    best = (U, b)
+        return best
 
     # -- methods --------------------------------------------------------------------
     def _run(self, method: str, src, tgt) -> np.ndarray:

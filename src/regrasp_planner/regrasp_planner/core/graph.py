@@ -37,6 +37,7 @@ class Node:
     width: float
     score: float = 0.0
     wall: bool = False    # a fingertip inside the hull: the skin, not the hull, near this hand
+    com_offset: float = float("nan")   # the model's centroid to the contact line (m)
 
 
 @dataclasses.dataclass
@@ -174,7 +175,8 @@ class GraphBuilder:
         nodes = []
         for c in candidates:
             for arm in arms:
-                nodes.append(Node(start_index + len(nodes), c.id, arm, c.pose, c.width, c.score))
+                nodes.append(Node(start_index + len(nodes), c.id, arm, c.pose, c.width, c.score,
+                                  com_offset=getattr(c, "com_offset", float("nan"))))
         return nodes
 
     def build(self, nodes: list[Node], hull_points: np.ndarray | None, center: np.ndarray,

@@ -27,7 +27,7 @@ class GraspCandidate:
     contacts: np.ndarray      # (2, 3) contact points (object frame)
     approach: np.ndarray      # unit direction the fingers extend along (object frame)
     wall: bool = False        # across a wall, a fingertip inside the hull (wall_grasps.py)
-    com_offset: float = float("nan")   # wall grasps: hull centroid to the contact line (m)
+    com_offset: float = float("nan")   # hull centroid to the contact line (m)
     support: float = float("nan")      # wall grasps: least fingertip contact support
 
 
@@ -218,7 +218,7 @@ def grasp_candidates(cloud: np.ndarray, grippers: dict, placement: PlacementChec
             # Fingers extend along a, towards the object: the palm stays on the -a side.
             T, _ = gm.hand_pose_for_contacts(p1, p2, a, clearance=0.0)
             mid = 0.5 * (p1 + p2)
-            raw.append((quality, w, T, np.array([p1, p2]), a, mid))
+            raw.append((quality, w, T, np.array([p1, p2]), a, mid, com_offset))
     if not raw:
         if too_wide:
             raise GraspError(f"the object is too big for the gripper: the narrowest antipodal width found is "
@@ -228,9 +228,9 @@ def grasp_candidates(cloud: np.ndarray, grippers: dict, placement: PlacementChec
     # Score: antipodality, the contact line near the center, a comfortable width (the
     # breadth of the contact, from the cloud, is checked per pick below).
     scored = []
-    for quality, w, T, cts, a, mid in raw:
+    for quality, w, T, cts, a, mid, off in raw:
         s = quality * (1.0 - 0.5 * w / gm.max_width)
-        scored.append((s, w, T, cts, a, mid))
+        scored.append((s, w, T, cts, a, mid, off))
     pts_all = np.asarray(cloud, float).reshape(-1, 3)
     weak: list[GraspCandidate] = []
     # Farthest-point order over (grasp center, approach), weighted by score: the graph
@@ -245,7 +245,7 @@ def grasp_candidates(cloud: np.ndarray, grippers: dict, placement: PlacementChec
     pick = first
     while alive.any() and len(kept) < max_candidates:
         alive[pick] = False
-        s, w, T, cts, a, mid = scored[pick]
+        s, w, T, cts, a, mid, off = scored[pick]
         ok = not any(np.linalg.norm(g.pose[:3, 3] - T[:3, 3]) < dedup_distance
                      and _rotation_angle(g.pose[:3, :3], T[:3, :3]) < dedup_angle for g in kept)
         if ok:
@@ -266,7 +266,8 @@ def grasp_candidates(cloud: np.ndarray, grippers: dict, placement: PlacementChec
                 break
         if ok:
             support = float(contact_support(pts_all, T, gm, w).min())
-            cand = GraspCandidate(len(kept), T, w, float(max(s, 0.0)) * min(1.0, support / 0.4) ** 0.5, cts, a)
+            cand = GraspCandidate(len(kept), T, w, float(max(s, 0.0)) * min(1.0, support / 0.4) ** 0.5, cts, a,
+                                  com_offset=off)
             # How far the centroid lies past the contacts along the fingers (towards the
             # fingertips): a round body held on its palm side is squeezed out of the pads.
             overhang = float((np.linalg.inv(T) @ np.r_[hull.centroid, 1.0])[:3] @ gm.approach_axis

@@ -146,6 +146,19 @@ def clean_model(points: np.ndarray, hand_pieces_in_object: list[np.ndarray], rad
     return pts[keep]
 
 
+def steadiest_first(ranked: list[int], nodes, limit: float) -> list[int]:
+    """A relaxed round's order: contact lines nearer the center first, in bands of half the
+    strict limit (the selector's order within a band). Past the strict limit the object
+    hangs from the line with a lever that grows with the distance: the spray bottle slipped
+    out of the taking hand in the tour in both runs whose grasp lay 58 and 66 mm from its
+    center of mass (the sim's truth), while five at 22-33 mm held; the view-aware selector
+    had ranked the 66 mm one above candidates at 40-48 mm."""
+    def band(i: int) -> float:
+        off = nodes[i].com_offset
+        return np.floor(max(off - limit, 0.0) / (0.5 * limit)) if np.isfinite(off) else np.inf
+    return sorted(ranked, key=band)
+
+
 def valid_pose(T: np.ndarray) -> bool:
     T = np.asarray(T, float)
     if T.shape != (4, 4) or not np.all(np.isfinite(T)):
@@ -446,7 +459,8 @@ class Planner:
             self._next_id += 1
             self._issued[gid] = np.asarray(cnd.pose, float)
             for arm in (other_arm(current.arm), current.arm):
-                nodes.append(Node(len(nodes), gid, arm, cnd.pose, cnd.width, cnd.score, wall=cnd.wall))
+                nodes.append(Node(len(nodes), gid, arm, cnd.pose, cnd.width, cnd.score, wall=cnd.wall,
+                                  com_offset=cnd.com_offset))
         only = None if self.config.full_graph else [0]
         graph = self.builder.build(nodes, hull.points, hull.centroid, only_from=only, seed=seed, q0=q)
         rng = np.random.default_rng(seed)
@@ -455,6 +469,8 @@ class Planner:
                                model_points=pts, hull=hull, observed_points=observed,
                                views_see=lambda i, targets: self._views_see(graph, i, q, pts, hull, targets))
         ranked = sel.rank(ctx)
+        if com_limit > c.max_com_offset:
+            ranked = steadiest_first(ranked, graph.nodes, c.max_com_offset)
         if not ranked:
             return NextGraspResult(False, f"no candidate: none of {len(cands)} grasp candidates has a "
                                           f"collision-free handover from the current grasp", [], graph,
