@@ -103,6 +103,8 @@ regrasp_perception:
       handover_restart_below: 0.9
       # Turns (deg) of those restarts, about three axes each way through the view's centroid.
       handover_restart_deg: [15.0, 30.0]
+      # A restart replaces the fit from the kinematic pose only when its fitness is higher by this much.
+      handover_restart_min_gain: 0.15
       # On failure try point-to-plane ICP, then the kinematic pose.
       fallbacks: true
       # A view that should show fewer model voxels is new surface: its kinematic pose is kept.

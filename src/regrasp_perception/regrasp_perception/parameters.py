@@ -57,6 +57,7 @@ DESCRIPTIONS = {
     "registration.relocate_refine": "Re-locating: this many best coarse starts are refined at every scale.",
     "registration.handover_restart_below": "Under the handover bounds, a fit from the kinematic pose below this fitness is tried again from turns about the view (0 = off); the best fit is kept.",
     "registration.handover_restart_deg": "Turns (deg) of those restarts, about three axes each way through the view's centroid.",
+    "registration.handover_restart_min_gain": "A restart replaces the fit from the kinematic pose only when its fitness is higher by this much.",
     "registration.fallbacks": "On failure try point-to-plane ICP, then the kinematic pose.",
     "registration.slip_min_gain": "Within a grasp, a correction past the normal bounds but within the handover bounds is a slip (the hand's pose follows it whole) when it fits better than the kinematic pose by this fitness (0 = off).",
     "registration.min_expected_points": "A view that should show fewer model voxels is new surface: its kinematic pose is kept.",

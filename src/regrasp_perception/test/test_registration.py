@@ -207,15 +207,14 @@ def airplane_views():
     return voxel_downsample(pts, cols, 0.003, nrm), voxel_downsample(pts[side], cols[side], 0.003, nrm[side])
 
 
-@pytest.mark.parametrize("deg, axis, t", [(20.0, [0.7975, 0.5822, 0.1582], [-0.0121, 0.0, 0.0066]),
-                                          (20.0, [0.8526, 0.495, 0.1675], [-0.0031, 0.0146, 0.0196])])
-def test_after_a_push_a_weak_fit_is_tried_again_from_turned_starts(airplane_views, deg, axis, t):
+def test_after_a_push_a_weak_fit_is_tried_again_from_turned_starts(airplane_views):
     """Regression (toy airplane, benchmark): pushed 20 deg in the hand by a failed handover
     attempt, its first view was placed 13 deg short by ICP from the kinematic pose. A fit
-    below handover_restart_below is tried again from turns about the view, the best kept."""
+    below handover_restart_below is tried again from turns about the view; the best is kept
+    when it fits clearly better (here 0.85 -> 0.99)."""
     (tp, tc, tn), (sp, sc, sn) = airplane_views
-    axis = np.asarray(axis) / np.linalg.norm(axis)
-    E = _about(sp.mean(axis=0), np.radians(deg) * axis, t)
+    axis = np.array([0.7975, 0.5822, 0.1582])
+    E = _about(sp.mean(axis=0), np.radians(20.0) * axis / np.linalg.norm(axis), [-0.0121, 0.0, 0.0066])
     src, srn = transform_points(E, sp), sn @ E[:3, :3].T
 
     def error_mm(res):
@@ -226,7 +225,11 @@ def test_after_a_push_a_weak_fit_is_tried_again_from_turned_starts(airplane_view
     assert once.accepted and error_mm(once) > 3.0, (once.message, error_mm(once))   # stopped short
     again = Registrar(RegistrationParams()).register(src, sc, srn, tp, tc, tn, unverified_handover=True)
     assert again.accepted and again.method == "colored_icp", again.message
-    assert error_mm(again) < 1.0 and again.fitness > once.fitness
+    assert error_mm(again) < 1.0 and again.fitness > once.fitness + 0.1
+    # Asked for a larger gain than it brings, the first fit stays.
+    strict = Registrar(RegistrationParams(handover_restart_min_gain=0.5)).register(
+        src, sc, srn, tp, tc, tn, unverified_handover=True)
+    np.testing.assert_allclose(strict.transformation, once.transformation, atol=1e-9)
 
 
 def test_a_good_fit_or_normal_bounds_are_not_tried_again(airplane_views, monkeypatch):

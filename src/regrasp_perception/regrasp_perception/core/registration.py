@@ -87,8 +87,14 @@ class RegistrationParams:
     # failed handover attempt: from the kinematic pose ICP stopped 13 deg short (fitness
     # 0.66), from a 15 deg turn it found 19.4 deg (0.92); the views after it had fitted the
     # model at 1.00 with the remaining 12-14 deg (F@5mm 0.894; replayed: 0.989).
+    # A restart replaces the fit from the kinematic pose only when it fits better by
+    # handover_restart_min_gain: replayed over 205 recorded sessions, the restarts that
+    # helped gained 0.26 (the toy airplane; a spray bottle turned 53 deg, 0.55 -> 0.81), while
+    # those that gained 0.01-0.05 had slid 12-15 deg onto wrong overlaps (a banana 0.965 ->
+    # 0.928, a bowl 0.995 -> 0.975).
     handover_restart_below: float = 0.9
     handover_restart_deg: tuple = (15.0, 30.0)
+    handover_restart_min_gain: float = 0.1
     fallbacks: bool = True                        # point-to-plane, then kinematic
     min_expected_points: int = 150                # fewer model voxels should be in view: new surface
     target_margin: float = 0.02                   # model points farther from the view are ignored (m)
@@ -401,11 +407,12 @@ class Registrar:
                                   "view disagrees with the model: " + self._summary(attempts), attempts)
 
     def _restarted(self, method: str, src, tgt, T: np.ndarray, a: Attempt) -> tuple[np.ndarray, Attempt]:
-        """The best of ICP from turns about the view's centroid (handover_restart_deg, about
-        three axes each way) and the fit from the kinematic pose: after a push or a
-        handover the object may have turned far, and ICP from where it was stops short."""
+        """The best accepted fit of ICP from turns about the view's centroid
+        (handover_restart_deg, about three axes each way) when it clearly beats the fit from
+        the kinematic pose: after a push or a handover the object may have turned far, and
+        ICP from where it was stops short."""
         p = self.params
-        best = (T, a)
+        best = None
         c = self._centroid
         for deg in p.handover_restart_deg:
             for axis in np.vstack([np.eye(3), -np.eye(3)]):
@@ -417,8 +424,10 @@ class Registrar:
                 except RuntimeError:
                     continue
                 b = self._check(method, src, tgt, U)
-                if (b.accepted, b.fitness) > (best[1].accepted, best[1].fitness):
+                if b.accepted and (best is None or b.fitness > best[1].fitness):
                     best = (U, b)
+        if best is None or best[1].fitness < a.fitness + p.handover_restart_min_gain:
+            return T, a
         return best
 
     # -- methods --------------------------------------------------------------------
