@@ -17,6 +17,7 @@ regrasp_planner:
       approaches: 8          # approach directions around each closing axis
       friction: 0.4          # antipodal friction cone: atan(mu)
       max_com_offset: 0.035  # m, centroid to contact line (the object pivots about it)
+      relaxed_com_band: 0.005  # m: relaxed, the limit's handovers are tried nearest the center first, in such bands
       min_contact_support: 0.12  # fraction of each fingertip's face on the object (no rims, walls, edges)
       min_contact_floor: 0.02    # ... still needed when that is relaxed (no fingertip over nothing)
       wall_tries: 1000       # samples for grasps across a wall (bowl rim), when the hull's fail (0 = none)

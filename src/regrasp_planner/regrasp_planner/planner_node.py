@@ -39,6 +39,8 @@ PARAMS = {
     "grasps.friction": (0.4, "Friction coefficient of the antipodal test (cone half-angle atan(mu))."),
     "grasps.max_com_offset": (0.035, "Largest distance (m) from the model's centroid to a grasp's contact line "
                                      "(the object pivots about it); relaxed only when nothing else fits."),
+    "grasps.relaxed_com_band": (0.005, "When max_com_offset is relaxed, handovers are tried nearer the center first, "
+                                       "in bands this wide (m; the selector's order within a band)."),
     "grasps.min_contact_support": (0.12, "Fraction of every fingertip's face the model must cover at the planned "
                                          "contact (no rims, thin walls, edges); relaxed only when nothing else fits."),
     "grasps.min_contact_floor": (0.02, "Fraction every fingertip must still cover when min_contact_support is "
@@ -102,6 +104,7 @@ class PlannerNode(Node):
             max_candidates=int(self.p("grasps.max_candidates")), grasp_samples=int(self.p("grasps.samples")),
             approaches=int(self.p("grasps.approaches")), friction=float(self.p("grasps.friction")),
             max_com_offset=float(self.p("grasps.max_com_offset")),
+            relaxed_com_band=float(self.p("grasps.relaxed_com_band")),
             min_contact_support=float(self.p("grasps.min_contact_support")),
             min_contact_floor=float(self.p("grasps.min_contact_floor")),
             wall_grasp_tries=int(self.p("grasps.wall_tries")), wall_grasp_max=int(self.p("grasps.wall_max")),

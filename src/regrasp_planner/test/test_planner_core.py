@@ -288,10 +288,11 @@ def test_planning_stops_starting_rounds_when_its_budget_is_spent(planner, scene,
 def test_steadiest_first_orders_bands_and_keeps_the_selectors_order_within_one():
     from regrasp_planner.core.graph import Node
     from regrasp_planner.core.planner import steadiest_first
-    offsets = {1: 0.066, 2: 0.040, 3: 0.048, 4: 0.030, 5: float("nan"), 6: 0.055}
+    offsets = {1: 0.066, 2: 0.041, 3: 0.048, 4: 0.030, 5: float("nan"), 6: 0.055}
     nodes = {i: Node(i, i, "right", np.eye(4), 0.05, com_offset=o) for i, o in offsets.items()}
-    # limit 35 mm: bands [0, 52.5), [52.5, 70), ...; unknown offsets last.
-    assert steadiest_first([1, 5, 2, 6, 3, 4], nodes, 0.035) == [2, 3, 4, 1, 6, 5]
+    # limit 35 mm, bands of 17.5 mm: [0, 52.5), [52.5, 70), ...; unknown offsets last.
+    assert steadiest_first([1, 5, 2, 6, 3, 4], nodes, 0.035, 0.0175) == [2, 3, 4, 1, 6, 5]
+    assert steadiest_first([1, 5, 2, 6, 3, 4], nodes, 0.035, 0.005) == [4, 2, 3, 6, 1, 5]
 
 
 def test_a_relaxed_round_tries_contact_lines_nearer_the_center_first(planner, scene, monkeypatch):
@@ -314,6 +315,6 @@ def test_a_relaxed_round_tries_contact_lines_nearer_the_center_first(planner, sc
     pts = planner.cleaned(cloud, cur, [cur])
     planner._plan_with(pts, Hull.of(pts), cur, [cur], make_selector("view_aware"), "view_aware", 1,
                        planner.q_rest, 5, 2.0 * limit, time.perf_counter(), cloud, 0.0)
-    bands = [np.floor(max(o - limit, 0.0) / (0.5 * limit)) for o in tried]
+    bands = [np.floor(max(o - limit, 0.0) / planner.config.relaxed_com_band) for o in tried]
     assert len(set(bands)) >= 2, tried                      # both bands are there: the order can fail
     assert all(np.isfinite(tried)) and bands == sorted(bands), np.round(tried, 3)

@@ -28,7 +28,8 @@ def test_declared_defaults_are_the_core_defaults():
     from regrasp_planner.core.planner import PlannerConfig
     c = PlannerConfig()
     pairs = {"grasps.depths": list(c.grasp_depths), "grasps.max_overhang": c.max_overhang,
-             "grasps.max_com_offset": c.max_com_offset, "grasps.min_contact_support": c.min_contact_support,
+             "grasps.max_com_offset": c.max_com_offset, "grasps.relaxed_com_band": c.relaxed_com_band,
+             "grasps.min_contact_support": c.min_contact_support,
              "grasps.min_contact_floor": c.min_contact_floor,
              "grasps.wall_tries": c.wall_grasp_tries, "grasps.wall_max": c.wall_grasp_max,
              "grasps.max_candidates": c.max_candidates, "grasps.friction": c.friction,

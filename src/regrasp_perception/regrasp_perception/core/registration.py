@@ -83,15 +83,15 @@ class RegistrationParams:
     relocate_refine: int = 3                      # best coarse starts refined at every scale
     # Under the handover bounds, a fit from the kinematic pose below this fitness is tried
     # again from turns of handover_restart_deg about three axes through the view (6 starts
-    # per angle), the best fit kept (0 = off). A toy airplane pushed 20 deg in the hand by a
+    # per angle; 0 = off). A toy airplane pushed 20 deg in the hand by a
     # failed handover attempt: from the kinematic pose ICP stopped 13 deg short (fitness
     # 0.66), from a 15 deg turn it found 19.4 deg (0.92); the views after it had fitted the
-    # model at 1.00 with the remaining 12-14 deg (F@5mm 0.894; replayed: 0.989).
-    # A restart replaces the fit from the kinematic pose only when it fits better by
+    # model at 1.00 with the remaining 12-14 deg (F@5mm 0.894; replayed: 0.989). The best
+    # accepted restart replaces the fit from the kinematic pose only when it fits better by
     # handover_restart_min_gain: replayed over 205 recorded sessions, the restarts that
     # helped gained 0.26 (the toy airplane; a spray bottle turned 53 deg, 0.55 -> 0.81), while
-    # those that gained 0.01-0.05 had slid 12-15 deg onto wrong overlaps (a banana 0.965 ->
-    # 0.928, a bowl 0.995 -> 0.975).
+    # those that gained 0.01-0.05 had slid 12-15 deg onto wrong overlaps (taken without the
+    # gain: a banana 0.965 -> 0.928, a bowl 0.995 -> 0.975).
     handover_restart_below: float = 0.9
     handover_restart_deg: tuple = (15.0, 30.0)
     handover_restart_min_gain: float = 0.1

@@ -44,6 +44,9 @@ class PlannerConfig:
     approaches: int = 8
     friction: float = 0.4
     max_com_offset: float = 0.035
+    # Relaxed rounds (the limit doubled, then dropped) try contact lines nearer the center
+    # first, in bands this wide past max_com_offset (steadiest_first).
+    relaxed_com_band: float = 0.005
     min_contact_support: float = 0.12   # fraction of each fingertip's face on the object
     # What every fingertip must still cover when the broad-contact rule is relaxed: a
     # fingertip over nothing in the model (the bowl's opening: 90 % of its candidates once
@@ -146,17 +149,17 @@ def clean_model(points: np.ndarray, hand_pieces_in_object: list[np.ndarray], rad
     return pts[keep]
 
 
-def steadiest_first(ranked: list[int], nodes, limit: float) -> list[int]:
-    """A relaxed round's order: contact lines nearer the center first, in bands of half the
-    strict limit (the selector's order within a band). Past the strict limit the object
-    hangs from the line with a lever that grows with the distance: the spray bottle slipped
-    out of the taking hand in the tour in both runs whose grasp lay 58 and 66 mm from its
-    center of mass (the sim's truth), while five at 22-33 mm held; the view-aware selector
-    had ranked the 66 mm one above candidates at 40-48 mm."""
-    def band(i: int) -> float:
+def steadiest_first(ranked: list[int], nodes, limit: float, band: float) -> list[int]:
+    """A relaxed round's order: contact lines nearer the center first, in bands `band` wide
+    past the strict limit (the selector's order within a band). Past the strict limit the
+    object hangs from the line with a lever that grows with the distance: the spray bottle
+    slipped out of the taking hand in the tour in the three benchmark runs whose grasp lay
+    49-66 mm from its center of mass (the sim's truth), while five at 22-33 mm held; the
+    view-aware order had put those above grasps nearer the center."""
+    def band_of(i: int) -> float:
         off = nodes[i].com_offset
-        return np.floor(max(off - limit, 0.0) / (0.5 * limit)) if np.isfinite(off) else np.inf
-    return sorted(ranked, key=band)
+        return np.floor(max(off - limit, 0.0) / band) if np.isfinite(off) else np.inf
+    return sorted(ranked, key=band_of)
 
 
 def valid_pose(T: np.ndarray) -> bool:
@@ -470,7 +473,7 @@ class Planner:
                                views_see=lambda i, targets: self._views_see(graph, i, q, pts, hull, targets))
         ranked = sel.rank(ctx)
         if com_limit > c.max_com_offset:
-            ranked = steadiest_first(ranked, graph.nodes, c.max_com_offset)
+            ranked = steadiest_first(ranked, graph.nodes, c.max_com_offset, c.relaxed_com_band)
         if not ranked:
             return NextGraspResult(False, f"no candidate: none of {len(cands)} grasp candidates has a "
                                           f"collision-free handover from the current grasp", [], graph,
