@@ -13,8 +13,10 @@ from regrasp_executive.core.session import (FinishCheck, GraspSpec, GripperResul
 
 class ScriptedPorts:
     def __init__(self, update_ratios, plans_per_call, gripper_close_positions, fail_on=None,
-                 drop_on_release=False, slip_on_loosen=0, settle_on_loosen=()):
+                 drop_on_release=False, slip_on_loosen=0, settle_on_loosen=(), knock_out_on_miss=False):
         self.drop_on_release = drop_on_release
+        # A taker closing on nothing knocks the object out of the giver's hand.
+        self.knock_out_on_miss = knock_out_on_miss
         # Successive loosenings move the taker's fingers to these positions (still on the object).
         self.settle_on_loosen = list(settle_on_loosen)
         # The first `slip_on_loosen` times a giver loosens its grip, the taker's fingers
@@ -78,6 +80,10 @@ class ScriptedPorts:
         if target < -0.9:  # the close command: a closed hand re-checked reads the same again
             if self.closed.get(arm) is None:
                 self.closed[arm] = self.close_positions.pop(0)
+                if self.knock_out_on_miss and self.closed[arm] < -0.95:
+                    for other in self.closed:
+                        if other != arm and self.closed[other] is not None:
+                            self.closed[other] = -0.959931088597
             return GripperResult(True, self.closed[arm], True)
         if target < -0.05 and self.closed.get(arm) is not None:  # a holding hand loosens its grip
             if self.slip_on_loosen:
@@ -259,6 +265,19 @@ def test_object_slipping_out_after_the_giver_opens_aborts_with_the_reason():
     stats = ModelingSession(SessionConfig("mug", output_dir="/tmp/v"), ports, log=lambda m: None).run()
     assert stats.state == State.ABORTED and "slipped out of the right hand" in stats.detail
     assert stats.regrasps == 0 and ports.saved_to == "/tmp/v"
+
+
+def test_an_object_knocked_out_of_the_givers_hand_by_a_miss_aborts_as_lost():
+    """Regression (bowl, benchmark): the taker closed on nothing and the bowl fell from the
+    giver's hand; the session went on to plan from a hand holding nothing and ended
+    GAVE_UP with the planner's complaint. The giver's hold is checked after a failed attempt."""
+    ports = ScriptedPorts([1.0], [[plan("right", 1), plan("right", 2)]], [-0.959931088597, -0.6],
+                          knock_out_on_miss=True)
+    stats = ModelingSession(SessionConfig("mug", output_dir="/tmp/k"), ports, log=lambda m: None).run()
+    assert stats.state == State.ABORTED and stats.grasp_failures == 1, stats.detail
+    assert "slipped out of the left hand after a failed handover attempt (candidate 1)" in stats.detail
+    assert [c[0] for c in ports.calls].count("plan_next_grasp") == 1 and ports.saved_to == "/tmp/k"
+    # Still held: the next candidate is tried (test_grasp_failure_tries_the_next_alternative).
 
 
 def test_taker_not_holding_when_the_giver_loosens_is_a_grasp_failure_and_the_giver_takes_it_back():

@@ -444,6 +444,9 @@ class ModelingSession:
                 self.ports.gripper(taker, cfg.gripper_open)
                 self.ports.move(*taker_approach, allow_contact=True)
                 self.park(taker)
+                # A taker that missed can knock the object out of the giver's hand (the
+                # bowl of a benchmark run): that is an object lost, not a grasp left to plan.
+                self._check_hold(giver, f"after a failed handover attempt (candidate {k + 1})")
                 if self._disturbing(pushed):
                     return None
                 continue
