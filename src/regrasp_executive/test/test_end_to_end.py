@@ -151,6 +151,7 @@ def test_models_an_object_through_a_handover_and_rejects_bad_requests(graph, tmp
     assert row["ground_truth"] and row["tracking"]["views_checked"] >= 6, row.get("tracking")
     # The object frame tracked through the handover: views land a few mm from the truth.
     assert row["tracking"]["median_mm"] < 5.0, row["tracking"]
+    assert row["tracking"]["surface_median_mm"] < 5.0, row["tracking"]
     # Status was published on every transition, in order.
     names = [s.state_name for s in c.statuses if s.session_id == first.session_id]
     for state in ("RESETTING", "OBSERVE", "CHECK_FINISH", "PLAN_NEXT_GRASP", "HANDOVER", "DONE"):

@@ -12,8 +12,11 @@ against the sim's true mesh (coverage, Chamfer-L1, F@5mm, beside the online valu
 Where the bag holds the sim's ground truth (/regrasp/sim/ground_truth/object_pose and
 .../joint_states, recorded since they exist), every view is also checked for where it was
 placed: the camera's pose in the object frame from kinematics and registration against
-the true one, as the displacement of the object center and an angle. This is the object
-frame's tracking error through grasps and handovers: what a model's precision comes from.
+the true one, as the displacement of the object center and an angle, and as how far the
+object's true surface, moved by that error, lands from itself (90th percentile over the
+surface: blind to the object's symmetries, so a bowl turned about its axis is placed right). This
+is the object frame's tracking error through grasps and handovers: what a model's
+precision comes from.
 The true hand pose on the object at every view also gives how far the object really moved
 in the hand within each grasp (the physics, apart from what perception made of it).
 
@@ -41,7 +44,7 @@ from regrasp_perception.tools.rebuild_model import BagError, builder_factory, ma
 TRUE_POSE_TOPIC = "/regrasp/sim/ground_truth/object_pose"
 TRUE_JOINTS_TOPIC = "/regrasp/sim/ground_truth/joint_states"
 MAX_TRUTH_AGE_NS = 250_000_000    # a view without ground truth this near in sim time is not checked
-BAD_PLACEMENT_MM = 5.0            # a view placed farther off than this is counted as misplaced
+BAD_PLACEMENT_MM = 5.0            # a view whose surface lands farther off than this is misplaced
 
 
 def find_sessions(paths: list[str]) -> list[Path]:
@@ -148,6 +151,7 @@ def replay_session(session: Path, overrides: dict, urdf: str, truth: Truth) -> d
     vertices, faces, hand_in_mesh = truth(summary)
     H0 = np.asarray(resets[-1]["hand_in_object"], float)
     T_mesh_O = hand_in_mesh @ invert(H0)           # the object frame, fixed to the object
+    surface = Surface(vertices, faces, invert(T_mesh_O))
     builders, placements, first_hand = [], [], {}
     factory = builder_factory(urdf, overrides)
 
@@ -168,14 +172,15 @@ def replay_session(session: Path, overrides: dict, urdf: str, truth: Truth) -> d
                 arm = b.holding_arm
                 cam_true = invert(T_mesh_O) @ invert(pose[1]) @ b.robot.frame_pose(q_true, frame)
                 cam_kin = hand_before @ invert(b.robot.hand_pose(q_meas, arm)) @ b.robot.frame_pose(q_meas, frame)
-                place["kinematic"] = _placement_error(cam_kin, cam_true, b.crop_center)
+                place["kinematic"] = _placement_error(cam_kin, cam_true, b.crop_center, surface)
                 # Where the holding hand really was on the object: its change over a grasp's
                 # views is how far the object moved in the hand (physics, not perception).
                 hand_true = invert(T_mesh_O) @ invert(pose[1]) @ b.robot.hand_pose(q_true, arm)
                 first = first_hand.setdefault(b.grasp_index, hand_true)
                 place["moved_in_hand"] = _placement_error(hand_true, first, b.crop_center)
                 if result.accepted and result.camera_in_object is not None:
-                    place["placed"] = _placement_error(result.camera_in_object, cam_true, b.crop_center)
+                    place["placed"] = _placement_error(result.camera_in_object, cam_true, b.crop_center,
+                                                       surface)
             except (KeyError, ValueError) as exc:
                 place["truth_error"] = str(exc)
         placements.append(place)
@@ -193,9 +198,11 @@ def replay_session(session: Path, overrides: dict, urdf: str, truth: Truth) -> d
     row["ground_truth"] = bool(checked)
     if checked:
         mm = [p["placed"]["mm"] for p in checked]
+        on_surface = [p["placed"]["surface_mm"] for p in checked]
         row["tracking"] = {
             "views_checked": len(checked), "median_mm": statistics.median(mm), "max_mm": max(mm),
-            "misplaced": sum(1 for x in mm if x > BAD_PLACEMENT_MM),
+            "surface_median_mm": statistics.median(on_surface), "surface_max_mm": max(on_surface),
+            "misplaced": sum(1 for x in on_surface if x > BAD_PLACEMENT_MM),
             "per_grasp": {str(g): round(statistics.median([p["placed"]["mm"] for p in checked if p["grasp"] == g]), 2)
                           for g in sorted({p["grasp"] for p in checked})},
             # The object's largest true motion in the hand within each grasp (mm at its center, deg).
@@ -206,12 +213,38 @@ def replay_session(session: Path, overrides: dict, urdf: str, truth: Truth) -> d
     return row
 
 
-def _placement_error(cam_est: np.ndarray, cam_true: np.ndarray, point: np.ndarray) -> dict:
-    """How far a view's points near `point` (object frame) land from where they belong."""
+class Surface:
+    """The true surface in the object frame: samples to move (3 mm apart) and a denser set
+    (1 mm) standing for the surface they are measured against."""
+
+    def __init__(self, vertices: np.ndarray, faces: np.ndarray, T_object_mesh: np.ndarray,
+                 spacing: float = 0.003, reference_spacing: float = 0.001):
+        from scipy.spatial import cKDTree
+
+        def in_object(spacing):
+            p = evaluation.sample_surface(vertices, faces, spacing)
+            return p @ T_object_mesh[:3, :3].T + T_object_mesh[:3, 3]
+        self.points = in_object(spacing)
+        self.tree = cKDTree(in_object(reference_spacing))
+
+    def misfit(self, E: np.ndarray) -> float:
+        """How far (m) the surface moved by E lies from the surface itself: the 90th
+        percentile over the surface (the parts that moved most, without a few outliers)."""
+        moved = self.points @ E[:3, :3].T + E[:3, 3]
+        return float(np.percentile(self.tree.query(moved)[0], 90))
+
+
+def _placement_error(cam_est: np.ndarray, cam_true: np.ndarray, point: np.ndarray,
+                     surface: Surface | None = None) -> dict:
+    """How far a view's points near `point` (object frame) land from where they belong; with
+    `surface`, also how far the true surface lands from itself (symmetries cost nothing)."""
     E = cam_est @ invert(cam_true)
     p = np.asarray(point, float)
-    return {"mm": round(float(np.linalg.norm(E[:3, :3] @ p + E[:3, 3] - p)) * 1000, 2),
-            "deg": round(float(np.degrees(rotation_angle(E))), 2)}
+    out = {"mm": round(float(np.linalg.norm(E[:3, :3] @ p + E[:3, 3] - p)) * 1000, 2),
+           "deg": round(float(np.degrees(rotation_angle(E))), 2)}
+    if surface is not None:
+        out["surface_mm"] = round(surface.misfit(E) * 1000, 2)
+    return out
 
 
 def _fmt(v, f=".3f"):
@@ -244,7 +277,7 @@ def main(argv=None) -> int:
     only = {o for o in a.objects.split(",") if o}
     truth, rows = Truth(), []
     print(f"{'object':14} {'online F5':>9} {'replay F5':>9} {'coverage':>8} {'track med/max mm':>17} "
-          f"{'misplaced':>9} {'moved in hand':>14}  session")
+          f"{'surface med/max':>15} {'misplaced':>9} {'moved in hand':>14}  session")
     for s in sessions:
         obj = json.loads((s / "summary.json").read_text()).get("object")
         if only and obj not in only:
@@ -258,10 +291,12 @@ def main(argv=None) -> int:
         rows.append(row)
         tr = row.get("tracking")
         track = f"{tr['median_mm']:.1f}/{tr['max_mm']:.1f}" if tr else "no truth"
+        on_surface = f"{tr['surface_median_mm']:.1f}/{tr['surface_max_mm']:.1f}" if tr else "-"
         moved = (f"{max(e['mm'] for e in tr['moved_in_hand'].values()):.0f}mm/"
                  f"{max(e['deg'] for e in tr['moved_in_hand'].values()):.0f}deg") if tr else "-"
         print(f"{row['object']:14} {_fmt(row['online']['f_score_5mm']):>9} {_fmt(row['replay']['f_score_5mm']):>9} "
-              f"{_fmt(row['replay']['coverage']):>8} {track:>17} {tr['misplaced'] if tr else '-':>9} {moved:>14}  {s}",
+              f"{_fmt(row['replay']['coverage']):>8} {track:>17} {on_surface:>15} {tr['misplaced'] if tr else '-':>9} "
+              f"{moved:>14}  {s}",
               flush=True)
     done = [r for r in rows if "replay" in r]
     changed = [r for r in done if r["online"]["f_score_5mm"] is not None
