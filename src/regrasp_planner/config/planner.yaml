@@ -28,6 +28,7 @@ regrasp_planner:
       approach_distance: 0.08  # m, back-off of receiving / releasing hand
       hand_clearance: 0.004    # m, the two hands keep this far apart in planned postures and motions
       restarts: 2              # random restarts per handover IK
+      unchecked_after_each_limit: false  # other-arm-only motions after each limit's rounds (false: after all rounds)
       center_tolerance: 0.08   # m, object center to the handover point
     graph:
       full: false            # true: every edge (slow); false: only the current node's edges

@@ -55,6 +55,9 @@ PARAMS = {
     "handover.approach_distance": (0.08, "Back-off of the receiving/releasing hand along its fingers (m)."),
     "handover.hand_clearance": (0.004, "Clearance (m) the two hands keep from each other in planned postures and "
                                        "motions (encoder bias puts the real hands a few mm off the model's)."),
+    "handover.unchecked_after_each_limit": (False, "Plans whose motions are checked against the other arm only "
+                                                   "(they may brush the object) right after each center-of-mass limit's "
+                                                   "rounds; false: only once every round with checked motions failed."),
     "handover.restarts": (2, "Random restarts per handover IK."),
     "handover.center_tolerance": (0.08, "How far the object center may be from the handover point (m)."),
     "graph.full": (False, "Compute every edge of the graph (slow) instead of the current node's only."),
@@ -112,6 +115,7 @@ class PlannerNode(Node):
             approach_distance=float(self.p("handover.approach_distance")),
             hand_clearance=float(self.p("handover.hand_clearance")),
             handover_restarts=int(self.p("handover.restarts")),
+            unchecked_after_each_limit=bool(self.p("handover.unchecked_after_each_limit")),
             handover_center_tolerance=float(self.p("handover.center_tolerance")),
             min_model_points=int(self.p("min_model_points")), full_graph=bool(self.p("graph.full")),
             time_budget=float(self.p("time_budget")),

@@ -238,11 +238,13 @@ def test_hands_are_checked_against_each_other_where_they_meet_the_object(planner
     assert planner._path_clear(qa, qa, [], skip_end=0.15)
 
 
-def test_unchecked_handovers_wait_for_the_checked_rounds(planner, scene, monkeypatch):
+@pytest.mark.parametrize("after_each_limit", [False, True])
+def test_unchecked_handovers_wait_for_the_checked_rounds(planner, scene, monkeypatch, after_each_limit):
     """Plans whose motions are not checked against the object come only after the rounds
     (relaxed contact rules, wall grasps) have failed with checked motions: those checked
-    against the other arm after each center-of-mass limit's rounds, the postures alone
-    after every round."""
+    against the other arm after every round (by default; the bowl's failed 4 of 4 in the
+    benchmarks) or after each center-of-mass limit's rounds, the postures alone after
+    every round."""
     cloud, cur = scene
     events = []
     plan_with, handover = type(planner)._plan_with, type(planner)._handover_plan
@@ -258,14 +260,23 @@ def test_unchecked_handovers_wait_for_the_checked_rounds(planner, scene, monkeyp
 
     monkeypatch.setattr(type(planner), "_plan_with", spy_round)
     monkeypatch.setattr(type(planner), "_handover_plan", spy_plan)
+    monkeypatch.setattr(planner.config, "unchecked_after_each_limit", after_each_limit)
+    monkeypatch.setattr(planner.config, "time_budget", 1e9)    # every round runs (the spy fails them fast)
+    # A limit the box's grasps beside the holding hand meet, and no contact rule this sparse
+    # cloud fails: the first limit's rounds have candidates too.
+    monkeypatch.setattr(planner.config, "max_com_offset", 0.08)
+    monkeypatch.setattr(planner.config, "min_contact_support", 0.0)
+    monkeypatch.setattr(planner.config, "min_contact_floor", 0.0)
     r = planner.plan_next_grasp(cloud, cur, [cur], "paper", seed=1)
     assert r.success, r.message
     assert "motions not collision-free" in r.message
-    assert events.count("round") >= 7, events       # every round ran, none succeeded
+    assert events.count("round") >= 4, events       # every round ran, none succeeded
     first_robot, first_none = events.index("robot"), events.index("none")
     assert "all" in events[:first_robot]
     last_round = max(i for i, e in enumerate(events) if e == "round")
     assert first_robot < first_none and last_round < first_none
+    # Other-arm plans between the rounds only when asked for.
+    assert (first_robot < last_round) == after_each_limit, events
 
 
 def test_planning_stops_starting_rounds_when_its_budget_is_spent(planner, scene, monkeypatch):

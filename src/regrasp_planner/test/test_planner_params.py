@@ -33,6 +33,7 @@ def test_declared_defaults_are_the_core_defaults():
              "grasps.min_contact_floor": c.min_contact_floor,
              "grasps.wall_tries": c.wall_grasp_tries, "grasps.wall_max": c.wall_grasp_max,
              "grasps.max_candidates": c.max_candidates, "grasps.friction": c.friction,
+             "handover.unchecked_after_each_limit": c.unchecked_after_each_limit,
              "handover.approach_distance": c.approach_distance, "handover.hand_clearance": c.hand_clearance,
              "selector": c.default_selector, "min_model_points": c.min_model_points, "time_budget": c.time_budget}
     for name, core in pairs.items():

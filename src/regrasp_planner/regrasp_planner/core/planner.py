@@ -47,6 +47,9 @@ class PlannerConfig:
     # Relaxed rounds (the limit doubled, then dropped) try contact lines nearer the center
     # first, in bands this wide past max_com_offset (steadiest_first).
     relaxed_com_band: float = 0.005
+    # Plans with motions checked against the other arm only right after each center-of-mass
+    # limit's rounds (True), or only once every round with checked motions has failed (False).
+    unchecked_after_each_limit: bool = False
     min_contact_support: float = 0.12   # fraction of each fingertip's face on the object
     # What every fingertip must still cover when the broad-contact rule is relaxed: a
     # fingertip over nothing in the model (the bowl's opening: 90 % of its candidates once
@@ -377,11 +380,15 @@ class Planner:
             rounds.insert(1, rounds[0])
             walls.insert(1, True)
         self._per_call = {"held_width": self._held_width(current, q)}
-        # Checked motions first, round by round; when every round with one center-of-mass
-        # limit has failed, the first of them with candidates tries motions checked against
-        # the other arm only (a grasp near the center that may brush the object beats one
-        # 70 mm off it that holds, measured: the spray bottle slipped out of that one); the
-        # postures alone only when nothing else is left.
+        # Checked motions first, every round of them; then the steadiest round with candidates
+        # but no checked plan tries motions checked against the other arm only (they may
+        # brush the object in the giver's hand), then the postures alone. Benchmark logs of
+        # 30 runs: such "other arm only" plans failed 4 of 4 times on the bowl (3 grasp
+        # failures, one knocked out of the giver's hand; one slipped out of the taker before
+        # its tour), while the checked relaxed rounds' plans held 12 of 20 bowl handovers and
+        # 21 of 22 of the other objects' (the spray bottle's far-off grasps, which slip out
+        # in the tour, aside). Before, the other-arm plans came after each center-of-mass
+        # limit's rounds (`unchecked_after_each_limit`).
         first_unchecked = group_unchecked = None    # (round, its stash) with candidates but no checked plan
         budget_note = ""
         for k, ((relax, min_support), with_walls) in enumerate(zip(rounds, walls)):
@@ -396,7 +403,7 @@ class Planner:
             # Past the budget only when the rounds so far left something to fall back on.
             spent = k + 1 < len(rounds) and self._out_of_time(t0, first_unchecked is not None)
             last_of_group = spent or k + 1 == len(rounds) or rounds[k + 1][0] != relax
-            if last_of_group and group_unchecked is not None:
+            if self.config.unchecked_after_each_limit and last_of_group and group_unchecked is not None:
                 (j, stash), group_unchecked = group_unchecked, None
                 fallback = self._unchecked_plans(stash, current, seed, t0, "robot")
                 if fallback is not None:
@@ -407,9 +414,12 @@ class Planner:
                 budget_note = (f" (planning budget of {self.config.time_budget:g} s spent after {k + 1} of "
                                f"{len(rounds)} candidate rounds)")
                 break
-        if not result.success and first_unchecked is not None:
+        levels = ("none",) if self.config.unchecked_after_each_limit else ("robot", "none")
+        for level in levels:
+            if result.success or first_unchecked is None:
+                break
             j, stash = first_unchecked
-            fallback = self._unchecked_plans(stash, current, seed, t0, "none")
+            fallback = self._unchecked_plans(stash, current, seed, t0, level)
             if fallback is not None:
                 result = fallback
                 relax, min_support = rounds[j]
