@@ -384,8 +384,8 @@ class Planner:
         # but no checked plan tries motions checked against the other arm only (they may
         # brush the object in the giver's hand), then the postures alone. Benchmark logs of
         # 30 runs: such "other arm only" plans failed 4 of 4 times on the bowl (3 grasp
-        # failures, one knocked out of the giver's hand; one slipped out of the taker before
-        # its tour), while the checked relaxed rounds' plans held 12 of 20 bowl handovers and
+        # failures, one of which knocked it out of the giver's hand; once it slipped out of
+        # the taker before its tour), while the checked relaxed rounds' plans held 12 of 20 bowl handovers and
         # 21 of 22 of the other objects' (the spray bottle's far-off grasps, which slip out
         # in the tour, aside). Before, the other-arm plans came after each center-of-mass
         # limit's rounds (`unchecked_after_each_limit`).
