@@ -156,9 +156,9 @@ def steadiest_first(ranked: list[int], nodes, limit: float, band: float) -> list
     """A relaxed round's order: contact lines nearer the center first, in bands `band` wide
     past the strict limit (the selector's order within a band). Past the strict limit the
     object hangs from the line with a lever that grows with the distance: the spray bottle
-    slipped out of the taking hand in the tour in the three benchmark runs whose grasp lay
-    49-66 mm from its center of mass (the sim's truth), while five at 22-33 mm held; the
-    view-aware order had put those above grasps nearer the center."""
+    slipped out of the taking hand at its tour's first motion in the four benchmark runs
+    whose grasp lay 49-66 mm from its center of mass (the sim's truth), while eight at
+    22-33 mm held; the view-aware order had put those above grasps nearer the center."""
     def band_of(i: int) -> float:
         off = nodes[i].com_offset
         return np.floor(max(off - limit, 0.0) / band) if np.isfinite(off) else np.inf
@@ -385,10 +385,10 @@ class Planner:
         # brush the object in the giver's hand), then the postures alone. Benchmark logs of
         # 30 runs: such "other arm only" plans failed 4 of 4 times on the bowl (3 grasp
         # failures, one of which knocked it out of the giver's hand; once it slipped out of
-        # the taker before its tour), while the checked relaxed rounds' plans held 12 of 20 bowl handovers and
-        # 21 of 22 of the other objects' (the spray bottle's far-off grasps, which slip out
-        # in the tour, aside). Before, the other-arm plans came after each center-of-mass
-        # limit's rounds (`unchecked_after_each_limit`).
+        # the taker before its tour), while the checked relaxed rounds' plans held 12 of 20
+        # bowl handovers and 21 of 22 of the other objects' (the spray bottle's far-off
+        # grasps, which slip out in the tour, aside). Before, the other-arm plans came after
+        # each center-of-mass limit's rounds (`unchecked_after_each_limit`).
         first_unchecked = group_unchecked = None    # (round, its stash) with candidates but no checked plan
         budget_note = ""
         for k, ((relax, min_support), with_walls) in enumerate(zip(rounds, walls)):
