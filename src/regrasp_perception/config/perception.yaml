@@ -104,7 +104,7 @@ regrasp_perception:
       # Turns (deg) of those restarts, about three axes each way through the view's centroid.
       handover_restart_deg: [15.0, 30.0]
       # A restart replaces the fit from the kinematic pose only when its fitness is higher by this much.
-      handover_restart_min_gain: 0.15
+      handover_restart_min_gain: 0.1
       # On failure try point-to-plane ICP, then the kinematic pose.
       fallbacks: true
       # A view that should show fewer model voxels is new surface: its kinematic pose is kept.
