@@ -7,24 +7,30 @@ from regrasp_perception.core.transforms import from_rotvec_translation, rotation
 from regrasp_perception.core.voxel_map import voxel_downsample
 
 
+def _object_surface(name):
+    """Points, colors and normals sampled densely on a built-in object's true surface."""
+    from regrasp_sim.core.objects import load_object
+    from regrasp_perception.core import evaluation as ev
+    obj = load_object(name)
+    pts, fi = ev.sample_surface(obj.vertices, obj.faces, 0.0012, seed=0, return_faces=True)
+    tri = obj.vertices[obj.faces[fi]]
+    nrm = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
+    return pts, obj.vertex_colors[obj.faces[fi]].mean(axis=1), nrm
+
+
+def _side(surface, d):
+    """What a view from direction d sees of the surface (faces turned towards it), 3 mm voxels."""
+    pts, cols, nrm = surface
+    m = nrm @ (np.asarray(d, float) / np.linalg.norm(d)) > 0.2
+    return voxel_downsample(pts[m], cols[m], 0.003, nrm[m])
+
+
 @pytest.fixture(scope="module")
 def box_views():
     """Two overlapping views (three faces each) of the sim's checkered box, 3 mm voxels."""
-    from regrasp_sim.core.objects import load_object
-    from regrasp_perception.core import evaluation as ev
-    box = load_object("box")
-    pts, fi = ev.sample_surface(box.vertices, box.faces, 0.0012, seed=0, return_faces=True)
-    tri = box.vertices[box.faces[fi]]
-    nrm = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
-    cols = box.vertex_colors[box.faces[fi]].mean(axis=1)
-
-    def view(d):
-        d = np.asarray(d, float) / np.linalg.norm(d)
-        m = nrm @ d > 0.2
-        return voxel_downsample(pts[m], cols[m], 0.003, nrm[m])
-
-    return view([1, 0.4, 0.3]), view([0.7, 0.8, 0.2])
+    box = _object_surface("box")
+    return _side(box, [1, 0.4, 0.3]), _side(box, [0.7, 0.8, 0.2])
 
 
 # A kinematic error like the encoder bias makes: ~6 mm and 2.3 deg.
@@ -195,16 +201,8 @@ def test_where_the_object_is_known_to_move_the_kinematic_pose_needs_a_clear_over
 def airplane_views():
     """The sim's toy airplane: a whole model and one side of it (3 mm voxels). Its wings
     and tail give ICP local optima a box does not have."""
-    from regrasp_sim.core.objects import load_object
-    from regrasp_perception.core import evaluation as ev
-    toy = load_object("toy_airplane")
-    pts, fi = ev.sample_surface(toy.vertices, toy.faces, 0.0012, seed=0, return_faces=True)
-    tri = toy.vertices[toy.faces[fi]]
-    nrm = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
-    cols = toy.vertex_colors[toy.faces[fi]].mean(axis=1)
-    side = nrm @ (np.array([0.7, 0.8, 0.2]) / np.linalg.norm([0.7, 0.8, 0.2])) > 0.2
-    return voxel_downsample(pts, cols, 0.003, nrm), voxel_downsample(pts[side], cols[side], 0.003, nrm[side])
+    pts, cols, nrm = toy = _object_surface("toy_airplane")
+    return voxel_downsample(pts, cols, 0.003, nrm), _side(toy, [0.7, 0.8, 0.2])
 
 
 def test_after_a_push_a_weak_fit_is_tried_again_from_turned_starts(airplane_views):

@@ -164,7 +164,9 @@ class ModelBuilder:
         self.handover_unverified = False
         self._unplaced: list = []   # refused views of an unverified grasp, set aside for _relocate (last 8)
         self._refused_in_a_row = 0
-        self._relocated_grasp = False   # the object was re-located in this grasp (it moved past every bound)
+        # The object is known to move in this grasp (re-located in it, or pushed by a failed
+        # handover attempt): its views keep the handover bounds until the next handover.
+        self._object_moves = False
 
     # -- session --------------------------------------------------------------------
     def reset(self, holding_arm: str, hand_in_object: np.ndarray | None = None) -> str:
@@ -179,8 +181,8 @@ class ModelBuilder:
         self.crop_center = transform_points(H, self.body.grasp_center_in_hand(arm)[None])[0]
         self.views_accepted = self.views_rejected = self.grasp_index = 0
         self.handover_unverified = False
-        self._unplaced, self._refused_in_a_row = [], 0
-        self._relocated_grasp = False
+        self._clear_unplaced()
+        self._object_moves = False
         return f"model cleared; object frame fixed at the {arm} hand"
 
     @property
@@ -289,7 +291,7 @@ class ModelBuilder:
             reg = self.registrar.register(vp, vc, vn, self.model.points(), self.model.colors(), self.model.normals(),
                                           camera_origin=cam_obj, allow_new_surface=new_surface_ok,
                                           unverified_handover=self.handover_unverified,
-                                          trust_kinematics=not self._relocated_grasp)
+                                          trust_kinematics=not self._object_moves)
             timings["registration"] = time.perf_counter() - t1
             if not reg.accepted:
                 message = "view rejected: " + reg.message
@@ -319,7 +321,7 @@ class ModelBuilder:
         t1 = time.perf_counter()
         self._merge(vp, vc, vn, np.asarray(pcd.points), names, positions)
         timings["remnants"] = time.perf_counter() - t1
-        self._unplaced, self._refused_in_a_row = [], 0
+        self._clear_unplaced()
         camera_in_object = delta @ T_obj_base @ T_base_sensor
         if method != "kinematic":
             if cfg.update_hand_from_registration and (self.handover_unverified or slip):
@@ -332,7 +334,7 @@ class ModelBuilder:
             # In a grasp the object had to be re-located in, it may move on: every view is
             # registered as the first after a handover (and the kinematic pose needs the
             # stricter overlap), until the next handover.
-            self.handover_unverified = self._relocated_grasp
+            self.handover_unverified = self._object_moves
         self.views_accepted += 1
         timings["merge"] = time.perf_counter() - t1
         if reg_msg.startswith("kinematic pose kept"):
@@ -372,7 +374,7 @@ class ModelBuilder:
         # Found, but it moved once in this grasp and may again: the next views keep the
         # handover bounds (see _add_view); one that moved far again is re-located again.
         self.handover_unverified = True
-        self._relocated_grasp = True
+        self._object_moves = True
         merged = 0
         for vp, vc, vn, points_base, names, positions, cam in views:
             vp, vn = transform_points(T, vp), rotate_vectors(T, vn)
@@ -383,12 +385,16 @@ class ModelBuilder:
             vp, vn = transform_points(reg.transformation, vp), rotate_vectors(reg.transformation, vn)
             self._merge(vp, vc, vn, points_base, names, positions)
             merged += 1
-        self._unplaced, self._refused_in_a_row = [], 0
+        self._clear_unplaced()
         self.views_accepted += 1
         return ViewResult(True, f"view accepted (relocated: the {len(views)} refused views of this grasp together, "
                                 f"{r.message}; {merged} merged)", points_in_view=n_view, registration="relocate",
                           fitness=r.fitness, rmse=r.rmse, correction=T, camera_in_object=T @ views[-1][6],
                           timings=timings)
+
+    def _clear_unplaced(self) -> None:
+        """No refused views set aside (a view registered, or the grasp or the model changed)."""
+        self._unplaced, self._refused_in_a_row = [], 0
 
     def _adjacent_fraction(self, points_obj: np.ndarray, radius: float = 0.02) -> float:
         """Fraction of the view's points (object frame) within `radius` of the model."""
@@ -427,8 +433,8 @@ class ModelBuilder:
         hand's pose in the object frame follows them."""
         if self.is_set:
             self.handover_unverified = True
-            self._relocated_grasp = self._relocated_grasp or self.config.pushed_grasp_keeps_bounds
-            self._unplaced, self._refused_in_a_row = [], 0
+            self._object_moves = self._object_moves or self.config.pushed_grasp_keeps_bounds
+            self._clear_unplaced()
 
     def commit_grasp(self, joint_names: Sequence[str], positions: Sequence[float], new_arm: str) -> str:
         """End grasp i: P <- P + P_i; the new hand's pose in the object frame from both
@@ -444,8 +450,8 @@ class ModelBuilder:
         self.P_i.clear()
         self.grasp_index += 1
         self.handover_unverified = True
-        self._unplaced, self._refused_in_a_row = [], 0
-        self._relocated_grasp = False
+        self._clear_unplaced()
+        self._object_moves = False
         return f"grasp {self.grasp_index - 1} committed ({len(self.P)} voxels); the {arm} hand holds the object"
 
     def check_finish(self, threshold: float) -> FinishResult:
