@@ -16,6 +16,7 @@
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>regrasp_interfaces</exec_depend>
   <exec_depend>regrasp_planner</exec_depend>
+  <exec_depend>regrasp_sim</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <!-- Not in rosdep: installed from PyPI by scripts/setup.sh (scripts/requirements/python.txt):
@@ -23,7 +24,6 @@
 
   <test_depend>python3-pytest</test_depend>
   <!-- Tests and benchmarks use the sim's objects and MuJoCo captures (ground truth for scoring only). -->
-  <test_depend>regrasp_sim</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -11,6 +11,7 @@ import queue
 import shutil
 import signal
 import subprocess
+import sys
 import threading
 import time
 import uuid
@@ -25,6 +26,8 @@ from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallb
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rcl_interfaces.msg import ParameterType
+from rcl_interfaces.srv import GetParameters
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState, PointCloud2
 from std_msgs.msg import String
@@ -38,7 +41,12 @@ from regrasp_interfaces.srv import (AddView, Capture, CheckFinish, CommitGrasp, 
                                     PlanViews, ResetModel, ResetSim, SaveModel, StartModeling)
 
 from regrasp_executive import conversions as conv
+from regrasp_sim.parameter_spec import from_values
+from regrasp_sim.ros_parameters import NodeParameters, ParameterError
 from regrasp_executive.core import results
+from regrasp_executive.core.liveness import PeerWatch
+from regrasp_planner.core.budget import HARD_STOP, longest_search
+from regrasp_executive.parameters import PARAMS, ExecutiveParams, relations
 from regrasp_executive.core.session import (Cancelled, FinishCheck, GripperResult, ModelingSession, Motion,
                                             PortError, SessionConfig, SessionStats, ViewAdded, motion_duration)
 
@@ -54,43 +62,6 @@ RECORDED_TOPICS = [
 # What rebuild_model needs from a bag (regrasp_perception's recording contract).
 REBUILD_TOPICS = ["/robot_description", "/regrasp/perception/view_cloud", "/regrasp/perception/view_joint_state",
                   "/regrasp/perception/events"]
-
-PARAMS = {
-    # name: (default, description)
-    "default_selector": ("view_aware", "next-grasp selector when the request names none (paper: Algorithm 2)"),
-    "update_ratio_threshold": (0.1, "Algorithm 3 threshold r used when the request gives <= 0"),
-    "max_regrasps": (10, "give up after this many successful handovers"),
-    "replans": (3, "plans tried again with fresh candidates after every candidate of a plan failed"),
-    "relocalize_after_disturbance": (True, "a handover attempt that pushed the object ends its plan: the holding "
-                                           "hand tours its views again, registration re-locates the object in "
-                                           "it, and the planner plans from there"),
-    "finish_by_prediction": (True, "finish without a re-grasp when the selector predicts (view_aware) that no "
-                                   "candidate would bring an update ratio >= r"),
-    "default_seed": (0, "seed when the request gives < 0"),
-    "default_arm": ("left", "arm holding the object at the start when the request names none"),
-    "results_root": ("results", "sessions without output_dir go to <results_root>/<session_id>"),
-    "service_timeout": (8.0, "s; timeout of quick calls (capture, gripper, add_view, finish check)"),
-    "planning_timeout": (60.0, "s; timeout of view and next-grasp planning and of reset/save"),
-    "max_joint_speed": (0.4, "rad/s; trajectories are timed so no joint moves faster (faster lets a held object slip)"),
-    "min_motion_time": (0.6, "s; shortest trajectory duration"),
-    "motion_timeout_margin": (10.0, "s (sim time) allowed beyond a trajectory's duration"),
-    "peer_wait": (5.0, "s; a start request waits this long for missing peers before it is refused"),
-    "watchdog_period": (1.0, "s; how often the peers' liveness is checked"),
-    "peer_missing_timeout": (3.0, "s; a peer absent from the graph this long aborts the session"),
-    "joint_states_timeout": (5.0, "s; no /joint_states this long means the sim is gone"),
-    "status_period": (1.0, "s; status is also published on every transition"),
-    "record_bag": (True, "record the session to <output_dir>/bag (rosbag2, MCAP)"),
-    "gripper_effort": (0.0, "N*m for gripper commands; <= 0 uses the sim default"),
-    "grasp_failure_tolerance": (0.05, "rad; fingers this close to fully closed closed on nothing"),
-    "rest_posture_left": ([0.0, 0.45, 0.0, -0.6, 0.0, 0.0, 0.0],
-                          "rad, arm_left_1..7: where the free left arm waits, clear of the held object"),
-    "rest_posture_right": ([0.0, -0.45, 0.0, -0.6, 0.0, 0.0, 0.0],
-                           "rad, arm_right_1..7: where the free right arm waits"),
-    "grasp_width_margin": (0.2, "rad; fingers closing this much past the grasp width's position missed"),
-    "gripper_open_position": (0.0, "rad; gripper joint command that opens the fingers fully"),
-    "gripper_closed_position": (-0.959931088597, "rad; gripper joint command that closes the fingers fully"),
-}
-
 
 class RosPorts:
     """ModelingSession's ports over ROS: every call has a timeout and fails fast when a
@@ -255,9 +226,9 @@ class RosPorts:
 class ExecutiveNode(Node):
     def __init__(self):
         super().__init__("regrasp_executive")
-        from rcl_interfaces.msg import ParameterDescriptor
-        for name, (default, desc) in PARAMS.items():
-            self.declare_parameter(name, default, ParameterDescriptor(description=desc))
+        # Declared from ExecutiveParams (parameters.py); a bad value stops the node here with
+        # a message naming it. Run-time changes apply from the next session on.
+        self.params = NodeParameters(self, PARAMS, relations=relations)
         cb = ReentrantCallbackGroup()
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -282,6 +253,8 @@ class ExecutiveNode(Node):
         self.cli_plan_views = self.create_client(PlanViews, "/regrasp/planner/plan_views", callback_group=cb)
         self.cli_plan_next = self.create_client(PlanNextGrasp, "/regrasp/planner/plan_next_grasp",
                                                 callback_group=cb)
+        self.cli_planner_params = self.create_client(GetParameters, "/regrasp_planner/get_parameters",
+                                                     callback_group=cb)
 
         self.latest_joint_state: Optional[JointState] = None
         self.joint_state_wall = 0.0
@@ -311,12 +284,13 @@ class ExecutiveNode(Node):
         self.fault = ""
         self.stats = SessionStats()
         self.coverage = -1.0
-        self._peer_missing_since: dict[str, float] = {}
+        self._peers = PeerWatch(PEERS, float(self.p("peer_missing_timeout")))
+        self._reported_slow = ""
         self._recorder: Optional[subprocess.Popen] = None
         self.get_logger().info("executive ready: call /regrasp/start_modeling")
 
     def p(self, name):
-        return self.get_parameter(name).value
+        return self.params[name]
 
     def in_action_group(self, fn, timeout: float = 10.0):
         """Run fn (an ActionClient request) in the action client's callback group."""
@@ -375,24 +349,14 @@ class ExecutiveNode(Node):
                 return resp
             self.session_id = time.strftime("%Y%m%d-%H%M%S-") + uuid.uuid4().hex[:6]
             out = req.output_dir or str(Path(self.p("results_root")) / self.session_id)
-            cfg = SessionConfig(
+            cfg = from_values(ExecutiveParams, self.params.values).session(
                 object=req.object,
                 selector=req.selector or self.p("default_selector"),
                 update_ratio_threshold=req.update_ratio_threshold if req.update_ratio_threshold > 0
                 else float(self.p("update_ratio_threshold")),
                 seed=req.seed if req.seed >= 0 else int(self.p("default_seed")),
                 initial_arm=req.initial_arm or self.p("default_arm"),
-                output_dir=os.path.abspath(out),
-                max_regrasps=int(self.p("max_regrasps")),
-                finish_by_prediction=bool(self.p("finish_by_prediction")),
-                replans=int(self.p("replans")),
-                relocalize_after_disturbance=bool(self.p("relocalize_after_disturbance")),
-                grasp_failure_tolerance=float(self.p("grasp_failure_tolerance")),
-                grasp_width_margin=float(self.p("grasp_width_margin")),
-                gripper_open=float(self.p("gripper_open_position")),
-                gripper_closed=float(self.p("gripper_closed_position")),
-                rest_postures={arm: [float(v) for v in self.p(f"rest_posture_{arm}")] for arm in ("left", "right")},
-            )
+                output_dir=os.path.abspath(out))
             try:
                 Path(cfg.output_dir).mkdir(parents=True, exist_ok=True)
                 probe = Path(cfg.output_dir) / ".write_test"
@@ -403,7 +367,7 @@ class ExecutiveNode(Node):
                 return resp
             self.fault = ""
             self.coverage = -1.0
-            self._peer_missing_since.clear()
+            self._peers.reset()
             ports = RosPorts(self)
             self.session = ModelingSession(cfg, ports, on_status=self._on_session_status,
                                            log=lambda m: self.get_logger().info(m))
@@ -429,9 +393,6 @@ class ExecutiveNode(Node):
             return f"mesh file '{req.object}' is not readable"
         if req.initial_arm and req.initial_arm not in ("left", "right"):
             return f"initial_arm must be 'left' or 'right', not '{req.initial_arm}'"
-        for arm in ("left", "right"):
-            if len(self.p(f"rest_posture_{arm}")) != 7:
-                return f"parameter rest_posture_{arm} needs 7 joint positions"
         if not 0.0 <= req.update_ratio_threshold < 1.0:
             return f"update_ratio_threshold {req.update_ratio_threshold} is outside [0, 1)"
         # Right after a graph starts, discovery may lag by a second or two.
@@ -442,6 +403,28 @@ class ExecutiveNode(Node):
             peers = self._missing_peers()
         if peers:
             return f"nodes not running: {', '.join(peers)}"
+        return self._check_planning_timeout()
+
+    def _check_planning_timeout(self) -> str:
+        """The planner's longest search (its time_budget x HARD_STOP) must end before the
+        executive stops waiting for it, or a plan found late is thrown away."""
+        req = GetParameters.Request(names=["time_budget"])
+        if not self.cli_planner_params.wait_for_service(timeout_sec=2.0):
+            self.get_logger().warning("cannot read the planner's time_budget: its parameter service is missing")
+            return ""
+        future = self.cli_planner_params.call_async(req)
+        deadline = time.monotonic() + 5.0
+        while not future.done() and time.monotonic() < deadline:
+            time.sleep(0.01)
+        values = future.result().values if future.done() and future.result() is not None else []
+        if not values or values[0].type != ParameterType.PARAMETER_DOUBLE:
+            self.get_logger().warning("cannot read the planner's time_budget; planning_timeout not checked")
+            return ""
+        longest, timeout = longest_search(values[0].double_value), float(self.p("planning_timeout"))
+        if longest >= timeout:
+            return (f"the planner may search up to {longest:g} s (time_budget {values[0].double_value:g} s x "
+                    f"{HARD_STOP}) but planning_timeout is {timeout:g} s: raise the executive's planning_timeout "
+                    f"or lower the planner's time_budget")
         return ""
 
     def _on_cancel(self, req, resp):
@@ -518,19 +501,18 @@ class ExecutiveNode(Node):
     def _watchdog(self):
         if not self.busy() or self.fault:
             return
-        now = time.monotonic()
-        missing = self._missing_peers()
-        for name in PEERS:
-            if name in missing:
-                self._peer_missing_since.setdefault(name, now)
-            else:
-                self._peer_missing_since.pop(name, None)
-        gone = [n for n, t in self._peer_missing_since.items() if now - t > float(self.p("peer_missing_timeout"))]
-        if self.joint_state_wall and now - self.joint_state_wall > float(self.p("joint_states_timeout")):
-            gone.append("regrasp_sim (no /joint_states)")
-        if gone:
-            self.fault = f"node(s) gone: {', '.join(sorted(set(gone)))}"
+        self._peers.missing_timeout = float(self.p("peer_missing_timeout"))
+        self._peers.topics["/joint_states"] = ("regrasp_sim", float(self.p("joint_states_timeout")))
+        verdict = self._peers.check(time.monotonic(), self.get_node_names(),
+                                    {"/joint_states": self.joint_state_wall} if self.joint_state_wall else {})
+        if verdict.dead:
+            self.fault = f"node(s) gone: {', '.join(verdict.dead)}"
             self.get_logger().error(f"{self.fault}; aborting session {self.session_id}")
+            return
+        slow = ", ".join(verdict.slow)
+        if slow and slow.split(" (")[0] != self._reported_slow.split(" (")[0]:
+            self.get_logger().warning(f"slow, still in the graph: {slow}; waiting (calls keep their timeouts)")
+        self._reported_slow = slow
 
     # -- recording -------------------------------------------------------------------------
     def _start_recorder(self, out_dir: str):
@@ -582,7 +564,6 @@ class ExecutiveNode(Node):
 
 def _installed_executable(name: str) -> str:
     """install/regrasp_executive/lib/regrasp_executive/<name> next to this node's own script."""
-    import sys
     here = Path(sys.argv[0]).resolve().parent
     cand = here / name
     if cand.exists():
@@ -592,7 +573,12 @@ def _installed_executable(name: str) -> str:
 
 def main(args=None):
     rclpy.init(args=args)
-    node = ExecutiveNode()
+    try:
+        node = ExecutiveNode()
+    except ParameterError as exc:
+        rclpy.logging.get_logger("regrasp_executive").fatal(str(exc))
+        rclpy.try_shutdown()
+        sys.exit(2)
     executor = MultiThreadedExecutor(num_threads=4)
     executor.add_node(node)
     try:

@@ -1,9 +1,13 @@
-"""Parameters of perception_node: descriptions and the ROS form of the core's config.
+"""Parameters of perception_node: descriptions, units and ranges of the core's config.
 
-Kept apart from the node (no rclpy) so tests can check config/perception.yaml against
-the defaults of PerceptionConfig without a ROS graph.
+The defaults are PerceptionConfig's (and NODE_ONLY's); this module adds what ROS needs to
+declare and police them (parameter_spec.Param). Kept apart from the node (no rclpy) so
+tests can check config/perception.yaml against the defaults without a ROS graph. Every
+parameter is read when the node starts except the publish_* switches.
 """
 from __future__ import annotations
+
+from regrasp_sim.parameter_spec import Param, render_yaml, ros_value
 
 from .core.model_builder import PerceptionConfig
 
@@ -75,21 +79,87 @@ DESCRIPTIONS = {
 }
 
 
-def ros_value(v):
-    """A config value as a ROS parameter value: nested sequences flattened, ints kept int."""
-    if not isinstance(v, (list, tuple)):
-        return v
-    flat = []
-    stack = list(v)
-    while stack:
-        x = stack.pop(0)
-        if isinstance(x, (list, tuple)):
-            stack = list(x) + stack
-        else:
-            flat.append(x)
-    if all(isinstance(x, int) and not isinstance(x, bool) for x in flat):
-        return [int(x) for x in flat]
-    return [float(x) for x in flat]
+UNIT_M, FRACTION = "m", ""
+# name: (unit, range or choices); absent: a boolean or a free string.
+RULES = {
+    "voxel_size": (UNIT_M, (0.0005, 0.05)),
+    "min_range": (UNIT_M, (0.0, 10.0)),
+    "max_range": (UNIT_M, (0.01, 10.0)),
+    "crop_radius": (UNIT_M, (0.01, 2.0)),
+    "self_filter_padding": (UNIT_M, (0.0, 0.1)),
+    "self_filter_contact_padding": (UNIT_M, (0.0, 0.1)),
+    "outlier_neighbors": ("", (0, 1000)),
+    "outlier_radius_factor": ("voxels", (0.5, 50.0)),
+    "min_view_points": ("", (1, 10000000)),
+    "novelty_radius_voxels": ("voxels", (0, 100)),
+    "hand_remnant_radius": (UNIT_M, (0.0, 0.1)),
+    "camera_pose_tolerance": (UNIT_M, (0.0, 1.0)),
+    "hand_follow_fraction": (FRACTION, (0.0, 1.0)),
+    "new_surface_min_adjacent": (FRACTION, (0.0, 1.0)),
+    "relocate_after_views": ("", (0, 100)),
+    "mesh_method": ("", ("poisson", "ball_pivoting")),
+    "poisson_depth": ("", (4, 14)),
+    "registration.method": ("", ("colored_icp", "paper_icp")),
+    "registration.voxel_sizes": (UNIT_M, (0.0005, 0.05)),
+    "registration.max_correspondence": (UNIT_M, (0.0005, 0.2)),
+    "registration.iterations": ("", (1, 1000)),
+    "registration.tukey_k": (UNIT_M, (0.0, 0.2)),
+    "registration.lambda_geometric": (FRACTION, (0.0, 1.0)),
+    "registration.color_mode": ("", ("chromaticity", "rgb")),
+    "registration.normal_radius_factor": ("voxels", (0.5, 50.0)),
+    "registration.eval_distance": (UNIT_M, (0.0005, 0.1)),
+    "registration.min_fitness": (FRACTION, (0.0, 1.0)),
+    "registration.min_fitness_gain": (FRACTION, (0.0, 1.0)),
+    "registration.max_color_worsening": ("L1", (0.0, 3.0)),
+    "registration.max_rmse": (UNIT_M, (0.0, 0.1)),
+    "registration.max_translation": (UNIT_M, (0.0, 1.0)),
+    "registration.max_rotation_deg": ("deg", (0.0, 180.0)),
+    "registration.handover_max_translation": (UNIT_M, (0.0, 1.0)),
+    "registration.handover_max_rotation_deg": ("deg", (0.0, 180.0)),
+    "registration.handover_min_fitness": (FRACTION, (0.0, 1.0)),
+    "registration.handover_turn_max_rotation_deg": ("deg", (0.0, 180.0)),
+    "registration.handover_turn_min_gain": (FRACTION, (0.0, 1.0)),
+    "registration.slip_min_gain": (FRACTION, (0.0, 1.0)),
+    "registration.relocate_min_fitness": (FRACTION, (0.0, 1.0)),
+    "registration.relocate_refine": ("", (1, 100)),
+    "registration.handover_restart_below": (FRACTION, (0.0, 1.0)),
+    "registration.handover_restart_deg": ("deg", (0.0, 180.0)),
+    "registration.handover_restart_min_gain": (FRACTION, (0.0, 1.0)),
+    "registration.min_expected_points": ("", (0, 10000000)),
+    "registration.target_margin": (UNIT_M, (0.0, 1.0)),
+    "registration.overlap_normal_cos": ("", (-1.0, 1.0)),
+    "registration.min_observability": (FRACTION, (0.0, 1.0)),
+    "registration.paper_color_weight": ("m^2", (0.0, 1.0)),
+    "registration.paper_thresholds": (UNIT_M, (0.0001, 0.2)),
+    "registration.paper_simplex": ("m, rad", (0.0, 1.0)),
+    "registration.paper_max_points": ("", (10, 1000000)),
+    "registration.paper_max_evaluations": ("", (10, 1000000)),
+}
+DYNAMIC = set(NODE_ONLY)        # read at each use; the rest build the model builder at start
+
+
+def _param(name: str, default) -> Param:
+    unit, rule = RULES.get(name, ("", None))
+    choices = rule if rule and isinstance(rule[0], str) else ()
+    return Param(name=name, default=default, description=DESCRIPTIONS[name], unit=unit,
+                 range=None if choices else rule, choices=choices, dynamic=name in DYNAMIC, field=name)
+
+
+def relations(v: dict) -> list[str]:
+    """Rules between parameters (each value alone is checked by its range)."""
+    out = []
+    if v["min_range"] >= v["max_range"]:
+        out.append(f"min_range {v['min_range']} is not below max_range {v['max_range']}")
+    scales = {k: len(v[f"registration.{k}"]) for k in ("voxel_sizes", "max_correspondence", "iterations",
+                                                       "tukey_k")}
+    if len(set(scales.values())) > 1:
+        out.append("registration.voxel_sizes, max_correspondence, iterations and tukey_k need one value per "
+                   f"scale each (got {scales})")
+    stages = len(v["registration.paper_thresholds"])
+    if len(v["registration.paper_simplex"]) != 2 * stages:
+        out.append(f"registration.paper_simplex needs 2 values (translation, rotation) per stage of "
+                   f"paper_thresholds ({stages} stages)")
+    return out
 
 
 def defaults() -> dict:
@@ -97,3 +167,13 @@ def defaults() -> dict:
     out = {k: ros_value(v) for k, v in PerceptionConfig().to_flat().items()}
     out.update(NODE_ONLY)
     return out
+
+
+PARAMS = [_param(k, v) for k, v in defaults().items()]
+
+
+def render() -> str:
+    return render_yaml(NODE_NAME, PARAMS, [
+        "Parameters of perception_node with their defaults (PerceptionConfig), generated by",
+        "python -m regrasp_executive.tools.write_parameters (test_parameters.py checks it is current).",
+        "Reference: docs/parameters.md."])

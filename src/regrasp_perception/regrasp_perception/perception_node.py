@@ -6,11 +6,11 @@ recording topics of recording.py, so a bag of a session can be rebuilt offline.
 """
 from __future__ import annotations
 
+import sys
 import threading
 
 import numpy as np
 import rclpy
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -20,11 +20,13 @@ from visualization_msgs.msg import MarkerArray
 
 from regrasp_interfaces.srv import AddView, CheckFinish, CommitGrasp, ResetModel, SaveModel
 
+from regrasp_sim.ros_parameters import NodeParameters, ParameterError
+
 from . import conversions as conv
 from . import recording
 from .core.meshing import SaveError
 from .core.model_builder import FrameError, ModelBuilder, PerceptionConfig
-from .parameters import DESCRIPTIONS, ros_value
+from .parameters import PARAMS, relations
 
 OBJECT_FRAME = "object"
 BASE_FRAME = "base_link"
@@ -32,12 +34,10 @@ BASE_FRAME = "base_link"
 class PerceptionNode(Node):
     def __init__(self):
         super().__init__("regrasp_perception")
-        defaults = PerceptionConfig().to_flat()
-        for name, value in defaults.items():
-            self.declare_parameter(name, ros_value(value), ParameterDescriptor(description=DESCRIPTIONS[name]))
-        self.declare_parameter("publish_recording", True, ParameterDescriptor(description=DESCRIPTIONS["publish_recording"]))
-        self.declare_parameter("publish_model", True, ParameterDescriptor(description=DESCRIPTIONS["publish_model"]))
-        self.config = PerceptionConfig.from_flat({n: self.get_parameter(n).value for n in defaults})
+        # Declared from parameters.py; a bad value stops the node here with a message naming it.
+        self.params = NodeParameters(self, PARAMS, relations=relations)
+        core = PerceptionConfig().to_flat()
+        self.config = PerceptionConfig.from_flat({n: v for n, v in self.params.values.items() if n in core})
         self.builder: ModelBuilder | None = None
         self._lock = threading.Lock()
         self._seq = 0
@@ -190,11 +190,11 @@ class PerceptionNode(Node):
         return self._seq
 
     def _publish_event(self, event: dict) -> None:
-        if self.get_parameter("publish_recording").value:
+        if self.params["publish_recording"]:
             self.events_pub.publish(String(data=recording.dumps(event)))
 
     def _record_view(self, req, cam, accepted: bool, points_in_model: int) -> None:
-        if not self.get_parameter("publish_recording").value:
+        if not self.params["publish_recording"]:
             return
         stamp = req.cloud.header.stamp
         self.view_cloud_pub.publish(req.cloud)
@@ -209,7 +209,7 @@ class PerceptionNode(Node):
 
     def _publish_model(self) -> None:
         b = self.builder
-        if not self.get_parameter("publish_model").value or b is None:
+        if not self.params["publish_model"] or b is None:
             return
         p, c, _ = b.model_arrays()
         stamp = self.get_clock().now().to_msg()
@@ -230,7 +230,12 @@ class PerceptionNode(Node):
 
 def main(args=None):
     rclpy.init(args=args)
-    node = PerceptionNode()
+    try:
+        node = PerceptionNode()
+    except ParameterError as exc:
+        rclpy.logging.get_logger("regrasp_perception").fatal(str(exc))
+        rclpy.try_shutdown()
+        sys.exit(2)
     try:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):

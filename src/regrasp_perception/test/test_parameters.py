@@ -4,8 +4,7 @@ from pathlib import Path
 import yaml
 
 from regrasp_perception.core.model_builder import PerceptionConfig
-from regrasp_perception.parameters import DESCRIPTIONS, NODE_NAME, defaults
-from regrasp_perception.tools.write_config import render
+from regrasp_perception.parameters import DESCRIPTIONS, NODE_NAME, PARAMS, defaults, relations, render
 
 YAML = Path(__file__).resolve().parents[1] / "config" / "perception.yaml"
 
@@ -21,7 +20,7 @@ def flatten(d, prefix=""):
 
 
 def test_yaml_matches_defaults():
-    assert YAML.read_text() == render(), "regenerate: python -m regrasp_perception.tools.write_config " + str(YAML)
+    assert YAML.read_text() == render(), "regenerate: python -m regrasp_executive.tools.write_parameters"
     params = flatten(yaml.safe_load(YAML.read_text())[NODE_NAME]["ros__parameters"])
     assert params == defaults()
 
@@ -30,3 +29,11 @@ def test_every_parameter_is_described_and_loads():
     assert set(defaults()) == set(DESCRIPTIONS)
     core = {k: v for k, v in defaults().items() if k in PerceptionConfig().to_flat()}
     assert PerceptionConfig.from_flat(core) == PerceptionConfig()
+
+
+def test_defaults_keep_the_rules():
+    assert relations(defaults()) == []
+    assert all(p.check(p.default) == "" for p in PARAMS)
+    assert [p.name for p in PARAMS if p.dynamic] == ["publish_recording", "publish_model"]
+    bad = {**defaults(), "registration.iterations": [12]}
+    assert "one value per scale" in relations(bad)[0]

@@ -5,12 +5,13 @@ Thin by design: declares parameters, builds the core Planner from
 """
 from __future__ import annotations
 
+import dataclasses
 import os
+import sys
 import traceback
 import xml.etree.ElementTree as ET
 
 import rclpy
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -20,55 +21,13 @@ from regrasp_interfaces.msg import ObservationGraph
 from regrasp_interfaces.srv import PlanNextGrasp, PlanViews
 
 from . import conversions as cv
+from regrasp_sim.parameter_spec import from_values
+from regrasp_sim.ros_parameters import NodeParameters, ParameterError
+
 from .core.planner import Planner, PlannerConfig, PlannerInputError
+from .parameters import PARAMS, PlannerParams, relations
 
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
-
-PARAMS = {
-    # name: (default, description)
-    "selector": ("paper", "Next-grasp selector used when a request leaves it empty."),
-    "srdf_file": ("", "SRDF with the disabled collision pairs; empty: the SRDF beside the URDF's robot "
-                      "data (srdf/<robot>.srdf), or /robot_description_semantic when published."),
-    "view.min_distance": (0.5, "Minimum camera distance from the object center (m), paper: 0.5."),
-    "view.max_distance": (0.9, "Maximum camera distance from the object center (m)."),
-    "view.restarts": (2, "Random restarts per view IK after the warm starts fail."),
-    "view.max_iterations": (60, "DLS iterations per view IK attempt."),
-    "grasps.max_candidates": (40, "Grasp candidates kept per planning call (graph nodes = 2x)."),
-    "grasps.samples": (400, "Contact samples drawn on the hull."),
-    "grasps.approaches": (8, "Approach directions tried around each closing axis."),
-    "grasps.friction": (0.4, "Friction coefficient of the antipodal test (cone half-angle atan(mu))."),
-    "grasps.max_com_offset": (0.035, "Largest distance (m) from the model's centroid to a grasp's contact line "
-                                     "(the object pivots about it); relaxed only when nothing else fits."),
-    "grasps.relaxed_com_band": (0.005, "When max_com_offset is relaxed, handovers are tried nearer the center first, "
-                                       "in bands this wide (m; the selector's order within a band)."),
-    "grasps.min_contact_support": (0.12, "Fraction of every fingertip's face the model must cover at the planned "
-                                         "contact (no rims, thin walls, edges); relaxed only when nothing else fits."),
-    "grasps.min_contact_floor": (0.02, "Fraction every fingertip must still cover when min_contact_support is "
-                                       "relaxed (a fingertip over nothing closes on air); dropped last."),
-    "grasps.wall_tries": (1000, "Samples drawn for grasps across a wall (a bowl's rim, a fingertip inside the hull), "
-                                "joined to the hull's grasps when those alone fail (0 = none)."),
-    "grasps.wall_max": (20, "Most grasps across a wall kept per planning call (0 = none)."),
-    "grasps.depths": ([0.02, 0.01, 0.0], "How much deeper than the fingertip pads' centers (m) a grasp's contacts "
-                                         "are tried, deepest collision-free kept (deeper holds better)."),
-    "grasps.max_overhang": (0.015, "Largest distance (m) of the model's centroid past the contact line along the "
-                                   "fingers, with broad contacts; relaxed with them when nothing else fits."),
-    "handover.approach_distance": (0.08, "Back-off of the receiving/releasing hand along its fingers (m)."),
-    "handover.hand_clearance": (0.004, "Clearance (m) the two hands keep from each other in planned postures and "
-                                       "motions (encoder bias puts the real hands a few mm off the model's)."),
-    "handover.unchecked_after_each_limit": (False, "Plans whose motions are checked against the other arm only "
-                                                   "(they may brush the object) right after each center-of-mass limit's "
-                                                   "rounds; false: only once every round with checked motions failed."),
-    "handover.restarts": (2, "Random restarts per handover IK."),
-    "handover.center_tolerance": (0.08, "How far the object center may be from the handover point (m)."),
-    "graph.full": (False, "Compute every edge of the graph (slow) instead of the current node's only."),
-    "min_model_points": (30, "Fewer model points than this: no candidate."),
-    "time_budget": (25.0, "Seconds of planning after which no further round of candidates starts and a round stops "
-                          "at its first handover; every search stops at 1.6 times it. Keep 1.6 times it below the "
-                          "executive's planning timeout."),
-    "max_plans": (5, "Ranked handover plans returned (choice + alternatives)."),
-    "graph.dump_dir": ("", "When set, every planned graph is also written there as JSON and Graphviz .dot."),
-}
-
 
 def _find_srdf(urdf: str) -> str | None:
     """The SRDF beside the robot data the URDF's meshes come from."""
@@ -86,8 +45,9 @@ def _find_srdf(urdf: str) -> str | None:
 class PlannerNode(Node):
     def __init__(self):
         super().__init__("regrasp_planner")
-        for k, (v, d) in PARAMS.items():
-            self.declare_parameter(k, v, ParameterDescriptor(description=d))
+        # Declared from PlannerParams (parameters.py); a bad value stops the node here with a
+        # message naming it. Run-time changes reach the planner through _apply.
+        self.params = NodeParameters(self, PARAMS, apply=self._apply, relations=relations)
         self.planner: Planner | None = None
         self.srdf: str | None = None
         self.create_subscription(String, "/robot_description", self._on_urdf, LATCHED)
@@ -98,36 +58,17 @@ class PlannerNode(Node):
         self.get_logger().info("waiting for /robot_description")
 
     def p(self, name):
-        return self.get_parameter(name).value
+        return self.params[name]
 
     def _config(self) -> PlannerConfig:
-        return PlannerConfig(
-            view_min_distance=float(self.p("view.min_distance")), view_max_distance=float(self.p("view.max_distance")),
-            view_restarts=int(self.p("view.restarts")), view_max_iterations=int(self.p("view.max_iterations")),
-            max_candidates=int(self.p("grasps.max_candidates")), grasp_samples=int(self.p("grasps.samples")),
-            approaches=int(self.p("grasps.approaches")), friction=float(self.p("grasps.friction")),
-            max_com_offset=float(self.p("grasps.max_com_offset")),
-            relaxed_com_band=float(self.p("grasps.relaxed_com_band")),
-            min_contact_support=float(self.p("grasps.min_contact_support")),
-            min_contact_floor=float(self.p("grasps.min_contact_floor")),
-            wall_grasp_tries=int(self.p("grasps.wall_tries")), wall_grasp_max=int(self.p("grasps.wall_max")),
-            grasp_depths=self._depths(), max_overhang=float(self.p("grasps.max_overhang")),
-            approach_distance=float(self.p("handover.approach_distance")),
-            hand_clearance=float(self.p("handover.hand_clearance")),
-            handover_restarts=int(self.p("handover.restarts")),
-            unchecked_after_each_limit=bool(self.p("handover.unchecked_after_each_limit")),
-            handover_center_tolerance=float(self.p("handover.center_tolerance")),
-            min_model_points=int(self.p("min_model_points")), full_graph=bool(self.p("graph.full")),
-            time_budget=float(self.p("time_budget")),
-            default_selector=str(self.p("selector")))
+        return from_values(PlannerParams, self.params.values).core()
 
-    def _depths(self) -> tuple:
-        depths = tuple(float(d) for d in self.p("grasps.depths"))
-        if not depths or any(not 0.0 <= d <= 0.05 for d in depths):
-            self.get_logger().error(f"grasps.depths {list(depths)} must be 1+ values in [0, 0.05] m; "
-                                    f"using {list(PlannerConfig.grasp_depths)}")
-            return tuple(PlannerConfig.grasp_depths)
-        return depths
+    def _apply(self, changes: dict) -> None:
+        """Run-time parameters the planner reads at each call: its config is updated in place."""
+        if self.planner is not None:
+            new = from_values(PlannerParams, {**self.params.values, **changes}).core()
+            for f in dataclasses.fields(PlannerConfig):
+                setattr(self.planner.config, f.name, getattr(new, f.name))
 
     def _on_srdf(self, msg: String):
         if msg.data and msg.data != self.srdf:
@@ -223,7 +164,12 @@ class PlannerNode(Node):
 
 def main(args=None):
     rclpy.init(args=args)
-    node = PlannerNode()
+    try:
+        node = PlannerNode()
+    except ParameterError as exc:
+        rclpy.logging.get_logger("regrasp_planner").fatal(str(exc))
+        rclpy.try_shutdown()
+        sys.exit(2)
     try:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -1,9 +1,10 @@
-"""config/planner.yaml and the node's declared parameters say the same thing."""
+"""config/planner.yaml is the declarations' (parameters.py), whose defaults are the core's."""
 from pathlib import Path
 
 import yaml
 
-from regrasp_planner.planner_node import PARAMS
+from regrasp_planner.core.planner import PlannerConfig
+from regrasp_planner.parameters import NODE_NAME, PARAMS, PlannerParams, defaults, relations, render
 
 CONFIG = Path(__file__).resolve().parents[1] / "config" / "planner.yaml"
 
@@ -16,25 +17,20 @@ def _flatten(d, prefix=""):
             yield f"{prefix}{k}", v
 
 
-def test_every_yaml_parameter_is_declared_with_its_default():
-    params = dict(_flatten(yaml.safe_load(CONFIG.read_text())["regrasp_planner"]["ros__parameters"]))
-    assert set(params) <= set(PARAMS), f"undeclared in planner_node.PARAMS: {sorted(set(params) - set(PARAMS))}"
-    assert set(PARAMS) <= set(params), f"missing from planner.yaml: {sorted(set(PARAMS) - set(params))}"
-    for name, value in params.items():
-        assert value == PARAMS[name][0], f"{name}: yaml {value!r} vs declared default {PARAMS[name][0]!r}"
+def test_yaml_matches_defaults():
+    assert CONFIG.read_text() == render(), "regenerate: python -m regrasp_executive.tools.write_parameters"
+    assert dict(_flatten(yaml.safe_load(CONFIG.read_text())[NODE_NAME]["ros__parameters"])) == defaults()
 
 
 def test_declared_defaults_are_the_core_defaults():
-    from regrasp_planner.core.planner import PlannerConfig
-    c = PlannerConfig()
-    pairs = {"grasps.depths": list(c.grasp_depths), "grasps.max_overhang": c.max_overhang,
-             "grasps.max_com_offset": c.max_com_offset, "grasps.relaxed_com_band": c.relaxed_com_band,
-             "grasps.min_contact_support": c.min_contact_support,
-             "grasps.min_contact_floor": c.min_contact_floor,
-             "grasps.wall_tries": c.wall_grasp_tries, "grasps.wall_max": c.wall_grasp_max,
-             "grasps.max_candidates": c.max_candidates, "grasps.friction": c.friction,
-             "handover.unchecked_after_each_limit": c.unchecked_after_each_limit,
-             "handover.approach_distance": c.approach_distance, "handover.hand_clearance": c.hand_clearance,
-             "selector": c.default_selector, "min_model_points": c.min_model_points, "time_budget": c.time_budget}
-    for name, core in pairs.items():
-        assert PARAMS[name][0] == core, f"{name}: declared {PARAMS[name][0]!r}, core {core!r}"
+    assert PlannerParams().core() == PlannerConfig()
+    for p in PARAMS:
+        assert p.description and p.check(p.default) == "", p.name
+
+
+def test_rules_between_parameters():
+    assert relations(defaults()) == []
+    bad = {**defaults(), "view.min_distance": 1.0, "view.max_distance": 0.6}
+    assert relations(bad) == ["view.min_distance 1.0 exceeds view.max_distance 0.6"]
+    depths = {p.name: p for p in PARAMS}["grasps.depths"]
+    assert "grasps.depths[1]" in depths.check([0.01, 0.2]) and depths.check([]) != ""

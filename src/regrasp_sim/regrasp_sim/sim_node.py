@@ -8,6 +8,7 @@ instant and a rejected request leaves the state as it was.
 from __future__ import annotations
 
 import os
+import sys
 import threading
 import time
 from pathlib import Path
@@ -16,7 +17,6 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np  # noqa: E402
 import rclpy  # noqa: E402
-from rcl_interfaces.msg import ParameterDescriptor  # noqa: E402
 from rclpy.action import ActionServer, CancelResponse, GoalResponse  # noqa: E402
 from rclpy.callback_groups import ReentrantCallbackGroup  # noqa: E402
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor  # noqa: E402
@@ -31,73 +31,25 @@ from regrasp_interfaces.action import ExecuteTrajectory  # noqa: E402
 from regrasp_interfaces.srv import Capture, Gripper, ResetSim  # noqa: E402
 from regrasp_sim import conversions as conv  # noqa: E402
 from regrasp_sim.core import robot_description as rd  # noqa: E402
-from regrasp_sim.core.model_builder import PhysicsConfig  # noqa: E402
 from regrasp_sim.core.objects import ObjectError  # noqa: E402
-from regrasp_sim.core.sensors import SensorConfig  # noqa: E402
 from regrasp_sim.core.trajectory import TrajectoryError, TrajectoryStatus  # noqa: E402
 from regrasp_sim.core.world import SimError, TalosWorld  # noqa: E402
+from regrasp_sim.parameter_spec import from_values  # noqa: E402
+from regrasp_sim.parameters import PARAMS, SimParams  # noqa: E402
+from regrasp_sim.ros_parameters import NodeParameters, ParameterError  # noqa: E402
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-
-PARAMETERS = {
-    # name: (default, description)
-    "timestep": (0.002, "physics timestep (s); contact solref follows as 2 x timestep (measured to hold objects)"),
-    "idle_real_time_factor": (1.0, "sim/wall speed when nothing is commanded (saves CPU); <= 0 = unlimited"),
-    "busy_real_time_factor": (0.0, "sim/wall speed while a trajectory runs; <= 0 = as fast as possible"),
-    "joint_state_rate": (50.0, "/joint_states publishing rate (Hz of sim time)"),
-    "clock_rate": (100.0, "/clock publishing rate (Hz of sim time)"),
-    "ground_truth_rate": (10.0, "ground-truth object pose rate (Hz of sim time)"),
-    "max_publish_rate_wall": (100.0, "cap on each of those rates in wall-clock Hz (the sim may run 20x faster)"),
-    "image_rate": (1.0, "color/depth/camera_info publishing rate (Hz wall); 0 = off (captures still work)"),
-    "image_width": (320, "published image width (px)"),
-    "image_height": (240, "published image height (px)"),
-    "capture_width": (320, "capture service image width (px)"),
-    "capture_height": (240, "capture service image height (px)"),
-    "max_range": (1.5, "default capture range (m): farther points are dropped"),
-    "sensor_seed": (0, "seed of the per-joint encoder bias (the robot's calibration error)"),
-    "joint_noise_std": (2e-4, "encoder white noise (rad)"),
-    "joint_bias_std": (1.5e-3, "per-joint encoder bias std (rad)"),
-    "depth_noise": (True, "depth corruption on (the four depth_* / grazing settings below)"),
-    "depth_sigma_base": (0.0012, "depth noise std at 0.4 m (m)"),
-    "depth_sigma_quad": (0.0019, "depth noise growth: + this * (z - 0.4)^2 (m)"),
-    "depth_quantization": (0.0015, "disparity quantization step at 1 m, grows with z^2 (m); 0 = off"),
-    "grazing_angle_deg": (78.0, "pixels seen more obliquely than this are dropped (deg)"),
-    "depth_dropout": (0.002, "fraction of randomly missing depth pixels"),
-    "rgb_noise_std": (3.0, "color noise std (0..255)"),
-    "gripper_effort": (1.0, "default gripper effort limit (N*m; the URDF limit)"),
-    "grasp_failure_rate": (0.0, "fraction of handover closings whose fingers slide off the object (paper Fig. 7 "
-                                "failure injection; 0 = off)"),
-    "grasp_failure_seed": (0, "seed of the grasp-failure draws"),
-    "gripper_timeout": (2.0, "default gripper settle time limit (s sim)"),
-    "trajectory_timeout": (1.0, "default time allowed after a trajectory's end to reach the goal (s sim)"),
-    "initial_object": ("", "object loaded at start-up (built-in name or mesh path); empty = none"),
-    "initial_arm": ("left", "arm holding initial_object"),
-    "initial_seed": (0, "grasp seed for initial_object"),
-    "ground_truth_dir": ("/tmp/regrasp_sim_ground_truth", "where the true mesh of the loaded object is written"),
-}
-
 
 class SimNode(Node):
     def __init__(self):
         super().__init__("regrasp_sim")
-        for name, (default, text) in PARAMETERS.items():
-            self.declare_parameter(name, default, ParameterDescriptor(description=text))
-        p = {name: self.get_parameter(name).value for name in PARAMETERS}
-        self.p = p
-        ts = float(p["timestep"])
-        # Measured pairs: 2 ms with solref 0.004, 1 ms with 0.002 (DESIGN.md §3).
-        physics = PhysicsConfig(timestep=ts, contact_solref=(2.0 * ts, 1.0), gripper_effort=float(p["gripper_effort"]))
-        sensors = SensorConfig(seed=int(p["sensor_seed"]), joint_noise_std=float(p["joint_noise_std"]),
-                               joint_bias_std=float(p["joint_bias_std"]), depth_noise=bool(p["depth_noise"]),
-                               depth_sigma_base=float(p["depth_sigma_base"]),
-                               depth_sigma_quad=float(p["depth_sigma_quad"]),
-                               depth_quantization=float(p["depth_quantization"]),
-                               grazing_angle_deg=float(p["grazing_angle_deg"]),
-                               depth_dropout=float(p["depth_dropout"]),
-                               rgb_noise_std=float(p["rgb_noise_std"]), width=int(p["capture_width"]),
-                               height=int(p["capture_height"]), max_range=float(p["max_range"]))
+        # Declared from SimParams (parameters.py); a bad value stops the node here with a
+        # message naming it. self.p follows accepted run-time changes.
+        self.params = NodeParameters(self, PARAMS)
+        self.p = p = self.params.values
+        cfg = from_values(SimParams, p)
         self.lock = threading.RLock()
-        self.world = TalosWorld(rd.talos_urdf(), physics, sensors)
+        self.world = TalosWorld(rd.talos_urdf(), cfg.physics(), cfg.sensors())
         self.world.set_grasp_failure(float(p["grasp_failure_rate"]), int(p["grasp_failure_seed"]))
         self.gt_dir = Path(p["ground_truth_dir"])
         self.reset_count = 0
@@ -127,6 +79,11 @@ class SimNode(Node):
 
         self._next = {"joints": 0.0, "clock": 0.0, "gt": 0.0}
         self._next_wall = {}
+        # The last /clock and /joint_states sent, and when the physics loop last ran: the
+        # heartbeat repeats them while a reset or a long computation holds the world.
+        self._last_state: dict = {}
+        self._loop_wall = self._published_wall = time.monotonic()
+        self._stop = threading.Event()
         if p["initial_object"]:
             try:
                 with self.lock:
@@ -137,6 +94,8 @@ class SimNode(Node):
         self._running = True
         self._physics = threading.Thread(target=self.physics_loop, name="physics", daemon=True)
         self._physics.start()
+        self._heartbeat = threading.Thread(target=self.heartbeat_loop, name="heartbeat", daemon=True)
+        self._heartbeat.start()
         self.get_logger().info("regrasp_sim ready (MuJoCo %s, timestep %.4f s)" % (
             __import__("mujoco").__version__, self.world.model.opt.timestep))
 
@@ -158,6 +117,7 @@ class SimNode(Node):
                     break
                 busy = self.world.busy
                 now = last = self.world.time
+            self._loop_wall = time.monotonic()
             rtf = float(self.p["busy_real_time_factor"] if busy else self.p["idle_real_time_factor"])
             if busy != was_busy or now < sim0:
                 wall0, sim0, was_busy = time.monotonic(), now, busy
@@ -167,6 +127,27 @@ class SimNode(Node):
                     time.sleep(min(ahead, 0.05))
             else:
                 time.sleep(0)   # let callbacks take the lock
+
+    # Longer than this without a physics step (wall s), the heartbeat repeats the last state.
+    HEARTBEAT_AFTER = 0.2
+
+    def heartbeat_loop(self) -> None:
+        """While the world is held (a reset of many seconds, a render), repeat the last
+        /clock and /joint_states, stamps unchanged: a listener sees a sim that is alive but
+        whose time stands still, not one that is gone. Never takes the lock."""
+        while not self._stop.wait(self.HEARTBEAT_AFTER / 2):
+            if not self.context.ok():
+                return
+            now = time.monotonic()
+            if min(now - self._loop_wall, now - self._published_wall) < self.HEARTBEAT_AFTER:
+                continue
+            try:
+                for pub, msg in list(self._last_state.items()):
+                    pub.publish(msg)
+            except Exception:   # the context went down meanwhile
+                if self.context.ok():
+                    raise
+                return
 
     def _due(self, key: str, now: float, rate: float, force: bool) -> bool:
         """Due in sim time, and not more often than max_publish_rate_wall in wall time."""
@@ -181,14 +162,19 @@ class SimNode(Node):
         """Clock, joint states, ground truth when due. Caller holds the lock."""
         now = self.world.time
         if self._due("clock", now, float(self.p["clock_rate"]), force):
-            self.pub_clock.publish(Clock(clock=conv.time_msg(now)))
+            self._publish_kept(self.pub_clock, Clock(clock=conv.time_msg(now)))
         if self._due("joints", now, float(self.p["joint_state_rate"]), force):
             names, q, v, e = self.world.measured_joint_state()
-            self.pub_joints.publish(conv.joint_state_msg(names, q, v, e, now))
+            self._publish_kept(self.pub_joints, conv.joint_state_msg(names, q, v, e, now))
         if self.world.obj is not None and self._due("gt", now, float(self.p["ground_truth_rate"]), force):
             self.pub_gt_pose.publish(conv.pose_stamped(self.world.object_pose(), rd.BASE_FRAME, now))
             names, _, v, e = self.world.measured_joint_state()
             self.pub_gt_joints.publish(conv.joint_state_msg(names, self.world.true_positions(), v, e, now))
+
+    def _publish_kept(self, pub, msg) -> None:
+        pub.publish(msg)
+        self._last_state[pub] = msg
+        self._published_wall = time.monotonic()
 
     def publish_images(self) -> None:
         with self.lock:
@@ -313,6 +299,7 @@ class SimNode(Node):
 
     def shutdown(self) -> None:
         self._running = False
+        self._stop.set()
         if self._physics.is_alive():
             self._physics.join(timeout=2.0)
         with self.lock:
@@ -321,7 +308,12 @@ class SimNode(Node):
 
 def main(args=None) -> None:
     rclpy.init(args=args)
-    node = SimNode()
+    try:
+        node = SimNode()
+    except ParameterError as exc:
+        rclpy.logging.get_logger("regrasp_sim").fatal(str(exc))
+        rclpy.try_shutdown()
+        sys.exit(2)
     executor = MultiThreadedExecutor(num_threads=4)
     executor.add_node(node)
     try:

@@ -136,3 +136,45 @@ def test_sim_node_over_dds(run_node, ros_node):
     cap2 = call_service(node, capture, Capture.Request(max_range=1.0))
     assert cap2.success and len(conv.msg_to_cloud(cap2.cloud)[0]) > 2000
     assert sim.alive()
+
+
+def test_clock_rate_zero_is_refused_at_start(run_node):
+    """A rate of 0 would divide by zero in the physics thread: the node refuses it at once."""
+    from regrasp_testing import package_config, wait_for
+
+    sim = run_node("regrasp_sim", "sim_node", params_file=package_config("regrasp_sim", "sim.yaml"),
+                   params={"clock_rate": 0.0})
+    wait_for(lambda: not sim.alive(), 60.0, what="sim_node to exit")
+    assert sim.proc.returncode == 2
+    assert "clock_rate: 0.0 is outside [1.0, 10000.0] Hz" in sim.log(), sim.log()
+
+
+def test_state_keeps_coming_while_a_reset_holds_the_world(run_node, ros_node):
+    """The box at seed 1 takes seconds to place and test in the hand: its reset completes, and
+    /joint_states keeps arriving meanwhile, so a watcher can tell a busy sim from a dead one."""
+    import time
+
+    from regrasp_testing import package_config, wait_for
+    from sensor_msgs.msg import JointState
+
+    *_, ResetSim = _client_types()
+    run_node("regrasp_sim", "sim_node", params_file=package_config("regrasp_sim", "sim.yaml"))
+    arrivals = []
+    ros_node.create_subscription(JointState, "/joint_states", lambda m: arrivals.append(time.monotonic()), 10)
+    reset = ros_node.create_client(ResetSim, "/regrasp/sim/reset")
+    assert reset.wait_for_service(timeout_sec=60.0)
+
+    def spin():
+        rclpy.spin_once(ros_node, timeout_sec=0.02)
+        return bool(arrivals)
+    wait_for(spin, 60.0, interval=0.0, what="/joint_states")
+    t0 = time.monotonic()
+    future = reset.call_async(ResetSim.Request(object="box", holding_arm="left", seed=1))
+    wait_for(lambda: rclpy.spin_once(ros_node, timeout_sec=0.02) or future.done(), 300.0, interval=0.0,
+             what="the box's reset")
+    t1 = time.monotonic()
+    assert future.result().success, future.result().message
+    during = [t0] + [t for t in arrivals if t0 <= t <= t1] + [t1]
+    gaps = [b - a for a, b in zip(during, during[1:])]
+    # The heartbeat repeats the state every 0.1-0.3 s; 1 s leaves room for a loaded CPU.
+    assert max(gaps) < 1.0, f"/joint_states silent for {max(gaps):.1f} s during a {t1 - t0:.1f} s reset"

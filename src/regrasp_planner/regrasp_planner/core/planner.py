@@ -10,6 +10,7 @@ from typing import Sequence
 
 import numpy as np
 
+from .budget import HARD_STOP
 from .collision import CollisionModel, PlacementChecker, convex
 from .grasps import GraspError, Hull, grasp_candidates
 from .graph import ARMS, GraphBuilder, Node, ObservationGraph, other_arm
@@ -512,9 +513,7 @@ class Planner:
         return self._planned(plans, graph, ranked, current, pts, q, seed, name, checks,
                              getattr(sel, "predicted_for", None), t0)
 
-    # Every search for handover plans stops at this many times the time budget, plans or not
-    # (the postures-only fallback after it is quick).
-    HARD_STOP = 1.6
+    HARD_STOP = HARD_STOP   # core/budget.py: the executive's planning timeout depends on it
 
     def _out_of_time(self, t0: float, have_plans: bool) -> bool:
         """Stop trying handovers: the budget is spent and one is found, or it is spent
