@@ -28,7 +28,7 @@ if [ -f "$REGRASP_ROOT/install/local_setup.bash" ]; then
   source "$REGRASP_ROOT/install/local_setup.bash"
 fi
 export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
-# Large clouds need a big shared-memory segment (DESIGN.md §3).
+# Large clouds need a big shared-memory segment (docs/troubleshooting.md).
 export FASTRTPS_DEFAULT_PROFILES_FILE="$REGRASP_ROOT/scripts/fastdds_profile.xml"
 export FASTDDS_DEFAULT_PROFILES_FILE="$REGRASP_ROOT/scripts/fastdds_profile.xml"
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"

@@ -1,6 +1,6 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <!-- Fast DDS profile for regrasp: a 32 MiB shared-memory segment so that 300k-point
-     clouds cross processes in tens of ms even on a loaded machine (DESIGN.md §3). -->
+     clouds cross processes in tens of ms even on a loaded machine (docs/troubleshooting.md). -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <transport_descriptors>
     <transport_descriptor>

@@ -125,7 +125,7 @@ for n,v in sorted((i["metadata"]["name"],i["metadata"]["version"]) for i in r["i
       VENV_STAMP="$MODE $PY v$VENV_LAYOUT $(hash_of "$REQ/lock.txt")"
     fi
     # The wheels' CMake exports carry the wheel-build machine's Python and numpy
-    # include paths: point them at this venv's (DESIGN.md §3).
+    # include paths: point them at this venv's (docs/troubleshooting.md, "Building").
     PYINC=$("$VENV/bin/python" -c 'import sysconfig; print(sysconfig.get_paths()["include"])')
     NPINC=$("$VENV/bin/python" -c 'import numpy; print(numpy.get_include())')
     find "$VENV/share" -name 'export_*__rosidl_generator_pyExport.cmake' -print0 | xargs -0 -r sed -i \

@@ -53,7 +53,7 @@ def test_view_ik_looks_at_the_center_from_the_view_direction(planner):
         assert np.linalg.norm(p) >= 0.5 - 1e-3                              # >= 0.5 m away
         assert np.degrees(np.arccos(p @ d[i] / np.linalg.norm(p))) < 1.0   # on the view direction
         assert T[:3, 2] @ (-p / np.linalg.norm(p)) > np.cos(0.035)          # optical axis to center
-    assert solved >= 8                                                      # DESIGN.md §3: 12-14 of 20
+    assert solved >= 8          # a grasp in front of the head reaches 12-14 of 20 (docs/architecture.md)
 
 
 def test_handover_ik_holds_the_relative_pose(planner):

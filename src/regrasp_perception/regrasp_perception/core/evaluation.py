@@ -1,4 +1,4 @@
-"""How good is the model? (DESIGN.md §4; ROS-free, used by the executive and benchmarks.)
+"""How good is the model? (docs/architecture.md; ROS-free, used by the executive and benchmarks.)
 
 All metrics compare the observed cloud with the TRUE surface, both in the object frame
 (the true mesh mapped there with the sim's initial grasp -- evaluation only):

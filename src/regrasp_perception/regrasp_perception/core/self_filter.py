@@ -1,6 +1,6 @@
 """Self-filter and crop: keep only the points that can belong to the held object.
 
-"The hand's own points must not enter the model" (DESIGN.md §1). The robot's collision
+The hand's own points must never enter the model. The robot's collision
 geometry (URDF <collision> meshes and primitives) is placed by forward kinematics at the
 capture configuration, and every point closer than `padding` to it -- or inside it --
 is removed. The crop keeps a sphere around the expected object and drops the background

@@ -1,7 +1,7 @@
 """MuJoCo model of TALOS (from the one URDF string) plus the held object.
 
 The settings are the ones measured to make the gripper hold an object while the arm
-moves (../shared/DESIGN.md §3): fixed base, legs and torso locked, gravity
+moves (docs/architecture.md, "Simulation"): fixed base, legs and torso locked, gravity
 compensation on the robot, gripper joint frictionloss 0, contacts with the object
 only on the fingertip pads, timestep 2 ms with contact solref (0.004, 1).
 """
