@@ -30,5 +30,12 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   DEPENDENCIES std_msgs geometry_msgs sensor_msgs trajectory_msgs
 )
 
+if(BUILD_TESTING)
+  # The round trip over DDS and the setup script's checks (pytest; colcon test runs them).
+  find_package(ament_cmake_pytest REQUIRED)
+  ament_add_pytest_test(interfaces_roundtrip test/test_interfaces_roundtrip.py TIMEOUT 300)
+  ament_add_pytest_test(setup_script test/test_setup_script.py TIMEOUT 900)
+endif()
+
 ament_export_dependencies(rosidl_default_runtime)
 ament_package()

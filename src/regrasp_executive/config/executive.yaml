@@ -37,8 +37,10 @@ regrasp_executive:
     watchdog_period: 1.0
     # A peer absent from the ROS graph this long is dead and aborts the session (a killed process leaves the graph after the DDS lease, 4 s with scripts/fastdds_profile.xml). (s; range [0.1, 600.0]; can change at run time)
     peer_missing_timeout: 3.0
-    # No /joint_states this long from a sim still in the graph is reported as slow (never a fault: calls to it have their own timeouts). (s; range [0.1, 600.0]; can change at run time)
+    # No /joint_states this long from a sim still in the graph: the sim is pinged (its parameter service); answering, it is slow and waited for. (s; range [0.1, 600.0]; can change at run time)
     joint_states_timeout: 5.0
+    # A silent peer that does not answer a ping this long is dead and aborts the session. (s; range [0.1, 600.0]; can change at run time)
+    ping_timeout: 2.0
     # Status is published this often, and on every transition. (s; range [0.05, 60.0]; read-only)
     status_period: 1.0
     # Record the session to <output_dir>/bag (rosbag2, MCAP). (can change at run time)

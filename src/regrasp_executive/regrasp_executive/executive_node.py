@@ -253,8 +253,10 @@ class ExecutiveNode(Node):
         self.cli_plan_views = self.create_client(PlanViews, "/regrasp/planner/plan_views", callback_group=cb)
         self.cli_plan_next = self.create_client(PlanNextGrasp, "/regrasp/planner/plan_next_grasp",
                                                 callback_group=cb)
-        self.cli_planner_params = self.create_client(GetParameters, "/regrasp_planner/get_parameters",
-                                                     callback_group=cb)
+        # The peers' parameter services: the planner's time_budget, and the watchdog's ping.
+        self._param_clients = {peer: self.create_client(GetParameters, f"/{peer}/get_parameters", callback_group=cb)
+                               for peer in PEERS}
+        self.cli_planner_params = self._param_clients["regrasp_planner"]
 
         self.latest_joint_state: Optional[JointState] = None
         self.joint_state_wall = 0.0
@@ -285,6 +287,7 @@ class ExecutiveNode(Node):
         self.stats = SessionStats()
         self.coverage = -1.0
         self._peers = PeerWatch(PEERS, float(self.p("peer_missing_timeout")))
+        self._pings: dict = {}              # peer -> (sent, future) of a ping not yet answered
         self._reported_slow = ""
         self._recorder: Optional[subprocess.Popen] = None
         self.get_logger().info("executive ready: call /regrasp/start_modeling")
@@ -368,6 +371,7 @@ class ExecutiveNode(Node):
             self.fault = ""
             self.coverage = -1.0
             self._peers.reset()
+            self._pings.clear()
             ports = RosPorts(self)
             self.session = ModelingSession(cfg, ports, on_status=self._on_session_status,
                                            log=lambda m: self.get_logger().info(m))
@@ -501,17 +505,26 @@ class ExecutiveNode(Node):
     def _watchdog(self):
         if not self.busy() or self.fault:
             return
-        self._peers.missing_timeout = float(self.p("peer_missing_timeout"))
-        self._peers.topics["/joint_states"] = ("regrasp_sim", float(self.p("joint_states_timeout")))
-        verdict = self._peers.check(time.monotonic(), self.get_node_names(),
-                                    {"/joint_states": self.joint_state_wall} if self.joint_state_wall else {})
+        now = time.monotonic()
+        w = self._peers
+        w.missing_timeout, w.ping_timeout = float(self.p("peer_missing_timeout")), float(self.p("ping_timeout"))
+        w.topics["/joint_states"] = ("regrasp_sim", float(self.p("joint_states_timeout")))
+        for peer in [p for p, (_, future) in self._pings.items() if future.done()]:
+            del self._pings[peer]           # answered: alive
+        verdict = w.check(now, self.get_node_names(),
+                          {"/joint_states": self.joint_state_wall} if self.joint_state_wall else {},
+                          {peer: sent for peer, (sent, _) in self._pings.items()})
         if verdict.dead:
             self.fault = f"node(s) gone: {', '.join(verdict.dead)}"
             self.get_logger().error(f"{self.fault}; aborting session {self.session_id}")
             return
+        for peer in verdict.ping:
+            ping = GetParameters.Request(names=["use_sim_time"])
+            self._pings[peer] = (now, self._param_clients[peer].call_async(ping))
         slow = ", ".join(verdict.slow)
         if slow and slow.split(" (")[0] != self._reported_slow.split(" (")[0]:
-            self.get_logger().warning(f"slow, still in the graph: {slow}; waiting (calls keep their timeouts)")
+            self.get_logger().warning(f"slow, still in the graph and answering: {slow}; waiting (calls keep "
+                                      f"their timeouts)")
         self._reported_slow = slow
 
     # -- recording -------------------------------------------------------------------------

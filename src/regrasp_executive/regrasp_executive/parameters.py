@@ -57,9 +57,11 @@ class ExecutiveParams:
     peer_missing_timeout: float = param(3.0, "A peer absent from the ROS graph this long is dead and aborts the "
                                         "session (a killed process leaves the graph after the DDS lease, 4 s with "
                                         "scripts/fastdds_profile.xml).", "s", (0.1, 600.0), dynamic=True)
-    joint_states_timeout: float = param(5.0, "No /joint_states this long from a sim still in the graph is "
-                                        "reported as slow (never a fault: calls to it have their own timeouts).",
+    joint_states_timeout: float = param(5.0, "No /joint_states this long from a sim still in the graph: the sim "
+                                        "is pinged (its parameter service); answering, it is slow and waited for.",
                                         "s", (0.1, 600.0), dynamic=True)
+    ping_timeout: float = param(2.0, "A silent peer that does not answer a ping this long is dead and aborts the "
+                                "session.", "s", (0.1, 600.0), dynamic=True)
     status_period: float = param(1.0, "Status is published this often, and on every transition.", "s",
                                  (0.05, 60.0))
     record_bag: bool = param(True, "Record the session to <output_dir>/bag (rosbag2, MCAP).", dynamic=True)

@@ -2,7 +2,6 @@
 import os
 import signal
 import subprocess
-import time
 
 import pytest
 
@@ -13,6 +12,7 @@ pytestmark = pytest.mark.integration
 
 def test_recorder_roundtrip(tmp_path, ros_node):
     import rclpy
+    from rclpy.duration import Duration
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from rosbags.highlevel import AnyReader
     from sensor_msgs.msg import JointState
@@ -36,13 +36,18 @@ def test_recorder_roundtrip(tmp_path, ros_node):
         wait_for(lambda: (rclpy.spin_once(ros_node, timeout_sec=0.1),
                           pub_status.get_subscription_count() > 0 and pub_js.get_subscription_count() > 0)[1],
                  30, what="recorder subscriptions")
-        time.sleep(0.5)
+        # Our side sees the recorder; its side may not see us yet and would drop what we
+        # send. A reader acknowledges only writers it has matched: once a probe on each
+        # topic is acknowledged, both sides are matched.
+        for pub, probe in ((pub_status, ModelingStatus(detail="probe")), (pub_js, JointState(name=["probe"]))):
+            pub.publish(probe)
+            assert pub.wait_for_all_acked(Duration(seconds=30)), "the recorder never acknowledged a probe"
         for k in range(5):
             pub_status.publish(ModelingStatus(state=ModelingStatus.STATE_OBSERVE, state_name="OBSERVE",
                                               views_captured=k, detail=f"view {k}"))
             pub_js.publish(JointState(name=["a", "b"], position=[0.1 * k, -0.2 * k]))
-            rclpy.spin_once(ros_node, timeout_sec=0.05)
-        time.sleep(1.0)
+        # Acknowledged = received by the recorder: only then may it stop.
+        assert pub_status.wait_for_all_acked(Duration(seconds=30)) and pub_js.wait_for_all_acked(Duration(seconds=30))
         os.killpg(proc.pid, signal.SIGINT)
         assert proc.wait(20) == 0, (tmp_path / "rec.log").read_text()
     finally:
@@ -52,7 +57,9 @@ def test_recorder_roundtrip(tmp_path, ros_node):
     with AnyReader([bag], default_typestore=typestore_with_workspace_types()) as reader:
         for con, _, raw in reader.messages():
             got.setdefault(con.topic, []).append(reader.deserialize(raw, con.msgtype))
-    assert [m.views_captured for m in got["/regrasp/status"]] == list(range(5))
-    assert got["/regrasp/status"][3].detail == "view 3"
-    assert list(got["/joint_states"][4].position) == pytest.approx([0.4, -0.8])
+    status = [m for m in got["/regrasp/status"] if m.detail != "probe"]
+    joints = [m for m in got["/joint_states"] if list(m.name) != ["probe"]]
+    assert [m.views_captured for m in status] == list(range(5))
+    assert status[3].detail == "view 3"
+    assert list(joints[4].position) == pytest.approx([0.4, -0.8])
     assert got["/robot_description"][0].data == "<robot name='r'/>"

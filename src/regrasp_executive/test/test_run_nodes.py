@@ -40,9 +40,8 @@ def _group_members(pgid: int) -> list[int]:
 def test_run_nodes_starts_and_stops_every_node(tmp_path, ros_node):
     import rclpy
 
-    expected = [p.stem for p in (ROOT / "src").glob("regrasp_*/regrasp_*/*_node.py")]
-    if not expected:
-        pytest.skip("no node implemented yet")
+    expected = sorted(p.stem for p in (ROOT / "src").glob("regrasp_*/regrasp_*/*_node.py"))
+    assert expected == ["executive_node", "perception_node", "planner_node", "sim_node"], expected
     log_dir = tmp_path / "nodes"
     script = subprocess.Popen([str(ROOT / "scripts" / "run_nodes.sh"), "--log-dir", str(log_dir)],
                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,

@@ -21,16 +21,11 @@ def measured(names, q):
 
 
 @pytest.fixture(scope="module")
-def world():
-    from regrasp_sim.core.objects import load_object
-    from regrasp_sim.core.robot_description import talos_urdf
-    urdf = talos_urdf()
-    box = load_object("box")
-    left = SyntheticScene(urdf, box.vertices, box.faces, box.vertex_colors, "left")
+def world(box_scene):
+    left, names = box_scene.left, box_scene.names
     qs = view_configurations(left, 5, seed=0)
-    names = left.robot.joint_names
     caps = [left.render(names, q, noise_std=0.0007, seed=i) for i, q in enumerate(qs)]
-    return dict(urdf=urdf, box=box, left=left, qs=qs, names=names, caps=caps)
+    return dict(urdf=box_scene.urdf, box=box_scene.box, left=left, qs=qs, names=names, caps=caps)
 
 
 def fresh_builder(world, n_views=3, config=None):

@@ -24,19 +24,9 @@ SRV = "/regrasp/perception/"
 
 
 @pytest.fixture(scope="module")
-def captures():
-    from regrasp_sim.core.objects import load_object
-    from regrasp_sim.core.robot_description import talos_urdf
-    from regrasp_perception.synthetic import SyntheticScene, synthetic_handover, view_configurations, wrist_views
-    urdf, box = talos_urdf(), load_object("box")
-    left = SyntheticScene(urdf, box.vertices, box.faces, box.vertex_colors, "left")
-    names = left.robot.joint_names
-    qs = view_configurations(left, 3, seed=2)
-    first = [left.render(names, q, noise_std=0.0007, seed=i) for i, q in enumerate(qs)]
-    q_h, right = synthetic_handover(left, names, qs[-1])
-    second = [right.render(names, q, noise_std=0.0007, seed=10 + i)
-              for i, q in enumerate(wrist_views(right, names, q_h, 2, seed=1))]
-    return dict(urdf=urdf, names=names, first=first, second=second, q_h=q_h)
+def captures(box_scene, box_two_grasps):
+    s = box_two_grasps
+    return dict(urdf=box_scene.urdf, names=box_scene.names, first=s.first, second=s.second, q_h=s.q_h)
 
 
 class Recorder:

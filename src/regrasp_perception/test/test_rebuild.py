@@ -11,31 +11,21 @@ from regrasp_perception.conversions import arrays_to_cloud_bytes, cloud_layout
 from regrasp_perception.core.evaluation import chamfer_l1
 from regrasp_perception.core.model_builder import ModelBuilder, PerceptionConfig
 from regrasp_perception.core.transforms import invert
-from regrasp_perception.synthetic import SyntheticScene, synthetic_handover, view_configurations, wrist_views
 from regrasp_perception.tools.rebuild_model import BagError, main as rebuild_main, rebuild
 
 CAM = "rgbd_optical_frame"
 
 
 @pytest.fixture(scope="module")
-def session():
-    """A two-grasp synthetic session: 3 views in the left hand, handover, 2 in the right."""
-    from regrasp_sim.core.objects import load_object
-    from regrasp_sim.core.robot_description import talos_urdf
-    urdf, box = talos_urdf(), load_object("box")
-    left = SyntheticScene(urdf, box.vertices, box.faces, box.vertex_colors, "left")
-    names = left.robot.joint_names
+def session(box_scene, box_two_grasps):
+    """The two-grasp synthetic session as the model builder's operations (joint readings
+    1 mrad off)."""
+    names, s = box_scene.names, box_two_grasps
     ops = [("reset", "left")]
-    qs = view_configurations(left, 3, seed=2)
-    for i, q in enumerate(qs):
-        c = left.render(names, q, noise_std=0.0007, seed=i)
-        ops.append(("view", c.points, c.colors, names, q + 0.001))
-    q_h, right = synthetic_handover(left, names, qs[-1])
-    ops.append(("commit", names, q_h + 0.001, "right"))
-    for i, q in enumerate(wrist_views(right, names, q_h, 2, seed=1)):
-        c = right.render(names, q, noise_std=0.0007, seed=20 + i)
-        ops.append(("view", c.points, c.colors, names, q + 0.001))
-    return urdf, ops
+    ops += [("view", c.points, c.colors, names, q + 0.001) for c, q in zip(s.first, s.qs)]
+    ops.append(("commit", names, s.q_h + 0.001, "right"))
+    ops += [("view", c.points, c.colors, names, c.positions + 0.001) for c in s.second]
+    return box_scene.urdf, ops
 
 
 def run_online(urdf, ops, cfg):

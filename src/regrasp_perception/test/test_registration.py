@@ -193,8 +193,13 @@ def test_where_the_object_is_known_to_move_the_kinematic_pose_needs_a_clear_over
     trusted = Registrar(RegistrationParams()).register(src, sc, srn, tp, tc, tn)
     assert trusted.accepted and trusted.method == "kinematic", trusted.message
     doubted = Registrar(RegistrationParams()).register(src, sc, srn, tp, tc, tn, trust_kinematics=False)
-    assert not doubted.accepted and "kinematic: fitness 0.51 rmse 3.29 mm rejected (fitness 0.51 < 0.60)" \
-        in doubted.message, doubted.message
+    assert not doubted.accepted, doubted.message
+    # Refused for the overlap at the kinematic pose: enough for min_fitness, short of the
+    # wide bounds' handover_min_fitness.
+    p = RegistrationParams()
+    [kin] = [a for a in doubted.attempts if a.method == "kinematic"]
+    assert not kin.accepted and p.min_fitness <= kin.fitness < p.handover_min_fitness, (kin.fitness, kin.reason)
+    assert f"< {p.handover_min_fitness:.2f}" in kin.reason, kin.reason
 
 
 @pytest.fixture(scope="module")

@@ -17,7 +17,7 @@ def _box_cloud(size, n=1500, seed=0):
 def test_planner_services_over_dds(run_node, ros_node):
     from geometry_msgs.msg import Pose
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-    from regrasp_testing import call_service, package_config
+    from regrasp_testing import call_service, package_config, wait_for
     from std_msgs.msg import String
 
     from regrasp_interfaces.msg import Grasp
@@ -43,14 +43,14 @@ def test_planner_services_over_dds(run_node, ros_node):
     current = Grasp(id=0, arm="left", pose=Pose(), width=0.05, score=0.0)
     current.pose.orientation.w = 1.0
 
-    import time
-    deadline = time.monotonic() + 60
-    while True:   # the model is built when /robot_description arrives
-        r = call_service(ros_node, views_cli, PlanViews.Request(grasp=current, model=cv.numpy_to_cloud(cloud)),
-                         timeout=60)
-        if r.success or "not received" not in r.message or time.monotonic() > deadline:
-            break
-        time.sleep(0.5)
+    answer = []
+
+    def robot_model_ready():   # the model is built when /robot_description arrives
+        answer[:] = [call_service(ros_node, views_cli, PlanViews.Request(grasp=current,
+                                                                          model=cv.numpy_to_cloud(cloud)), timeout=60)]
+        return "not received" not in answer[0].message
+    wait_for(robot_model_ready, 60, interval=0.2, what="the planner's robot model")
+    r = answer[0]
     assert node.alive()
     assert r.success, r.message
     assert 5 <= len(r.views) <= 20

@@ -78,15 +78,18 @@ def test_held_object_does_not_slip_while_the_arm_moves(world, arm, obj):
     rel0 = np.linalg.inv(world.frame_pose(hand)) @ world.object_pose()
     names, times, pts = _arm_swing(world, arm)
     start = world.frame_pose(hand)[:3, 3]
-    f = world.run_trajectory(names, times, pts, abort_on_collision=True)
+    farthest = [0.0]
+
+    def track(_):
+        farthest[0] = max(farthest[0], float(np.linalg.norm(world.frame_pose(hand)[:3, 3] - start)))
+    f = world.run_trajectory(names, times, pts, abort_on_collision=True, on_step=track)
     assert f.status == TrajectoryStatus.SUCCESSFUL, f.message
     assert f.max_tracking_error < 0.1 and f.tracking_error < 0.02
-    # The hand really travelled, and the object went with it.
-    travelled = max(np.linalg.norm(world.frame_pose(hand)[:3, 3] - start), 0)
+    # The hand really travelled (out and back), and the object went with it.
     rel = np.linalg.inv(world.frame_pose(hand)) @ world.object_pose()
     slip = np.linalg.norm(rel[:3, 3] - rel0[:3, 3])
     assert slip < 0.002, f"slipped {slip * 1000:.2f} mm"
-    assert f.duration == pytest.approx(2.0) and travelled >= 0.0
+    assert f.duration == pytest.approx(2.0) and farthest[0] > 0.1, f"the hand moved {farthest[0]:.3f} m"
 
 
 def test_reset_is_deterministic_and_reports_the_grasp(world):
