@@ -209,4 +209,9 @@ def test_grasp_failures_are_detected_and_the_session_completes(run_node, ros_nod
     assert res.status == "DONE", f"{res.status}: {res.detail}"
     assert summary["grasp_failures"] >= 1 and summary["regrasps"] >= 1
     assert summary["coverage"] >= 0.85
-    assert any("grasp failure" in t["detail"] or t["to"] == "HANDOVER" for t in summary["transitions"])
+    # The failure was seen as one (the status said so while handing over), and a handover
+    # succeeded after it: the session went on observing from the new grasp.
+    details = [st.detail for st in c.statuses if st.session_id == r.session_id]
+    assert any(d.startswith("grasp failure with candidate") for d in details), details
+    states = [t["to"] for t in summary["transitions"]]
+    assert "OBSERVE" in states[states.index("HANDOVER") + 1:], states
