@@ -87,7 +87,8 @@ if [ "$MODE" = wheels ]; then
   [ $RELOCK = 1 ] && REQ_FILES=("$REQ/ros-wheels.txt" "$REQ/python.txt")
 else
   PY=/usr/bin/python3
-  REQ_FILES=("$REQ/python.txt")
+  NATIVE="$ROOT/scripts/native-constraints.txt"
+  REQ_FILES=("$REQ/python.txt" "$NATIVE")
 fi
 VENV_LAYOUT=1  # bump when the venv recipe below changes
 VENV_STAMP="$MODE $PY v$VENV_LAYOUT $(hash_of "${REQ_FILES[@]}")"
@@ -100,9 +101,14 @@ else
     # shellcheck disable=SC1091
     set +u; source /opt/ros/jazzy/setup.bash; set -u
     "$PY" -m venv --system-site-packages "$VENV"
-    # Keep the system numpy that the ROS packages were built against.
-    grep -v '^numpy==' "$REQ/python.txt" > "$STAMPS/python-native.txt"
-    "$VENV/bin/pip" install -q --disable-pip-version-check -r "$STAMPS/python-native.txt" \
+    # Keep the system numpy that the ROS packages were built against, and a pin that
+    # accepts it (scripts/native-constraints.txt says why).
+    want=$(sed -n 's/^numpy==//p' "$NATIVE")
+    have=$("$VENV/bin/python" -c 'import numpy; print(numpy.__version__)' 2>/dev/null || echo "none")
+    [ "$have" = "$want" ] || die "the system numpy is $have, but $NATIVE expects $want (the numpy /opt/ros/jazzy
+  was built against): install python3-numpy, or resolve the constraints anew for this distro"
+    { grep -v -e '^numpy==' -e '^pin==' "$REQ/python.txt"; echo "pin"; } > "$STAMPS/python-native.txt"
+    "$VENV/bin/pip" install -q --disable-pip-version-check -r "$STAMPS/python-native.txt" -c "$NATIVE" \
       || die "pip install failed (see above); the venv is not marked complete, re-run to retry"
   else
     "$PY" -m venv "$VENV"
@@ -161,7 +167,11 @@ rm -f "$STAMPS/build"
   if [ "$MODE" = wheels ]; then
     export AMENT_PREFIX_PATH="$VIRTUAL_ENV" CMAKE_PREFIX_PATH="$VIRTUAL_ENV"
   fi
-  colcon --log-base log build --symlink-install --base-paths src \
+  # colcon through the venv's Python: the executables' shebang is the Python that ran the
+  # build, and only the venv's can import everything the nodes need (a system colcon
+  # would write /usr/bin/python3).
+  "$VENV/bin/python" -c 'import sys; from colcon_core.command import main; sys.argv[0] = "colcon"; sys.exit(main())' \
+    --log-base log build --symlink-install --base-paths src \
     --event-handlers console_cohesion- summary+ status- \
     --cmake-args -DBUILD_TESTING=OFF -DPython3_EXECUTABLE="$VIRTUAL_ENV/bin/python" \
       -DPYTHON_EXECUTABLE="$VIRTUAL_ENV/bin/python" -Wno-dev

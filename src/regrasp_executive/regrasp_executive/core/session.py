@@ -167,8 +167,8 @@ class SessionConfig:
     # Fingers that closed further but stopped on the object again may have settled (the
     # object turned into the pads): probed once more, the giver loosened twice as far;
     # fingers that now stay hold it, and the handover goes on (perception re-locates an
-    # object that moved in the new hand). A bowl whose taker slid this way was taken back by
-    # the giver and fell from it in 2 of 2 benchmark runs. False: taken back at once.
+    # object that moved in the new hand): taking an object back through a loosened giver
+    # often drops it. False: taken back at once.
     release_reprobe: bool = True
     # A handover attempt that may have pushed the object in the holding hand (the taker's
     # fingers closed past or stopped before the grasp width, the release probe failed, the
@@ -444,8 +444,8 @@ class ModelingSession:
                 self.ports.gripper(taker, cfg.gripper_open)
                 self.ports.move(*taker_approach, allow_contact=True)
                 self.park(taker)
-                # A taker that missed can knock the object out of the giver's hand (the
-                # bowl of a benchmark run): that is an object lost, not a grasp left to plan.
+                # A taker that missed can knock the object out of the giver's hand: that is
+                # an object lost, not a grasp left to plan.
                 self._check_hold(giver, f"after a failed handover attempt (candidate {k + 1})")
                 if self._disturbing(pushed):
                     return None

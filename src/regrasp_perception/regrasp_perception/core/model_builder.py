@@ -48,32 +48,29 @@ class PerceptionConfig:
     update_hand_from_registration: bool = True
     # Within a grasp every view's correction holds that view's own kinematic error (the
     # encoder bias differs per configuration) and sometimes a real slip. Followed whole,
-    # the hand's pose carried each view's error to the next: replayed from the bags of 9
-    # toy airplane sessions, F@5mm 0.58-0.99 (4 under 0.95); not followed, a banana sliding
-    # in the hand was lost (7 sessions: 0.95-0.99 -> 0.948-0.986). Half: toy 0.939-0.994
-    # (one under 0.95), banana 0.965-0.987. 0 = only the first view after a handover or push.
+    # the hand's pose carries each view's error to the next; not followed at all, an object
+    # sliding in the hand is lost. Half is the compromise. 0 = only the first view after a
+    # handover or push.
     hand_follow_fraction: float = 0.5
     # A view of mostly unseen surface keeps its kinematic pose in any grasp (False: only the
-    # first view after a handover). The toy airplane's first tour refused 3 of 8 views that
-    # way (fitness 0.02-0.14 at the kinematic pose, 8-49 model voxels in view), so the first
-    # view after the handover had little to register against (F@5mm 0.941; replayed: 0.991).
+    # first view after a handover). Refusing them starves the model: the first view after
+    # the next handover then has little to register against.
     new_surface_in_any_view: bool = True
     # ... provided this fraction of its points lies within 2 cm of the model: new surface of
-    # the same object borders what was seen (toy airplane: 0.63); a frame shifted 5 cm did
-    # not (0.08) and would have been merged as "new".
+    # the same object borders what was seen, a view in a shifted frame does not and would
+    # otherwise be merged as "new".
     new_surface_min_adjacent: float = 0.3
     # After a handover (or a suspected push), when this many views in a row are refused, they
     # are registered together against the model from rotations all over SO(3) (0 = off): the
     # object moved in the hand past every bound but held still since, so the views agree
-    # among themselves. A bowl of a benchmark run turned 72 deg / 91 mm in the taking hand
-    # and stayed there (traced against the sim's truth); all 7 views of the grasp were
-    # refused and the session ended "object lost".
+    # among themselves; each alone is refused, and without re-locating the whole grasp
+    # would be lost.
     relocate_after_views: int = 3
     # After a suspected push (a failed handover attempt), the rest of the grasp is registered
     # as a re-located one: handover bounds, the hand's pose follows each correction whole and
-    # the kinematic pose needs a clear overlap. A toy airplane pushed 20 deg in the giver's
-    # hand was placed 13 deg short by its first view; the next views fitted the model at 1.00
-    # with the remaining 12-14 deg, past the normal 8 deg, and fell back to kinematics.
+    # the kinematic pose needs a clear overlap: a pushed object may have turned past the
+    # normal bounds, and a first view that places it short leaves the rest of the turn to
+    # the next views.
     pushed_grasp_keeps_bounds: bool = True
     mesh_method: str = "poisson"
     poisson_depth: int = 8

@@ -40,8 +40,8 @@ class RegistrationParams:
     max_correspondence: tuple = (0.015, 0.004)    # fine: ~1.3 voxel (6 mm let mismatched pairs drag a slide)
     iterations: tuple = (12, 10)
     # Robust (Tukey) kernel width per scale (m, 0 = plain least squares): at the coarse scale
-    # pairs across a box edge (15 mm apart) pulled a view into a 1-2 deg tilt; at the fine
-    # scale it softens the hard 4 mm cut-off (8 sessions: residual 1.13 -> 0.71 mm mean).
+    # pairs across an edge (15 mm apart) would pull a view into a tilt of a degree or two;
+    # at the fine scale it softens the hard correspondence cut-off.
     tukey_k: tuple = (0.01, 0.008)
     lambda_geometric: float = 0.999               # Open3D colored ICP weight of geometry vs color (0.995: slides on the box)
     color_mode: str = "chromaticity"              # rgb, or chromaticity (shading-invariant)
@@ -56,42 +56,37 @@ class RegistrationParams:
     max_rotation_deg: float = 8.0
     # Until a view of a new grasp is registered, the hand's pose in the object frame comes
     # from the handover kinematics, and the object can pivot or slip in the taking hand when
-    # the giver opens (measured on the can: up to 30 deg / 18 mm): wider bounds, then.
+    # the giver opens (tens of degrees and centimeters): wider bounds, then.
     handover_max_translation: float = 0.04
     handover_max_rotation_deg: float = 40.0
     handover_min_fitness: float = 0.6             # ... and a stricter overlap for the wide bounds
     # A larger turn, up to this, must fit clearly better than the kinematic pose (by this
-    # much fitness): the mug of a CI run turned 50 deg in the taking hand; refused, the next
-    # views were merged at the kinematic pose, the model held two mugs and the planner found
-    # it too wide to grasp (F@5mm 0.81; replayed with this tier: 0.99). A turn a symmetric
-    # object cannot show fits no better than where it was, and stays refused.
+    # much fitness): an object can turn far in the taking hand, and refusing the view that
+    # shows it merges the next views at the old pose (two copies of the object in one
+    # model). A turn a symmetric object cannot show fits no better than where it was, and
+    # stays refused.
     handover_turn_max_rotation_deg: float = 75.0
     handover_turn_min_gain: float = 0.2
     # Within a grasp, a correction past the normal bounds but within the handover bounds
     # is a slip when it fits better than the kinematic pose by this much (with fitness >=
     # handover_min_fitness and colors agreeing): the view is merged there and the hand's
-    # pose follows it whole (0 = off, the default). Replayed from 75 recorded sessions at
-    # 0.2: a toy airplane turning on in the hand 0.934 -> 0.991, but a banana 0.98 -> 0.86
-    # (a wrong ICP optimum taken for a slip) and four spray bottles 0.004-0.035 lower.
+    # pose follows it whole (0 = off, the default: a wrong ICP optimum past the bounds is
+    # as likely as a slip, and taken for one it corrupts the rest of the grasp).
     slip_min_gain: float = 0.0
     # Re-locating an object that moved past every bound (see ModelBuilder: the refused views
     # of a new grasp, together): the best fit from rotations all over SO(3) must reach this
     # fitness (and beat the kinematic pose by min_fitness_gain). Not higher: the new grasp
-    # shows surface the model lacks (a synthetic box turned 60 deg, found to 0.2 deg / 0.8 mm,
-    # fit 0.55 with three views; a bowl with a nearly complete model 1.00).
+    # shows surface the model lacks, so even the right pose overlaps it only in part.
     relocate_min_fitness: float = 0.5
     relocate_refine: int = 3                      # best coarse starts refined at every scale
     # Under the handover bounds, a fit from the kinematic pose below this fitness is tried
     # again from turns of handover_restart_deg about three axes through the view (6 starts
-    # per angle; 0 = off). A toy airplane pushed 20 deg in the hand by a
-    # failed handover attempt: from the kinematic pose ICP stopped 13 deg short (fitness
-    # 0.66), from a 15 deg turn it found 19.4 deg (0.92); the views after it had fitted the
-    # model at 1.00 with the remaining 12-14 deg (F@5mm 0.894; replayed: 0.989). The best
-    # accepted restart replaces the fit from the kinematic pose only when it fits better by
-    # handover_restart_min_gain: replayed over 205 recorded sessions, the restarts that
-    # helped gained 0.26 (the toy airplane; a spray bottle turned 53 deg, 0.55 -> 0.81), while
-    # those that gained 0.01-0.05 had slid 12-15 deg onto wrong overlaps (taken without the
-    # gain: a banana 0.965 -> 0.928, a bowl 0.995 -> 0.975).
+    # per angle; 0 = off): an object pushed far in the hand by a failed handover attempt
+    # leaves ICP from the kinematic pose stuck short of the turn, and every later view then
+    # agrees with the wrong pose. The best accepted restart replaces the fit from the
+    # kinematic pose only when it fits better by handover_restart_min_gain: restarts that
+    # find the real turn gain a lot of overlap, those that gain a little have slid onto a
+    # wrong overlap.
     handover_restart_below: float = 0.9
     handover_restart_deg: tuple = (15.0, 30.0)
     handover_restart_min_gain: float = 0.1

@@ -53,38 +53,35 @@ class PlannerConfig:
     unchecked_after_each_limit: bool = False
     min_contact_support: float = 0.12   # fraction of each fingertip's face on the object
     # What every fingertip must still cover when the broad-contact rule is relaxed: a
-    # fingertip over nothing in the model (the bowl's opening: 90 % of its candidates once
-    # the rule was dropped) closes on air, and the rounds without it come last.
+    # fingertip over nothing in the model (an opening) closes on air, and the rounds
+    # without it come last.
     min_contact_floor: float = 0.02
     # Grasps across a wall, a fingertip inside the hull (a bowl's rim), joined to the hull's
     # when these alone fail: samples tried and most kept per call (0 = none).
     wall_grasp_tries: int = 1000
     wall_grasp_max: int = 20
     # How much deeper than the pad centers (m) a grasp's contacts are tried first, deepest
-    # collision-free kept: 20 / 10 / 0 mm. Plan-time models of the benchmark, candidates put
-    # through the sim's hold test on the true object: bottle 21/40 -> 30/40 held, spray
-    # bottle 1/5 -> 4/6 (its bulk past the contact line pivoted out of the fingers).
+    # collision-free kept: more of the object between the fingers holds better, and less of
+    # its bulk is left past the contact line to pivot it out of the fingers.
     grasp_depths: tuple = (0.02, 0.01, 0.0)
     # Largest distance (m) of the hull centroid past the contacts along the fingers, with
-    # the broad-contact rule (dropped with it): the spray bottle's handover grasps with it
-    # 21-25 mm past pivoted out of the fingers in the sim's hold test (3 of 3; 13 mm or less
-    # held, 3 of 3), the bowl's (only grasps across its height) need the relaxed rounds anyway.
+    # the broad-contact rule (dropped with it): an object whose weight hangs far past the
+    # fingertips pivots out of them; objects with no other grasp reach the relaxed rounds.
     max_overhang: float = 0.015
     approach_distance: float = 0.08
     # Clearance (m) the two hands keep from each other at the handover posture and along the
     # taker's motions and closing (the giver's way out is driven with contact allowed): joint
-    # encoder bias puts the real hands a few millimeters off the model's (benchmark: the
-    # taker's inner links met the giver's, code -4, in 2 of 18 sessions with none; the
-    # bottle's plan that did came within 2.4 mm).
+    # encoder bias puts the real hands a few millimeters off the model's, so plans that
+    # bring them within that of each other collide.
     hand_clearance: float = 0.004
     handover_restarts: int = 2
     handover_center_tolerance: float = 0.08
     min_model_points: int = 30
     # Seconds of planning after which a round under way stops trying handovers once it has
     # one, and no further round of candidates starts once the rounds so far left something
-    # unchecked to plan instead; every search stops at HARD_STOP times the budget (the
-    # executive waits 60 s for an answer; the can's second plan took 66 s in one round,
-    # 2-core benchmark machine).
+    # unchecked to plan instead; every search stops at HARD_STOP times the budget, which
+    # must end before the executive stops waiting (its planning_timeout, checked when a
+    # session starts).
     time_budget: float = 25.0
     full_graph: bool = False
     default_selector: str = "paper"
