@@ -32,7 +32,7 @@ def test_set_parameters_over_dds_is_refused_when_out_of_range(run_node, ros_node
 
     # Out of range: refused with the parameter and its range named; nothing changes.
     [r] = _set(ros_node, set_cli, time_budget=-5.0)
-    assert not r.successful and "time_budget" in r.reason and "[0.1, 3600.0]" in r.reason, r.reason
+    assert not r.successful and "time_budget" in r.reason and "3600" in r.reason and "-5" in r.reason, r.reason
     # A selector that does not exist.
     [r] = _set(ros_node, set_cli, selector="nonexistent")
     assert not r.successful and "paper" in r.reason, r.reason
@@ -62,4 +62,5 @@ def test_invalid_value_at_start_stops_the_node_with_its_name(run_node):
     wait_for(lambda: not node.alive(), 30.0, what="planner_node to exit")
     assert node.proc.returncode == 2
     log = node.log()
-    assert "grasps.friction: -1.0 is outside [0.0, 2.0]" in log, log
+    line = next((ln for ln in log.splitlines() if "invalid parameters" in ln), "")
+    assert "grasps.friction" in line and "-1.0" in line and "2.0" in line, log

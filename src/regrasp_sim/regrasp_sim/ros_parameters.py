@@ -77,7 +77,10 @@ class NodeParameters:
     @staticmethod
     def _reason(name: str, exc: Exception) -> str:
         text = str(exc)
-        return text.split("Reason: ", 1)[1] if "Reason: " in text else f"{name}: {text}"
+        if "Reason: " not in text:
+            return f"{name}: {text}"
+        reason = text.split("Reason: ", 1)[1]
+        return reason[:-len(f": {name}")] if reason.endswith(f": {name}") else reason
 
     def _on_set(self, changes) -> SetParametersResult:
         problems = []

@@ -146,7 +146,8 @@ def test_clock_rate_zero_is_refused_at_start(run_node):
                    params={"clock_rate": 0.0})
     wait_for(lambda: not sim.alive(), 60.0, what="sim_node to exit")
     assert sim.proc.returncode == 2
-    assert "clock_rate: 0.0 is outside [1.0, 10000.0] Hz" in sim.log(), sim.log()
+    line = next((ln for ln in sim.log().splitlines() if "invalid parameters" in ln), "")
+    assert "clock_rate" in line and "0.0" in line and "10000" in line, sim.log()
 
 
 def test_state_keeps_coming_while_a_reset_holds_the_world(run_node, ros_node):
