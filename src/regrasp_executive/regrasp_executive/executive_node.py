@@ -42,7 +42,7 @@ from regrasp_interfaces.srv import (AddView, Capture, CheckFinish, CommitGrasp, 
 
 from regrasp_executive import conversions as conv
 from regrasp_sim.parameter_spec import from_values
-from regrasp_sim.ros_parameters import NodeParameters, ParameterError
+from regrasp_sim.ros_parameters import NodeParameters, node_or_exit
 from regrasp_executive.core import results
 from regrasp_executive.core.liveness import PeerWatch
 from regrasp_planner.core.budget import HARD_STOP, longest_search
@@ -586,12 +586,7 @@ def _installed_executable(name: str) -> str:
 
 def main(args=None):
     rclpy.init(args=args)
-    try:
-        node = ExecutiveNode()
-    except ParameterError as exc:
-        rclpy.logging.get_logger("regrasp_executive").fatal(str(exc))
-        rclpy.try_shutdown()
-        sys.exit(2)
+    node = node_or_exit(ExecutiveNode, "regrasp_executive")
     executor = MultiThreadedExecutor(num_threads=4)
     executor.add_node(node)
     try:

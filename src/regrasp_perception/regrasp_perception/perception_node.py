@@ -6,7 +6,6 @@ recording topics of recording.py, so a bag of a session can be rebuilt offline.
 """
 from __future__ import annotations
 
-import sys
 import threading
 
 import numpy as np
@@ -20,7 +19,7 @@ from visualization_msgs.msg import MarkerArray
 
 from regrasp_interfaces.srv import AddView, CheckFinish, CommitGrasp, ResetModel, SaveModel
 
-from regrasp_sim.ros_parameters import NodeParameters, ParameterError
+from regrasp_sim.ros_parameters import NodeParameters, node_or_exit
 
 from . import conversions as conv
 from . import recording
@@ -230,12 +229,7 @@ class PerceptionNode(Node):
 
 def main(args=None):
     rclpy.init(args=args)
-    try:
-        node = PerceptionNode()
-    except ParameterError as exc:
-        rclpy.logging.get_logger("regrasp_perception").fatal(str(exc))
-        rclpy.try_shutdown()
-        sys.exit(2)
+    node = node_or_exit(PerceptionNode, "regrasp_perception")
     try:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import dataclasses
 import os
-import sys
 import traceback
 import xml.etree.ElementTree as ET
 
@@ -22,7 +21,7 @@ from regrasp_interfaces.srv import PlanNextGrasp, PlanViews
 
 from . import conversions as cv
 from regrasp_sim.parameter_spec import from_values
-from regrasp_sim.ros_parameters import NodeParameters, ParameterError
+from regrasp_sim.ros_parameters import NodeParameters, node_or_exit
 
 from .core.planner import Planner, PlannerConfig, PlannerInputError
 from .parameters import PARAMS, PlannerParams, relations
@@ -164,12 +163,7 @@ class PlannerNode(Node):
 
 def main(args=None):
     rclpy.init(args=args)
-    try:
-        node = PlannerNode()
-    except ParameterError as exc:
-        rclpy.logging.get_logger("regrasp_planner").fatal(str(exc))
-        rclpy.try_shutdown()
-        sys.exit(2)
+    node = node_or_exit(PlannerNode, "regrasp_planner")
     try:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):

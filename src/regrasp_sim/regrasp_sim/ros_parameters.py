@@ -9,7 +9,10 @@
 """
 from __future__ import annotations
 
+import sys
 from typing import Callable, Optional, Sequence
+
+import rclpy
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
@@ -27,6 +30,17 @@ def plain(value):
 
 class ParameterError(ValueError):
     """A parameter value the node cannot start with."""
+
+
+def node_or_exit(make: Callable[[], Node], name: str) -> Node:
+    """make() (rclpy initialised), or exit 2 with the parameter problems logged: a node given
+    bad values does not half-start."""
+    try:
+        return make()
+    except ParameterError as exc:
+        rclpy.logging.get_logger(name).fatal(str(exc))
+        rclpy.try_shutdown()
+        sys.exit(2)
 
 
 def descriptor(p: Param) -> ParameterDescriptor:

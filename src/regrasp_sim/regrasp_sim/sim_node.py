@@ -8,7 +8,6 @@ instant and a rejected request leaves the state as it was.
 from __future__ import annotations
 
 import os
-import sys
 import threading
 import time
 from pathlib import Path
@@ -36,7 +35,7 @@ from regrasp_sim.core.trajectory import TrajectoryError, TrajectoryStatus  # noq
 from regrasp_sim.core.world import SimError, TalosWorld  # noqa: E402
 from regrasp_sim.parameter_spec import from_values  # noqa: E402
 from regrasp_sim.parameters import PARAMS, SimParams  # noqa: E402
-from regrasp_sim.ros_parameters import NodeParameters, ParameterError  # noqa: E402
+from regrasp_sim.ros_parameters import NodeParameters, node_or_exit  # noqa: E402
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
@@ -308,12 +307,7 @@ class SimNode(Node):
 
 def main(args=None) -> None:
     rclpy.init(args=args)
-    try:
-        node = SimNode()
-    except ParameterError as exc:
-        rclpy.logging.get_logger("regrasp_sim").fatal(str(exc))
-        rclpy.try_shutdown()
-        sys.exit(2)
+    node = node_or_exit(SimNode, "regrasp_sim")
     executor = MultiThreadedExecutor(num_threads=4)
     executor.add_node(node)
     try:
