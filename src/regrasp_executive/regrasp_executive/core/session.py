@@ -240,6 +240,7 @@ class ModelingSession:
 
     # -- the loop ----------------------------------------------------------------------
     def run(self) -> SessionStats:
+        """Algorithm 1 of the paper: observe, check the finish, select the next grasp, re-grasp, until done."""
         cfg, s = self.cfg, self.stats
         try:
             self._enter(State.RESETTING, f"loading '{cfg.object}' into the {cfg.initial_arm} hand")

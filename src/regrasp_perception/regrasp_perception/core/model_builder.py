@@ -455,7 +455,7 @@ class ModelBuilder:
         return f"grasp {self.grasp_index - 1} committed ({len(self.P)} voxels); the {arm} hand holds the object"
 
     def check_finish(self, threshold: float) -> FinishResult:
-        """Algorithm 3: finished when u = |P_i \\ P| / (|P| + |P_i \\ P|) < r."""
+        """Algorithm 3 of the paper: finished when u = |P_i \\ P| / (|P| + |P_i \\ P|) < r."""
         if not 0.0 <= threshold <= 1.0:
             raise ValueError(f"threshold {threshold} is outside 0..1")
         u, added = update_ratio(self.P, self.P_i, self.config.novelty_radius_voxels)

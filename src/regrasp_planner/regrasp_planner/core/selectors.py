@@ -95,7 +95,7 @@ class PaperSplit:
 
 
 def paper_split(ctx: SelectionContext, candidates: list[int]) -> PaperSplit:
-    """Algorithm 2: sort candidates by how they collide with previous grasps."""
+    """Algorithm 2's sets (its lines 7-18): sort candidates by how they collide with previous grasps."""
     g = ctx.graph
     gnc, gcpa, gcps = [], [], []
     for c in candidates:
@@ -124,6 +124,8 @@ class PaperSelector:
     name = "paper"
 
     def rank(self, ctx: SelectionContext) -> list[int]:
+        """Algorithm 2 of the paper: the current node's neighbors, most dissimilar from the
+        grasps held so far first (G_nc shuffled, then G_cpa shuffled, then G_cps by rotation)."""
         cands = ctx.graph.neighbors(ctx.current)
         s = paper_split(ctx, cands)
         nc = list(s.no_collision)
