@@ -17,26 +17,30 @@ def random_graph(rng, n=7, p=0.45):
     return g
 
 
-def enumerate_optimum(g, observed, start, max_depth):
-    """Shortest walk from start whose union covers everything the component can see."""
-    comp = g.component(start)
-    full = np.zeros_like(observed[start])
-    for i in comp:
-        full |= observed[i]
+def fewest_by_enumeration(g, observed, start, done, max_depth):
+    """Fewest re-grasps of any walk from start whose union of observations is `done`."""
+    def walks(path, depth):
+        if len(path) == depth + 1:
+            yield path
+            return
+        for j in g.neighbors(path[-1]):
+            yield from walks(path + [j], depth)
     for depth in range(max_depth + 1):
-        def walks(path):
-            if len(path) == depth + 1:
-                yield path
-                return
-            for j in g.neighbors(path[-1]):
-                yield from walks(path + [j])
-        for w in walks([start]):
-            m = np.zeros_like(full)
+        for w in walks([start], depth):
+            m = np.zeros_like(observed[start])
             for i in w:
                 m |= observed[i]
-            if np.array_equal(m, full):
+            if done(m):
                 return depth
     return None
+
+
+def enumerate_optimum(g, observed, start, max_depth):
+    """Shortest walk from start whose union covers everything the component can see."""
+    full = np.zeros_like(observed[start])
+    for i in g.component(start):
+        full |= observed[i]
+    return fewest_by_enumeration(g, observed, start, lambda m: np.array_equal(m, full), max_depth)
 
 
 @pytest.mark.parametrize("trial", range(12))
@@ -72,3 +76,43 @@ def test_dilation_within_threshold():
     nb = neighbor_lists(pts, 0.005)
     seen = np.array([True, False, False])
     np.testing.assert_array_equal(dilate(seen, nb), [True, True, False])
+
+
+def enumerate_min_samples(g, observed, start, need, max_depth):
+    """Fewest re-grasps of any walk from start observing at least `need` samples."""
+    return fewest_by_enumeration(g, observed, start, lambda m: m.sum() >= need, max_depth)
+
+
+@pytest.mark.parametrize("trial", range(8))
+def test_min_samples_target_is_exact_and_bounded_by_any_walk(trial):
+    """The optimum at another walk's coverage (Table I's (b)) is the fewest re-grasps reaching
+    as many samples, so it never exceeds that walk's re-grasps."""
+    rng = np.random.default_rng(100 + trial)
+    g = random_graph(rng, n=8, p=0.5)
+    observed = {i: rng.random(50) < 0.25 for i in range(len(g.nodes))}
+    for start in range(len(g.nodes)):
+        if not g.neighbors(start):
+            continue
+        walk = [start]
+        for _ in range(4):                      # a random walk, like a selector's
+            walk.append(int(rng.choice(g.neighbors(walk[-1]))))
+        m = np.zeros(50, bool)
+        for i in walk:
+            m |= observed[i]
+        got = bfs_optimum(g, observed, start, max_depth=6, min_samples=int(m.sum()))
+        assert got.exhaustive
+        assert got.regrasps is not None and got.regrasps <= len(walk) - 1, (trial, start)
+        assert got.regrasps == enumerate_min_samples(g, observed, start, int(m.sum()), 6)
+        reached = np.zeros(50, bool)
+        for i in got.path:
+            reached |= observed[i]
+        assert reached.sum() >= m.sum()
+
+
+def test_a_search_cut_short_says_so():
+    rng = np.random.default_rng(7)
+    g = random_graph(rng, n=10, p=0.9)
+    observed = {i: rng.random(200) < 0.1 for i in range(len(g.nodes))}
+    assert bfs_optimum(g, observed, 0, max_depth=6).exhaustive
+    cut = bfs_optimum(g, observed, 0, max_depth=6, max_states=3)
+    assert not cut.exhaustive
