@@ -66,12 +66,6 @@ def parse_selectors(spec: str) -> list[str]:
     return names
 
 
-def voxel_keys(points: np.ndarray, size: float) -> set:
-    if len(points) == 0:
-        return set()
-    return set(map(tuple, np.floor(points / size).astype(np.int64)))
-
-
 class ObjectBench:
     """Ground truth of one object and the simulated observation of a node."""
 
@@ -344,11 +338,12 @@ def run_online_table(planner: Planner, bench: ObjectBench, kg: KnownShapeGraph, 
 def run_online(planner: Planner, bench: ObjectBench, start, seed: int, update_ratio: float, voxel: float,
                max_regrasps: int, q: np.ndarray, selector: str = "paper") -> dict:
     """Algorithm 1 in simulation with the robot's on-line knowledge only."""
+    from regrasp_perception.core.voxel_map import VoxelMap, update_ratio as algorithm3_ratio
     t0 = time.perf_counter()
     held = HeldGrasp(start.pose, start.arm, start.width)
     history = [held]
     P = np.zeros((0, 3))
-    vox_P: set = set()
+    vox_P = VoxelMap(voxel)
     seen_all = np.zeros(len(bench.samples), bool)
     regrasps, failures, ratios = 0, 0, []
     status = "DONE"
@@ -357,12 +352,12 @@ def run_online(planner: Planner, bench: ObjectBench, start, seed: int, update_ra
         nv = planner.plan_views(held, q, model, seed=seed)
         cams = [v.camera_in_object[:3, 3] for v in nv.reachable]
         seen = bench.observe(held, cams) if cams else np.zeros(len(bench.samples), bool)
-        Pi = bench.samples[seen & ~seen_all]
-        new = voxel_keys(bench.samples[seen], voxel) - vox_P
-        u = len(new) / max(len(vox_P) + len(new), 1)
+        vox_Pi = VoxelMap(voxel)
+        vox_Pi.insert(bench.samples[seen], np.zeros((int(seen.sum()), 3)))
+        u, _ = algorithm3_ratio(vox_P, vox_Pi, radius_voxels=0)
         ratios.append(u)
         seen_all |= seen
-        vox_P |= new
+        vox_P.merge(vox_Pi)
         P = bench.samples[seen_all]
         if regrasps > 0 and u < update_ratio:
             break
