@@ -6,6 +6,7 @@ The loop itself is regrasp_executive.core.session.ModelingSession.
 """
 from __future__ import annotations
 
+import concurrent.futures
 import os
 import queue
 import shutil
@@ -38,6 +39,8 @@ from regrasp_interfaces.srv import (AddView, Capture, CheckFinish, CommitGrasp, 
                                     PlanViews, ResetModel, ResetSim, SaveModel, StartModeling)
 
 from regrasp_executive import conversions as conv
+from regrasp_sim.core.limits import check_object, robot_limits
+from regrasp_sim.core.objects import ObjectError, load_object
 from regrasp_executive.core import results
 from regrasp_executive.core.session import (Cancelled, FinishCheck, GripperResult, ModelingSession, Motion,
                                             PortError, SessionConfig, SessionStats, ViewAdded, motion_duration)
@@ -304,6 +307,9 @@ class ExecutiveNode(Node):
         self.create_timer(float(self.p("watchdog_period")), self._watchdog, callback_group=cb)
 
         self._lock = threading.Lock()
+        # What the robot can model, measured once on its model (regrasp_sim.core.limits):
+        # requests are checked against it before anything moves.
+        self._limits = concurrent.futures.ThreadPoolExecutor(max_workers=1).submit(robot_limits)
         self.session: Optional[ModelingSession] = None
         self.session_id = ""
         self.thread: Optional[threading.Thread] = None
@@ -429,6 +435,10 @@ class ExecutiveNode(Node):
             return f"mesh file '{req.object}' is not readable"
         if req.initial_arm and req.initial_arm not in ("left", "right"):
             return f"initial_arm must be 'left' or 'right', not '{req.initial_arm}'"
+        try:   # a mesh the robot cannot model is refused here, with the measured reason
+            check_object(load_object(req.object, check=False), self._limits.result(timeout=120.0))
+        except ObjectError as e:
+            return str(e)
         for arm in ("left", "right"):
             if len(self.p(f"rest_posture_{arm}")) != 7:
                 return f"parameter rest_posture_{arm} needs 7 joint positions"

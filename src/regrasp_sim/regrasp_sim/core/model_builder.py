@@ -166,9 +166,17 @@ def palette_groups(colors: np.ndarray, faces: np.ndarray, levels: int = 6) -> di
     same12 = np.all(fq[:, 1] == fq[:, 2], axis=1)
     face_col = np.where(same12[:, None], fq[:, 1], face_col)
     keys, inv = np.unique(face_col, axis=0, return_inverse=True)
+    inv = inv.ravel()
+    # MuJoCo needs 4 vertices per mesh: a color on fewer (one stray triangle of a user
+    # mesh) joins the nearest color that has enough.
+    n_verts = np.array([len(np.unique(faces[inv == k])) for k in range(len(keys))])
+    big = np.nonzero(n_verts >= 4)[0]
+    if len(big):
+        for k in np.nonzero(n_verts < 4)[0]:
+            inv[inv == k] = big[np.argmin(np.linalg.norm(keys[big] - keys[k], axis=1))]
     groups = {}
-    for k, key in enumerate(keys):
-        fidx = np.nonzero(inv.ravel() == k)[0]
+    for k in np.unique(inv):
+        fidx = np.nonzero(inv == k)[0]
         # the true mean color of those vertices (not the quantized one)
         mean = colors[faces[fidx]].reshape(-1, 3).mean(axis=0)
         groups[tuple(mean)] = fidx

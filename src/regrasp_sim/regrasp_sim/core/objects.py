@@ -39,6 +39,11 @@ class ObjectModel:
     mass: float                     # kg
     convex_pieces: list[np.ndarray]  # point sets whose convex hulls form the collision shape
     source: str = "builtin"         # "builtin" or the mesh file path
+    # Center of mass (object frame) when the surface alone does not give it (an open mesh:
+    # from the solid that `mass_properties` names); None = the centroid of the closed surface.
+    com: np.ndarray | None = None
+    mass_properties: str = "closed surface"   # the solid whose volume and centroid were used
+    repairs: tuple[str, ...] = ()             # what loading fixed in a user mesh
 
     @property
     def extents(self) -> np.ndarray:
@@ -61,6 +66,8 @@ class ObjectModel:
     def center_of_mass(self) -> np.ndarray:
         """Centroid of the solid the mesh bounds, uniform density (object frame): a bottle's
         is 26 mm below its box center (the neck is thin), a mug's towards its handle."""
+        if self.com is not None:
+            return np.asarray(self.com, float).copy()
         c = np.asarray(self.to_trimesh().center_mass, float)
         return c if np.all(np.isfinite(c)) else 0.5 * (self.vertices.min(0) + self.vertices.max(0))
 
@@ -123,6 +130,22 @@ def minimum_width(points: np.ndarray, n_dirs: int = 600) -> float:
     d = np.vstack(dirs)
     proj = pts @ d.T
     return float((proj.max(axis=0) - proj.min(axis=0)).min())
+
+
+def maximum_width(points: np.ndarray, n_dirs: int = 600) -> float:
+    """Max over directions of the point set's extent: how far across the object is at its
+    longest (a sphere's diameter, a box's space diagonal)."""
+    pts = np.asarray(points, float)
+    try:
+        from scipy.spatial import ConvexHull
+        pts = pts[ConvexHull(pts).vertices]
+    except Exception:
+        pass
+    if len(pts) <= 2000:   # exact: the farthest pair of hull vertices
+        d = pts[:, None, :] - pts[None, :, :]
+        return float(np.sqrt((d ** 2).sum(axis=2).max()))
+    proj = pts @ _fibonacci_sphere(n_dirs).T
+    return float((proj.max(axis=0) - proj.min(axis=0)).max())
 
 
 def _fibonacci_sphere(n: int) -> np.ndarray:
@@ -452,22 +475,176 @@ def default_color_pattern(vertices: np.ndarray) -> np.ndarray:
     return _checker(["#d35400", "#2980b9", "#f1c40f", "#27ae60", "#ecf0f1"], 0.02)(vertices)
 
 
-def _pieces_for_mesh(vertices: np.ndarray, n_slabs: int = 4) -> list[np.ndarray]:
-    """Approximate convex decomposition: slabs along the principal axis (hull of each)."""
-    c = vertices - vertices.mean(axis=0)
+def _pieces_for_mesh(vertices: np.ndarray, n_slabs: int = 4, surface: np.ndarray | None = None) -> list[np.ndarray]:
+    """Approximate convex decomposition of one connected part: overlapping slabs along its
+    principal axis (hull of each). Points sampled on the surface fill the slabs between
+    far-apart vertices (a cylinder has vertices at its two ends only)."""
+    pts = vertices if surface is None else np.vstack([vertices, surface])
+    c = pts - pts.mean(axis=0)
     axis = np.linalg.svd(c, full_matrices=False)[2][0]
     t = c @ axis
     edges = np.linspace(t.min(), t.max(), n_slabs + 1)
+    pad = 0.05 * (edges[1] - edges[0])   # overlap: no seam between neighbouring slabs
     out = []
     for lo, hi in zip(edges[:-1], edges[1:]):
-        sel = (t >= lo - 1e-9) & (t <= hi + 1e-9)
+        sel = (t >= lo - pad) & (t <= hi + pad)
         if sel.sum() >= 4 and np.linalg.matrix_rank(c[sel] - c[sel].mean(axis=0), tol=1e-6) == 3:
-            out.append(vertices[sel])
-    return out or [vertices]
+            out.append(pts[sel])
+    return out or [pts]
+
+
+def repair_mesh(mesh) -> tuple[object, list[str]]:
+    """Clean a user's triangle mesh in place of the physics' and evaluation's needs: merge
+    duplicate vertices, drop degenerate (zero-area) and duplicate faces and unused vertices,
+    make the winding consistent and the normals point outwards (per connected part).
+    Returns the mesh and what was fixed (empty when nothing was)."""
+    import trimesh
+    notes = []
+    n_v = len(mesh.vertices)
+    mesh.merge_vertices()
+    if len(mesh.vertices) < n_v:
+        notes.append(f"merged {n_v - len(mesh.vertices)} duplicate vertices")
+    keep = mesh.nondegenerate_faces(height=1e-9)
+    if not keep.all():
+        notes.append(f"removed {int((~keep).sum())} degenerate faces")
+        mesh.update_faces(keep)
+    uniq = mesh.unique_faces()
+    if not uniq.all():
+        notes.append(f"removed {int((~uniq).sum())} duplicate faces")
+        mesh.update_faces(uniq)
+    mesh.remove_unreferenced_vertices()
+    flip = _outward_winding(mesh)
+    if flip.any():
+        faces = np.asarray(mesh.faces).copy()
+        faces[flip] = faces[flip][:, ::-1]
+        mesh.faces = faces
+        notes.append(f"re-oriented {int(flip.sum())} faces (inconsistent or inward winding)")
+    return mesh, notes
+
+
+def _outward_winding(mesh) -> np.ndarray:
+    """Which faces to reverse so that neighbours traverse their shared edge in opposite
+    directions (a consistent winding) and each connected part's faces point outwards (its
+    signed volume about its own centroid positive). Breadth-first over face adjacency."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import breadth_first_order, connected_components
+    faces = np.asarray(mesh.faces, np.int64)
+    n = len(faces)
+    adj = np.asarray(mesh.face_adjacency, np.int64).reshape(-1, 2)
+    shared = np.asarray(mesh.face_adjacency_edges, np.int64).reshape(-1, 2)
+
+    def forward(fi, u, v):   # does face fi run u -> v?
+        f = faces[fi]
+        return np.any((f == u[:, None]) & (np.roll(f, -1, axis=1) == v[:, None]), axis=1)
+    # Neighbours that run their shared edge the same way need opposite flips.
+    differ = forward(adj[:, 0], shared[:, 0], shared[:, 1]) == forward(adj[:, 1], shared[:, 0], shared[:, 1])
+    graph = coo_matrix((np.arange(1, len(adj) + 1), (adj[:, 0], adj[:, 1])), shape=(n, n)).tocsr()
+    graph = graph + graph.T
+    n_parts, labels = connected_components(graph, directed=False)
+    flip = np.zeros(n, bool)
+    done = np.zeros(n, bool)
+    for root in range(n):
+        if done[root]:
+            continue
+        order, pred = breadth_first_order(graph, root, directed=False, return_predecessors=True)
+        done[order] = True
+        for fi in order[1:]:
+            k = graph[fi, pred[fi]] - 1
+            flip[fi] = flip[pred[fi]] ^ bool(differ[k])
+    v = np.asarray(mesh.vertices, float)
+    oriented = np.where(flip[:, None], faces[:, ::-1], faces)
+    for part in range(n_parts):
+        sel = labels == part
+        tri = v[oriented[sel]]
+        tri = tri - tri.reshape(-1, 3).mean(axis=0)
+        if np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])).sum() < 0:
+            flip[sel] = ~flip[sel]
+    return flip
+
+
+def mass_properties(mesh) -> tuple[float, np.ndarray, str]:
+    """(volume m^3, centroid, which solid) of what a user mesh bounds, part by part.
+
+    A closed part is its own solid. An open one (a missing lid, a hole) is closed by filling
+    its holes with fans when that makes it watertight, and is otherwise replaced by its
+    convex hull: the solid a gripper closing on the open surface meets."""
+    import trimesh
+    parts = mesh.split(only_watertight=False) if mesh.body_count > 1 else [mesh]
+    vols, cents, kinds = [], [], set()
+    for part in parts:
+        if len(part.faces) < 4:
+            continue
+        solid, kind = part, "closed surface"
+        if not part.is_watertight:
+            filled = _close_holes(part)
+            if filled is not None and filled.is_watertight and filled.volume > 0:
+                solid, kind = filled, "surface with its holes closed"
+            else:
+                solid, kind = part.convex_hull, "convex hull of the open surface"
+        vol = float(solid.volume)
+        if not np.isfinite(vol) or vol <= 0:   # inside out or flat: the hull is the solid
+            solid, kind = part.convex_hull, "convex hull of the open surface"
+            vol = float(solid.volume)
+        if vol > 0:
+            vols.append(vol)
+            cents.append(np.asarray(solid.center_mass, float))
+            kinds.add(kind)
+    if not vols:
+        hull = mesh.convex_hull
+        return float(hull.volume), np.asarray(hull.center_mass, float), "convex hull of the open surface"
+    vols = np.asarray(vols)
+    com = (vols[:, None] * np.asarray(cents)).sum(axis=0) / vols.sum()
+    kind = ", ".join(sorted(kinds))
+    if len(vols) > 1:
+        kind = f"{len(vols)} parts: {kind}"
+    return float(vols.sum()), com, kind
+
+
+def _close_holes(part):
+    """The part with each boundary loop closed by a fan around the loop's centroid (a lid
+    on an open can), or None when its boundary is not a set of simple, flat loops."""
+    import trimesh
+    f = np.asarray(part.faces, np.int64)
+    edges = np.vstack([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
+    key = np.sort(edges, axis=1)
+    _, inv, count = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+    boundary = edges[count[inv.ravel()] == 1]
+    if len(boundary) == 0 or np.any(count > 2):
+        return None
+    nxt = {}
+    for a, b in boundary:
+        if a in nxt:           # two boundary edges leave one vertex: not simple loops
+            return None
+        nxt[int(a)] = int(b)
+    verts, faces = [np.asarray(part.vertices, float)], [f]
+    n = len(verts[0])
+    while nxt:
+        start = next(iter(nxt))
+        loop, v = [start], nxt.pop(start)
+        while v != start:
+            if v not in nxt:
+                return None
+            loop.append(v)
+            v = nxt.pop(v)
+        ring = verts[0][loop]
+        # Only a flat hole gets a lid: a fan over a bent one (a torn corner) is no solid.
+        dev = np.linalg.svd(ring - ring.mean(axis=0), compute_uv=False)
+        if dev[-1] / np.sqrt(len(loop)) > 0.01 * max(dev[0] / np.sqrt(len(loop)), 1e-9):
+            return None
+        c = n
+        verts.append(ring.mean(axis=0)[None])
+        n += 1
+        # The fan runs against the boundary edges' direction: winding stays consistent.
+        faces.append(np.array([[loop[(i + 1) % len(loop)], loop[i], c] for i in range(len(loop))]))
+    return trimesh.Trimesh(np.vstack(verts), np.vstack(faces), process=False)
 
 
 def load_mesh_file(path: str | Path, mass: float | None = None, density: float = 400.0) -> ObjectModel:
-    """A user mesh (STL/OBJ/PLY, meters). Its own vertex colors are kept when present."""
+    """A user mesh (STL/OBJ/PLY, meters). Its own vertex colors are kept when present.
+
+    The mesh is repaired (`repair_mesh`); mass and center of mass come from the solid it
+    bounds, or where it is open from that solid closed or its hull (`mass_properties`); the
+    collision shape is a convex decomposition of each connected part."""
     path = Path(path).expanduser()
     if path.suffix.lower() not in MESH_SUFFIXES:
         raise ObjectError(f"mesh file '{path}': unsupported format '{path.suffix}' "
@@ -481,9 +658,12 @@ def load_mesh_file(path: str | Path, mass: float | None = None, density: float =
         raise ObjectError(f"mesh file '{path}' is unreadable: {exc}") from None
     if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
         raise ObjectError(f"mesh file '{path}' is unreadable: no triangles found")
-    v = np.asarray(mesh.vertices, float)
-    if not np.all(np.isfinite(v)):
+    if not np.all(np.isfinite(np.asarray(mesh.vertices, float))):
         raise ObjectError(f"mesh file '{path}' has non-finite vertex coordinates")
+    mesh, repairs = repair_mesh(mesh)
+    if len(mesh.faces) < 4:
+        raise ObjectError(f"mesh file '{path}' has {len(mesh.faces)} faces with any area: not a surface")
+    v = np.asarray(mesh.vertices, float)
     center = 0.5 * (v.min(axis=0) + v.max(axis=0))
     v = v - center
     colors = None
@@ -494,11 +674,24 @@ def load_mesh_file(path: str | Path, mass: float | None = None, density: float =
             colors = None
     if colors is None:
         colors = default_color_pattern(v)
+    mesh.vertices = v
+    volume, com, solid = mass_properties(mesh)
+    if not mesh.is_watertight:
+        repairs.append(f"open surface: mass from its {solid}")
     if mass is None:
-        vol = abs(mesh.volume) if mesh.is_watertight else mesh.convex_hull.volume
-        mass = float(np.clip(density * vol, 0.02, 2.0))
+        mass = float(max(density * volume, 0.02))   # no upper clip: a heavy object is refused by its mass
+    pieces = []
+    parts = mesh.split(only_watertight=False) if mesh.body_count > 1 else [mesh]
+    for part in parts:
+        if len(part.faces) < 4 or part.area <= 0:
+            continue
+        surf = trimesh.sample.sample_surface(part, 400, seed=0)[0]
+        pieces += _pieces_for_mesh(np.asarray(part.vertices, float), surface=surf)
+    if len(parts) > 1:
+        repairs.append(f"{len(parts)} separate parts (one rigid object, one collision shape per part)")
     return ObjectModel(name=path.stem, vertices=v, faces=np.asarray(mesh.faces, np.int64), vertex_colors=colors,
-                       mass=mass, convex_pieces=_pieces_for_mesh(v), source=str(path))
+                       mass=mass, convex_pieces=pieces or [v], source=str(path), com=com,
+                       mass_properties=solid, repairs=tuple(repairs))
 
 
 def load_object(name_or_path: str, check: bool = True) -> ObjectModel:

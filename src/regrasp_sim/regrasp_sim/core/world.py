@@ -17,6 +17,7 @@ import mujoco
 import numpy as np
 
 from regrasp_sim.core import kinematics as kin
+from regrasp_sim.core import limits
 from regrasp_sim.core import robot_description as rd
 from regrasp_sim.core.model_builder import (CAMERA_NAME, OBJECT_BODY, PAD_BIT, RENDER_GROUPS, PhysicsConfig,
                                             build_spec)
@@ -36,6 +37,8 @@ PALM_Z = -0.092           # the object may not reach above this in the hand fram
 GRASP_CENTER = np.array([0.0, 0.0, -0.125])   # between the pads, hand frame (mid-closure)
 PALM_HALF = 0.058
 MIN_GRASP_WIDTH = 0.012   # thinner than this the pads cannot squeeze it reliably
+# The reset puts the object's top between 4 mm and this far below the palm.
+RESET_PALM_CLEARANCE = 0.024
 # Where the hand presents the object: grasp center this far in front of the camera.
 PRESENT_DISTANCE = 0.55
 
@@ -172,9 +175,19 @@ class TalosWorld:
         self._failure_rng = np.random.default_rng(0)
         self.injected_grasp_failures = 0
         self._install(build_spec(self.urdf, None, self.physics, self.srdf).compile())
+        # What the gripper can hold, measured on this model (limits.check_object).
+        self.limits = limits.measure(self.model, self.physics, palm_clearance=RESET_PALM_CLEARANCE)
         self._postures = self._presentation_postures()
         self._set_posture(self.data, self._rest_configuration(), open_grippers=True)
         mujoco.mj_forward(self.model, self.data)
+        # Which side of the closing axis (hand y) the single finger is on, fingers open.
+        self._single_on_neg = {}
+        for arm in rd.ARMS:
+            hand = self.frame_pose(rd.HAND_FRAME[arm])
+            ys = [((self.data.geom_xpos[g] - hand[:3, 3]) @ hand[:3, 1], mujoco.mj_id2name(
+                self.model, mujoco.mjtObj.mjOBJ_BODY, self.model.geom_bodyid[g]).endswith("_3_link"))
+                for g in self.pad_geoms[arm]]
+            self._single_on_neg[arm] = bool(np.mean([y for y, single in ys if single]) < 0)
 
     # -- model bookkeeping -------------------------------------------------------------
     def _install(self, model: mujoco.MjModel, data: mujoco.MjData | None = None) -> None:
@@ -275,7 +288,11 @@ class TalosWorld:
                     * self.model.geom_size[gid]
             R = self.data.geom_xmat[gid].reshape(3, 3)
             along = (v @ R.T + self.data.geom_xpos[gid] - hand[:3, 3]) @ y
-            (pos if along.mean() > 0 else neg).append(along)
+            # Sides by finger (the single one against the pair), not by where they are now:
+            # fingers closed past each other give a negative gap, not a small positive one.
+            single = mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_BODY,
+                                       self.model.geom_bodyid[gid]).endswith("_3_link")
+            (neg if single == self._single_on_neg[arm] else pos).append(along)
         if not pos or not neg:
             raise SimError(f"the {arm} gripper has no fingertip pads on both sides")
         return float(min(a.min() for a in pos) - max(a.max() for a in neg))
@@ -372,13 +389,72 @@ class TalosWorld:
         return width, ""
 
     @staticmethod
+    def hold_margin(surface: np.ndarray, hand_in_object: np.ndarray, com: np.ndarray, mass: float,
+                    pinch_force: float, friction: float, torsion: float = 0.0,
+                    single_on_low: bool = True) -> float:
+        """How many times over a grasp holds the object's weight (>= 1: it holds), from the
+        contact patches the pads would press on.
+
+        A two-sided pinch of `pinch_force` per side with sliding `friction` carries
+        2 mu F; the weight also turns the object about the contact line (the closing axis
+        through the patches) with the lever of its center of mass, which the patches resist
+        with one friction contact per fingertip (where its patch is centered, the side's
+        force shared) times its distance from the pivot, plus the contacts' torsional
+        friction (`torsion`, m): a face under both fingers of the pair holds, an edge or a
+        corner pivots out. `single_on_low`: the single finger is on the hand's -y side."""
+        p = (surface - hand_in_object[:3, 3]) @ hand_in_object[:3, :3]
+        in_pads = (np.abs(p[:, 0]) < PAD_HALF_X) & (p[:, 2] > PAD_Z[0]) & (p[:, 2] < PAD_Z[1])
+        if in_pads.sum() < 20:
+            return 0.0
+        y = p[:, 1]
+        band = 0.002   # points this close to the outermost ones touch the pad
+        # One contact per fingertip, where its patch is centered, sharing its side's force:
+        # the pair of fingers on one side (x < 0, x > 0), the single finger on the other.
+        hi = in_pads & (y > y[in_pads].max() - band)
+        lo = in_pads & (y < y[in_pads].min() + band)
+        contacts = []   # (x, z, share of the pinch force)
+        for sel, pair in ((hi, single_on_low), (lo, not single_on_low)):
+            groups = [sel & (p[:, 0] < 0), sel & (p[:, 0] >= 0)] if pair else [sel]
+            groups = [g for g in groups if g.any()]
+            for g in groups:
+                contacts.append((*p[g][:, [0, 2]].mean(axis=0), 1.0 / len(groups)))
+        c = np.array([(x, z) for x, z, _ in contacts])
+        share = np.array([f for _, _, f in contacts])
+        c_hand = (np.asarray(com, float) - hand_in_object[:3, 3]) @ hand_in_object[:3, :3]
+        # The object pivots about the closing axis through the contacts' center.
+        pivot = (share[:, None] * c).sum(axis=0) / share.sum()
+        lever = float(np.linalg.norm(c_hand[[0, 2]] - pivot))
+        weight = max(mass, 1e-6) * limits.GRAVITY
+        resist = pinch_force * float((share * (friction * np.linalg.norm(c - pivot, axis=1) + torsion)).sum())
+        carry = 2.0 * friction * pinch_force / weight
+        turn = resist / max(weight * lever, 1e-12)
+        return float(min(carry, turn))
+
+    @staticmethod
     def sample_grasp(obj: ObjectModel, surface: np.ndarray, rng: np.random.Generator,
-                     tries: int = 4000, max_lever: float = 0.07) -> tuple[np.ndarray, float]:
-        """A feasible grasp (hand pose in the object frame) drawn with rng."""
-        from scipy.spatial.transform import Rotation
+                     tries: int = 4000, max_lever: float = 0.07, grip: tuple | None = None,
+                     batch: int = 8) -> tuple[np.ndarray, float]:
+        """A feasible grasp (hand pose in the object frame) drawn with rng: the best holding
+        of `batch` feasible ones (hold_margin with grip = (pinch force N, friction,
+        torsional friction m, single finger on -y)); without grip, the patches' radius over the lever).
+
+        The closing axis is a convex-hull face's normal drawn by area, so one pad lies flat
+        on a face (a flat box is mostly pinched across its thin side); the fingers point
+        along a random direction across it."""
+        from scipy.spatial import ConvexHull
         com = obj.center_of_mass
+        hull = ConvexHull(surface)
+        tri = surface[hull.simplices]
+        areas = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+        normals = hull.equations[:, :3]
+        best, found, weakest = None, 0, 0.0
         for _ in range(tries):
-            R = Rotation.random(random_state=rng.integers(2**31)).as_matrix()   # hand axes in object frame
+            yv = -normals[rng.choice(len(normals), p=areas / areas.sum())]   # closing axis (object frame)
+            e1 = np.cross(yv, [1.0, 0.0, 0.0] if abs(yv[0]) < 0.9 else [0.0, 1.0, 0.0])
+            e1 /= np.linalg.norm(e1)
+            th = rng.uniform(0.0, 2.0 * math.pi)
+            zv = math.cos(th) * e1 + math.sin(th) * np.cross(yv, e1)       # fingers' direction
+            R = np.column_stack([np.cross(yv, zv), yv, zv])                 # hand axes in object frame
             p = surface @ R                     # object points rotated into hand axes (origin = object center)
             # Slide along the finger width (x) to a random place on the object, approach (z)
             # so the object top sits just below the palm, and center between the pads (y).
@@ -387,7 +463,7 @@ class TalosWorld:
             if band.sum() < 20:
                 continue
             top = p[band, 2].max()
-            z0 = top - (PALM_Z - 0.004 - rng.uniform(0.0, 0.02))
+            z0 = top - (PALM_Z - 0.004 - rng.uniform(0.0, RESET_PALM_CLEARANCE - 0.004))
             sel = band & (p[:, 2] - z0 > PAD_Z[0]) & (p[:, 2] - z0 < PAD_Z[1])
             if sel.sum() < 20:
                 continue
@@ -398,9 +474,27 @@ class TalosWorld:
             width, _ = TalosWorld.grasp_width(surface, T)
             # Object center (its center of mass) near the pads: small lever, steady hold.
             lever = np.linalg.norm(T[:3, :3].T @ (com - T[:3, 3]) - GRASP_CENTER)
-            if np.isfinite(width) and lever < max_lever:
-                return T, width
-        raise SimError(f"no feasible grasp found on object '{obj.name}' in {tries} samples")
+            if not (np.isfinite(width) and lever < max_lever):
+                continue
+            if grip is None:
+                margin = TalosWorld.hold_margin(surface, T, com, 1.0, 1.0, 1.0)
+            else:
+                margin = TalosWorld.hold_margin(surface, T, com, obj.mass, *grip)
+                weakest = max(weakest, margin)
+                if margin < 1.0:
+                    continue
+            found += 1
+            if best is None or margin > best[0]:
+                best = (margin, T, width)
+            if found >= batch:
+                break
+        if best is None and weakest > 0.0:
+            raise SimError(f"no grasp on object '{obj.name}' holds its {obj.mass:.2f} kg in {tries} samples: the "
+                           f"best carries {weakest:.2f} times its weight and turn (pinch {grip[0]:.1f} N, "
+                           f"friction {grip[1]:.2f})")
+        if best is None:
+            raise SimError(f"no feasible grasp found on object '{obj.name}' in {tries} samples")
+        return best[1], best[2]
 
     # -- reset -------------------------------------------------------------------------
     def reset(self, obj: str | ObjectModel, arm: str = "left", hand_in_object: np.ndarray | None = None,
@@ -412,11 +506,14 @@ class TalosWorld:
         if arm not in rd.ARMS:
             raise SimError(f"unknown arm '{arm}': use 'left' or 'right'")
         model_obj = load_object(obj) if isinstance(obj, str) else obj
-        model_obj.check_fits_robot()
+        limits.check_object(model_obj, self.limits)
         rng = np.random.default_rng(seed)
         surface = model_obj.sample_surface(0.003, seed=seed)
+        # Pads' squeeze, sliding and torsional friction: what a sampled grasp must hold with.
+        grip = (self.limits.pinch_force, self.limits.friction, float(self.physics.friction[1]),
+                self._single_on_neg[arm])
         if hand_in_object is None:
-            G, width = self.sample_grasp(model_obj, surface, rng)
+            G, width = self.sample_grasp(model_obj, surface, rng, grip=grip)
         else:
             G = np.asarray(hand_in_object, float)
             if G.shape != (4, 4) or not np.all(np.isfinite(G)):
@@ -439,7 +536,7 @@ class TalosWorld:
             why = ""
             for attempt in range(1 if hand_in_object is not None else max_attempts):
                 if attempt:   # the seeded sequence of candidates continues: still deterministic
-                    G, width = self.sample_grasp(model_obj, surface, rng)
+                    G, width = self.sample_grasp(model_obj, surface, rng, grip=grip)
                 self.data = mujoco.MjData(model)
                 self.data.time = old[1].time   # sim time (/clock) never runs backwards
                 ok, why = self._place_and_close(model_obj, arm, G, close_time, settle_time)
@@ -465,7 +562,11 @@ class TalosWorld:
             # The width where the fingers stopped, not the sampled pose's extent between the
             # pads: the object settles, and a curved or tilted one spans more of the pads'
             # length than their gap (the mug's body and handle 84.5 mm, the pads 78 mm apart).
-            self.grasp = HeldGrasp(arm, kin.inv(self.object_pose()) @ T_hand, self.pad_gap(arm))
+            width = self.pad_gap(arm)
+            if not 0.0 < width <= self.limits.max_opening:   # _place_and_close checked it: a bug
+                raise SimError(f"internal error: reset would report a {width * 1000:.1f} mm grasp width "
+                               f"(the pads open {self.limits.max_opening * 1000:.0f} mm)")
+            self.grasp = HeldGrasp(arm, kin.inv(self.object_pose()) @ T_hand, width)
             self._fresh_grasp = set(rd.ARMS) - {arm}
             self.encoders.reseed(seed)
             self.image_rng = np.random.default_rng(seed + 1)
@@ -507,6 +608,13 @@ class TalosWorld:
         moved = float(np.linalg.norm(self.object_pose()[:3, 3] - T_obj[:3, 3]))
         if not self.object_in_hand(arm):
             return False, f"no pad contact on both sides after settling, moved {moved * 1000:.0f} mm"
+        # Pads touching on both sides can still have closed past each other (on a rim, a
+        # wall, or nothing): a held width must be a width the pads can be apart.
+        gap = self.pad_gap(arm)
+        if not MIN_GRASP_WIDTH / 2 <= gap <= self.limits.max_opening:
+            return False, (f"the pads stopped {gap * 1000:.0f} mm apart, outside the "
+                           f"{MIN_GRASP_WIDTH / 2 * 1000:.0f}..{self.limits.max_opening * 1000:.0f} mm "
+                           f"a held object can keep them")
         if moved > 0.015:
             return False, f"moved {moved * 1000:.0f} mm while settling"
         return True, ""
