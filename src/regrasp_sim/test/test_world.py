@@ -440,3 +440,73 @@ def test_hold_test_turns_gravity_through_the_hand(world):
     g = world.reset("bowl", "left", seed=0)
     assert not np.allclose(g.hand_in_object, G, atol=1e-3)
     assert world._hold_test("left")[0]
+
+
+# -- any graspable mesh: a reset grasp that holds, a width that is real -------------------
+def _flat_box_surface(size=(0.15, 0.10, 0.03)):
+    return trimesh.creation.box(size)
+
+
+def test_hold_margin_weighs_the_pinch_against_weight_and_lever():
+    """The physics of the reset's choice: a pinch across a flat box's thin side, centered on
+    its center of mass, is limited by sliding (2 mu F over the weight); the same pinch 70 mm
+    off the center turns the box about the contact line first, and three times the mass
+    makes it let go there while the centered grasp still holds."""
+    surface = trimesh.sample.sample_surface_even(_flat_box_surface(), 6000, seed=0)[0]
+    com = np.zeros(3)
+    face = np.eye(4)
+    face[:3, :3] = np.column_stack([[1, 0, 0], [0, 0, 1], [0, -1, 0]])   # close along the box's z (30 mm)
+    face[:3, 3] = face[:3, :3] @ np.array([0.0, 0.0, 0.125])              # grasp center on the box center
+    grip = (6.0, 1.0, 0.01)
+    m_face = TalosWorld.hold_margin(surface, face, com, 0.2, *grip)
+    assert m_face == pytest.approx(2 * 1.0 * 6.0 / (0.2 * 9.81))
+    off = face.copy()
+    off[:3, 3] += np.array([0.07, 0.0, 0.0])                               # pads near one end
+    m_off = TalosWorld.hold_margin(surface, off, com, 0.2, *grip)
+    assert m_off < m_face / 2
+    assert TalosWorld.hold_margin(surface, off, com, 0.6, *grip) == pytest.approx(m_off / 3, rel=1e-6)
+    assert TalosWorld.hold_margin(surface, face, com, 0.6, *grip) > 1.0 > m_off / 3
+
+
+def test_flat_box_is_held_across_its_thin_side(world, tmp_path):
+    """A flat box 30 mm thick: the reset pinches it flat across its thin side (pads on its
+    two large faces), and the hold was checked before reset reports it."""
+    path = tmp_path / "flat_box.stl"
+    _flat_box_surface().export(path)
+    for seed in (0, 1):
+        g = world.reset(str(path), "left", seed=seed)
+        assert g.width == pytest.approx(0.03, abs=0.0015), seed
+        closing = g.hand_in_object[:3, 1]            # the hand's closing axis in the object frame
+        assert abs(closing[2]) > math.cos(math.radians(3)), (seed, closing)
+        world.step_for(0.3)
+        assert world.object_in_hand("left")
+
+
+def test_open_can_is_held_at_a_real_width(world, tmp_path):
+    """An open-topped can (not watertight): the collision shape is its closed hull, the
+    width reset reports is the can's, never a negative or wider-than-the-gripper one."""
+    c = trimesh.creation.cylinder(radius=0.033, height=0.12, sections=40)
+    top = np.abs(c.face_normals[:, 2] - 1) < 1e-6
+    path = tmp_path / "open_can.stl"
+    trimesh.Trimesh(c.vertices, c.faces[~top], process=False).export(path)
+    g = world.reset(str(path), "left", seed=0)
+    assert 0.0 < g.width <= world.limits.max_opening
+    assert 0.06 < g.width < 0.07   # across the can (66 mm), not its rim
+
+
+def test_pad_gap_of_fingers_closed_on_nothing_is_negative(world):
+    """The single finger passes between the pair: closed on nothing, the pads are past each
+    other. pad_gap says so (it reported +5 mm before: sides were split by position)."""
+    world.reset("box", "left", seed=0)
+    world.run_gripper("right", rd.GRIPPER_CLOSED)
+    assert world.pad_gap("right") < -0.01
+    world.run_gripper("right", rd.GRIPPER_OPEN)
+    assert world.pad_gap("right") == pytest.approx(world.limits.max_opening, abs=1e-3)
+
+
+def test_reset_refuses_an_object_too_small_for_two_hands(world, tmp_path):
+    path = tmp_path / "fruit.stl"
+    trimesh.creation.icosphere(4, 0.0225).export(path)
+    with pytest.raises(ObjectError, match="too small for two hands side by side: 45 mm across"):
+        world.reset(str(path), "left", seed=0)
+    assert world.obj is not None and world.object_in_hand(world.grasp.arm)   # the world is unchanged
