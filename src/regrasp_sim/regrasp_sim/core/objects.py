@@ -38,7 +38,8 @@ class ObjectModel:
     vertex_colors: np.ndarray       # (N, 3) float64 in 0..1
     mass: float                     # kg
     convex_pieces: list[np.ndarray]  # point sets whose convex hulls form the collision shape
-    source: str = "builtin"         # "builtin" or the mesh file path
+    source: str = "builtin"         # "builtin", the mesh file path, or the corpus seed and kind
+    com: np.ndarray | None = None   # center of mass (object frame) when the density is not uniform
 
     @property
     def extents(self) -> np.ndarray:
@@ -59,8 +60,11 @@ class ObjectModel:
 
     @property
     def center_of_mass(self) -> np.ndarray:
-        """Centroid of the solid the mesh bounds, uniform density (object frame): a bottle's
-        is 26 mm below its box center (the neck is thin), a mug's towards its handle."""
+        """`com` when given, else the centroid of the solid the mesh bounds, uniform density
+        (object frame): a bottle's is 26 mm below its box center (the neck is thin), a mug's
+        towards its handle."""
+        if self.com is not None:
+            return np.asarray(self.com, float)
         c = np.asarray(self.to_trimesh().center_mass, float)
         return c if np.all(np.isfinite(c)) else 0.5 * (self.vertices.min(0) + self.vertices.max(0))
 
@@ -502,18 +506,22 @@ def load_mesh_file(path: str | Path, mass: float | None = None, density: float =
 
 
 def load_object(name_or_path: str, check: bool = True) -> ObjectModel:
-    """A built-in object by name, or a mesh file by path; checked against the robot's limits."""
+    """A built-in object by name, a development-corpus object (`corpus:i`, see corpus.py),
+    or a mesh file by path; checked against the robot's limits."""
     if not name_or_path or not str(name_or_path).strip():
-        raise ObjectError("no object given: use a built-in name (%s) or a mesh file path"
+        raise ObjectError("no object given: use a built-in name (%s), corpus:N or a mesh file path"
                           % ", ".join(list_objects()))
     key = str(name_or_path).strip()
+    from regrasp_sim.core import corpus   # imports this module: loaded on first use
     if key in BUILTIN_OBJECTS:
         obj = BUILTIN_OBJECTS[key]()
+    elif corpus.is_corpus_name(key):
+        obj = corpus.load_corpus_object(key)
     elif Path(key).suffix.lower() in MESH_SUFFIXES or "/" in key:
         obj = load_mesh_file(key)
     else:
-        raise ObjectError(f"unknown object '{key}': not a built-in name ({', '.join(list_objects())}) "
-                          f"nor a mesh file path")
+        raise ObjectError(f"unknown object '{key}': not a built-in name ({', '.join(list_objects())}), "
+                          f"a corpus object (corpus:0 .. corpus:{corpus.CORPUS_SIZE - 1}) nor a mesh file path")
     if check:
         obj.check_fits_robot()
     return obj
