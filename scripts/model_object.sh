@@ -2,6 +2,7 @@
 # Model one object end to end: start the graph, start modeling, show progress,
 # leave model.ply, mesh.ply, summary.json and bag/ in OUTDIR, stop every node.
 #   scripts/model_object.sh OBJECT OUTDIR [--selector NAME] [--seed N] [--threshold R] [--timeout S]
+# OBJECT: a built-in name (mug), a development-corpus object (corpus:N) or a mesh path.
 # Exits 0 only when the session ends DONE; otherwise non-zero with the reason.
 set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -11,6 +12,16 @@ mkdir -p "$OUT"
 OUT=$(cd "$OUT" && pwd)
 # shellcheck disable=SC1091
 source "$ROOT/scripts/env.sh"
+# A misspelt object is reported before any node starts.
+python3 -c 'import sys
+from regrasp_sim.core.corpus import expand_object_spec
+from regrasp_sim.core.objects import ObjectError
+try:
+    names = expand_object_spec(sys.argv[1])
+except ObjectError as e:
+    sys.exit(f"[model_object] {e}")
+if len(names) != 1:
+    sys.exit(f"[model_object] one object at a time, not {len(names)} ({sys.argv[1]}): see modeling_benchmark")' "$OBJECT"
 # A domain of our own: another graph on this machine must not answer our calls.
 export ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-$((100 + $$ % 100))}
 

@@ -196,7 +196,8 @@ def _short(text: str, n: int = 70) -> str:
 def markdown(rows: list[dict], meta: dict) -> str:
     f = lambda v, fmt: "–" if v is None else format(v, fmt)  # noqa: E731
     lines = [f"# End-to-end modeling benchmark ({meta['selector'] or 'default'} selector, seed {meta['seed']})", "",
-             f"{len(rows)} of {len(meta['objects'])} objects run.", "",
+             f"{len(rows)} of {len(meta['objects'])} objects run"
+             + (f" (node parameters overridden: `{meta['ros_args']}`)" if meta.get("ros_args") else "") + ".", "",
              "| object | status | coverage | Chamfer-L1 (mm) | F@5mm | re-grasps | grasp failures | views | wall (s) "
              "| cause |",
              "|---|---|---|---|---|---|---|---|---|---|"]
@@ -341,7 +342,9 @@ def main(argv=None):
                              stdout=open(out / "run_nodes.txt", "w"), stderr=subprocess.STDOUT, env=env,
                              start_new_session=True)
     rows = []
-    meta = {"selector": args.selector, "seed": args.seed, "objects": objects, "targets": TARGETS}
+    # Parameter overrides the nodes ran with (run_nodes.sh passes REGRASP_ROS_ARGS to every node).
+    meta = {"selector": args.selector, "seed": args.seed, "objects": objects, "targets": TARGETS,
+            "ros_args": os.environ.get("REGRASP_ROS_ARGS", "")}
     # Stopped with SIGTERM (a timeout, a kill): the graph is stopped too, not left running.
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(128 + signal.SIGTERM))
     try:

@@ -314,7 +314,9 @@ def write_plot(results: list[dict], path: Path) -> None:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--objects", default="all", help="comma-separated built-in objects, or 'all'")
+    ap.add_argument("--objects", default="all",
+                    help="'all' (the nine built-ins), 'corpus' (the development corpus), 'corpus:N' or "
+                         "built-in names, comma-separated")
     ap.add_argument("--starts", type=int, default=5, help="start grasps per object (paper: 5-7)")
     ap.add_argument("--out", default="results/table1", help="output directory")
     ap.add_argument("--seed", type=int, default=0)
@@ -328,12 +330,13 @@ def main(argv=None) -> int:
                     help="comma-separated selectors run on line from the same starts; 'paper' is always run "
                          "(e.g. paper,view_aware)")
     args, _ros = ap.parse_known_args(argv)
-    from regrasp_sim.core.objects import list_objects
+    from regrasp_sim.core.corpus import expand_object_spec
+    from regrasp_sim.core.objects import ObjectError
     from regrasp_sim.core.robot_description import talos_srdf, talos_urdf
-    names = list_objects() if args.objects == "all" else [s.strip() for s in args.objects.split(",") if s.strip()]
-    unknown = [n for n in names if n not in list_objects()]
-    if unknown:
-        print(f"unknown object(s) {unknown}; built-in: {', '.join(list_objects())}", file=sys.stderr)
+    try:
+        names = expand_object_spec(args.objects)
+    except ObjectError as e:
+        print(f"table1: {e}", file=sys.stderr)
         return 2
     from ..core.selectors import selector_names
     others = tuple(s.strip() for s in args.selectors.split(",") if s.strip() and s.strip() != "paper")
