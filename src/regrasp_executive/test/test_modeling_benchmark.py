@@ -97,7 +97,7 @@ def test_outputs_are_written_for_the_rows_so_far_and_can_be_rebuilt(tmp_path):
     assert [r["cause"] for r in data["rows"]] == ["", "stopped short"]
     assert data["meta"]["aggregate"]["within_targets"] == 1
     assert data["meta"]["aggregate"]["plan_next_grasp"] == {"calls": 1, "median_s": 2.0, "max_s": 2.0}
-    assert "2 of 3 objects run" in md and "| stopped short |" in md
+    assert "2 of 3 objects run" in md and "| stopped short |" in md and "| corpus:1 (mug) |" in md
     assert (tmp_path / "modeling.png").stat().st_size > 1000
     # A third row later: the files hold all three; --tabulate rebuilds them from the sessions.
     rows.append(mb.collect_row("corpus:2", refused, tmp_path / "corpus_2.progress.txt", 2, 3.0))

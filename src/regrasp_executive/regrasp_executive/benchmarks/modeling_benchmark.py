@@ -80,6 +80,9 @@ def _cancel_session(summary: Path, wait_s: float) -> None:
 def collect_row(obj: str, out: Path, progress: Path, rc: int | None, bench_wall_s: float | None) -> dict:
     """One table row from what the session left: summary.json, or the refusal start_modeling printed."""
     row = {"object": obj, "exit_code": rc, "bench_wall_s": bench_wall_s, "session_dir": out.name}
+    from regrasp_sim.core import corpus
+    if corpus.is_corpus_name(obj):
+        row["kind"] = corpus.corpus_kind(corpus.corpus_index(obj))
     summary = read_json(out / "summary.json")
     refusal = refusal_message(progress.read_text(errors="replace") if progress.exists() else "")
     if summary is not None:
@@ -203,7 +206,8 @@ def markdown(rows: list[dict], meta: dict) -> str:
              "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         cause = _short(r.get("cause") or "") or ("–" if r.get("within_targets") else "")
-        lines.append(f"| {r['object']} | {r.get('status')} | {f(r.get('coverage'), '.3f')} | "
+        name = f"{r['object']} ({r['kind']})" if r.get("kind") else r["object"]
+        lines.append(f"| {name} | {r.get('status')} | {f(r.get('coverage'), '.3f')} | "
                      f"{f(r.get('chamfer_l1_mm'), '.2f')} | {f(r.get('f_score_5mm'), '.3f')} | "
                      f"{r.get('regrasps', '–')} | {r.get('grasp_failures', '–')} | {r.get('views_captured', '–')} | "
                      f"{f(r.get('wall_time_s'), '.1f')} | {cause} |")
