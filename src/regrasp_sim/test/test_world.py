@@ -323,15 +323,40 @@ def test_reset_preempts_a_running_trajectory_and_keeps_time_monotonic(world):
     assert world.time > t and not world.busy
 
 
+def _path_collides(world, names, target, n=25, start=None):
+    """Do robot links touch anywhere on the joint-space line from now (or from `start`:
+    names -> positions) to target?"""
+    import mujoco
+    d = mujoco.MjData(world.model)
+    d.qpos[:] = world.data.qpos
+    for name, v in (start or {}).items():
+        d.qpos[world.qadr[name]] = v
+    adr = [world.qadr[name] for name in names]
+    q0, q1 = d.qpos[adr].copy(), np.asarray(target, float)
+    for t in np.linspace(0.0, 1.0, n):
+        d.qpos[adr] = q0 + t * (q1 - q0)
+        mujoco.mj_forward(world.model, d)
+        for c in d.contact[:d.ncon]:
+            b1, b2 = world.model.geom_bodyid[c.geom1], world.model.geom_bodyid[c.geom2]
+            if world.object_body not in (b1, b2) and c.dist < 0:
+                return True
+    return False
+
+
 def _both_hands_on_the_mug(world):
     """Left hand holds the mug; right hand brought to a handover grasp (planner's dual-arm IK)."""
     from regrasp_planner.core.kinematics import Kinematics
     from regrasp_planner.core.robot_model import RobotModel
     robot = RobotModel(world.urdf)
     ik = Kinematics(robot)
-    held = world.reset("mug", "left", seed=0)
+    # The left hand holds the mug where an any-orientation draw puts it (the scenario these
+    # handover tests were written for; the reset's own choice weighs the pinch).
+    from regrasp_sim.core.objects import load_object
+    mug = load_object("mug")
+    surface = mug.sample_surface(0.003, seed=0)
+    G0, _ = world.sample_grasp(mug, surface, np.random.default_rng(0))
+    held = world.reset(mug, "left", hand_in_object=G0, seed=0)
     rng = np.random.default_rng(0)
-    surface = world.obj.sample_surface(0.003, seed=0)
     left, right = list(rd.ARM_JOINTS["left"]), list(rd.ARM_JOINTS["right"])
     q_now = robot.configuration(JOINT_NAMES, world.true_positions())
     for k in range(30):
@@ -346,7 +371,13 @@ def _both_hands_on_the_mug(world):
         pre = T_r.copy()
         pre[:3, 3] += 0.08 * T_r[:3, 2]          # 8 cm back along the approach
         pre_q = ik.hand_ik("right", pre, handover.q, seed=k)
-        if pre_q.success:
+        # The arms get there on a straight line in joint space (one spline segment): the
+        # held grasp decides the posture, so some reach through the torso; skip those.
+        if not pre_q.success:
+            continue
+        first = robot.positions(handover.q, left) + robot.positions(pre_q.q, right)
+        if not _path_collides(world, left + right, first) and not _path_collides(
+                world, right, robot.positions(handover.q, right), start=dict(zip(left + right, first))):
             break
     else:
         pytest.fail("no handover posture found")

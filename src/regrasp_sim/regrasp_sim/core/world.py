@@ -434,27 +434,42 @@ class TalosWorld:
     def sample_grasp(obj: ObjectModel, surface: np.ndarray, rng: np.random.Generator,
                      tries: int = 4000, max_lever: float = 0.07, grip: tuple | None = None,
                      batch: int = 8) -> tuple[np.ndarray, float]:
-        """A feasible grasp (hand pose in the object frame) drawn with rng: the best holding
-        of `batch` feasible ones (hold_margin with grip = (pinch force N, friction,
-        torsional friction m, single finger on -y)); without grip, the patches' radius over the lever).
+        """A feasible grasp (hand pose in the object frame) drawn with rng.
 
-        The closing axis is a convex-hull face's normal drawn by area, so one pad lies flat
-        on a face (a flat box is mostly pinched across its thin side); the fingers point
-        along a random direction across it."""
-        from scipy.spatial import ConvexHull
+        With `grip` = (pinch force N, friction, torsional friction m, single finger on -y):
+        the best holding (hold_margin >= 1) of `batch` feasible ones, the closing axis a
+        convex-hull face's normal drawn by its area backed by material, so that one pad
+        lies flat on a face (a flat box is mostly pinched across its thin side, a bowl not
+        across the opening of its rim); the fingers point along a random direction across
+        it. Without grip: the first feasible grasp of any orientation."""
+        from scipy.spatial import ConvexHull, cKDTree
+        from scipy.spatial.transform import Rotation
         com = obj.center_of_mass
-        hull = ConvexHull(surface)
-        tri = surface[hull.simplices]
-        areas = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
-        normals = hull.equations[:, :3]
+        faces = grip is not None
+        if faces:
+            hull = ConvexHull(surface)
+            tri = surface[hull.simplices]
+            areas = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+            # Material under a face: points drawn on it lie near the surface (not over a
+            # bowl's opening); fixed barycentric samples, no rng drawn.
+            bary = np.array([[1, 1, 1], [4, 1, 1], [1, 4, 1], [1, 1, 4], [2, 2, 1], [1, 2, 2], [2, 1, 2]], float)
+            bary /= bary.sum(axis=1, keepdims=True)
+            probes = np.einsum("kj,fjd->fkd", bary, tri).reshape(-1, 3)
+            near = cKDTree(surface).query(probes)[0].reshape(len(tri), -1) < 0.004
+            weight = areas * near.mean(axis=1)
+            weight = weight if weight.sum() > 0 else areas
+            normals = hull.equations[:, :3]
         best, found, weakest = None, 0, 0.0
         for _ in range(tries):
-            yv = -normals[rng.choice(len(normals), p=areas / areas.sum())]   # closing axis (object frame)
-            e1 = np.cross(yv, [1.0, 0.0, 0.0] if abs(yv[0]) < 0.9 else [0.0, 1.0, 0.0])
-            e1 /= np.linalg.norm(e1)
-            th = rng.uniform(0.0, 2.0 * math.pi)
-            zv = math.cos(th) * e1 + math.sin(th) * np.cross(yv, e1)       # fingers' direction
-            R = np.column_stack([np.cross(yv, zv), yv, zv])                 # hand axes in object frame
+            if not faces:
+                R = Rotation.random(random_state=rng.integers(2**31)).as_matrix()   # hand axes in object frame
+            else:
+                yv = -normals[rng.choice(len(normals), p=weight / weight.sum())]    # closing axis (object frame)
+                e1 = np.cross(yv, [1.0, 0.0, 0.0] if abs(yv[0]) < 0.9 else [0.0, 1.0, 0.0])
+                e1 /= np.linalg.norm(e1)
+                th = rng.uniform(0.0, 2.0 * math.pi)
+                zv = math.cos(th) * e1 + math.sin(th) * np.cross(yv, e1)       # fingers' direction
+                R = np.column_stack([np.cross(yv, zv), yv, zv])                 # hand axes in object frame
             p = surface @ R                     # object points rotated into hand axes (origin = object center)
             # Slide along the finger width (x) to a random place on the object, approach (z)
             # so the object top sits just below the palm, and center between the pads (y).
@@ -477,12 +492,11 @@ class TalosWorld:
             if not (np.isfinite(width) and lever < max_lever):
                 continue
             if grip is None:
-                margin = TalosWorld.hold_margin(surface, T, com, 1.0, 1.0, 1.0)
-            else:
-                margin = TalosWorld.hold_margin(surface, T, com, obj.mass, *grip)
-                weakest = max(weakest, margin)
-                if margin < 1.0:
-                    continue
+                return T, width
+            margin = TalosWorld.hold_margin(surface, T, com, obj.mass, *grip)
+            weakest = max(weakest, margin)
+            if margin < 1.0:
+                continue
             found += 1
             if best is None or margin > best[0]:
                 best = (margin, T, width)
@@ -536,7 +550,10 @@ class TalosWorld:
             why = ""
             for attempt in range(1 if hand_in_object is not None else max_attempts):
                 if attempt:   # the seeded sequence of candidates continues: still deterministic
-                    G, width = self.sample_grasp(model_obj, surface, rng, grip=grip)
+                    # In turn: pads flat on a hull face, held by the pinch (hold_margin), and
+                    # any orientation (a thin wall: a bowl is held across it, where the
+                    # margin's flat-patch model does not apply); the hold test judges both.
+                    G, width = self.sample_grasp(model_obj, surface, rng, grip=grip if attempt % 2 == 0 else None)
                 self.data = mujoco.MjData(model)
                 self.data.time = old[1].time   # sim time (/clock) never runs backwards
                 ok, why = self._place_and_close(model_obj, arm, G, close_time, settle_time)
