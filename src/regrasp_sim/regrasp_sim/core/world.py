@@ -627,11 +627,11 @@ class TalosWorld:
             return False, f"no pad contact on both sides after settling, moved {moved * 1000:.0f} mm"
         # Pads touching on both sides can still have closed past each other (on a rim, a
         # wall, or nothing): a held width must be a width the pads can be apart.
+        # (A sheet-metal wall pinched between them keeps them about a millimeter apart.)
         gap = self.pad_gap(arm)
-        if not MIN_GRASP_WIDTH / 2 <= gap <= self.limits.max_opening:
-            return False, (f"the pads stopped {gap * 1000:.0f} mm apart, outside the "
-                           f"{MIN_GRASP_WIDTH / 2 * 1000:.0f}..{self.limits.max_opening * 1000:.0f} mm "
-                           f"a held object can keep them")
+        if not 0.0 < gap <= self.limits.max_opening:
+            return False, (f"the pads stopped {gap * 1000:.1f} mm apart, outside the "
+                           f"0..{self.limits.max_opening * 1000:.0f} mm a held object can keep them")
         if moved > 0.015:
             return False, f"moved {moved * 1000:.0f} mm while settling"
         return True, ""
