@@ -43,17 +43,14 @@ PAPER = {"optimum": 1.11, "heuristic": 2.77, "gap": 1.66, "shape_ratio": 0.987}
 
 
 def parse_objects(spec: str) -> list[str]:
-    """Object names from `--objects`: 'all' (the built-in objects) or a comma-separated list.
-    Raises ValueError naming the unknown ones."""
-    from regrasp_sim.core.objects import list_objects
-    known = list_objects()
-    names = known if spec.strip() == "all" else [s.strip() for s in spec.split(",") if s.strip()]
-    if not names:
-        raise ValueError(f"no object given; built-in: {', '.join(known)}")
-    unknown = [n for n in names if n not in known]
-    if unknown:
-        raise ValueError(f"unknown object(s) {unknown}; built-in: {', '.join(known)}")
-    return names
+    """Object names from `--objects`: 'all' (the built-in objects), 'corpus', 'corpus:N' or a
+    comma-separated list. Raises ValueError naming the unknown ones."""
+    from regrasp_sim.core.corpus import expand_object_spec
+    from regrasp_sim.core.objects import ObjectError
+    try:
+        return expand_object_spec(spec)
+    except ObjectError as e:
+        raise ValueError(str(e)) from e
 
 
 def parse_selectors(spec: str) -> list[str]:
@@ -522,7 +519,8 @@ def write_plot(results: list[dict], path: Path, selectors) -> None:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--objects", default="all", help="comma-separated built-in objects, or 'all'")
+    ap.add_argument("--objects", default="all", help="'all' (the nine built-ins), 'corpus' (the development corpus), 'corpus:N' or "
+                         "built-in names, comma-separated")
     ap.add_argument("--starts", type=int, default=7, help="start nodes per object, chosen by seed (paper: 5-7)")
     ap.add_argument("--out", default="results/table1", help="output directory")
     ap.add_argument("--seed", type=int, default=0, help="seed of the surface samples, candidates and starts")
