@@ -4,7 +4,8 @@ set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 OBJECT=${1:-mug}; OUT=${2:-results/demo}
 set +e
-"$ROOT/scripts/model_object.sh" "$OBJECT" "$OUT"
+# The live 3D view in the browser is on in the demo (REGRASP_VIEWER=0 turns it off).
+REGRASP_VIEWER=${REGRASP_VIEWER:-1} "$ROOT/scripts/model_object.sh" "$OBJECT" "$OUT"
 rc=$?
 set -e
 if [ -f "$OUT/summary.json" ]; then

@@ -14,9 +14,21 @@ source "$ROOT/scripts/env.sh"
 # A domain of our own: another graph on this machine must not answer our calls.
 export ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-$((100 + $$ % 100))}
 
-"$ROOT/scripts/run_nodes.sh" --log-dir "$OUT/logs" > "$OUT/logs.run_nodes.txt" 2>&1 &
+# REGRASP_VIEWER=1 (make demo's default): the live 3D view too; its URL is printed below.
+VIEWER_ARGS=(); [ "${REGRASP_VIEWER:-0}" = 1 ] && VIEWER_ARGS=(--viewer)
+"$ROOT/scripts/run_nodes.sh" --log-dir "$OUT/logs" "${VIEWER_ARGS[@]}" > "$OUT/logs.run_nodes.txt" 2>&1 &
 RUN_PID=$!
+if [ "${REGRASP_VIEWER:-0}" = 1 ]; then
+  # The viewer logs its URL once its web server is up (up to 60 s; the session does not wait).
+  ( for _ in $(seq 1 600); do
+      url=$(grep -o 'live view at http[^ ]*' "$OUT/logs/viewer_node.log" 2>/dev/null | head -1)
+      [ -n "$url" ] && { echo "[model_object] $url"; exit 0; }
+      sleep 0.1
+    done ) &
+  URL_PID=$!
+fi
 cleanup() {
+  [ -n "${URL_PID:-}" ] && kill "$URL_PID" 2>/dev/null || true
   if kill -0 $RUN_PID 2>/dev/null; then
     kill -TERM $RUN_PID 2>/dev/null || true
     wait $RUN_PID 2>/dev/null || true

@@ -1,7 +1,10 @@
 #!/usr/bin/env bash
 # Start every regrasp node the ROS way and stop them all together.
 #
-#   scripts/run_nodes.sh [--log-dir DIR] [--only pkg/exe[,pkg/exe...]]
+#   scripts/run_nodes.sh [--log-dir DIR] [--only pkg/exe[,pkg/exe...]] [--viewer] [--list]
+#
+# --viewer adds the live 3D view in the browser (regrasp_viewer viewer_node; it prints
+# its URL); --list prints the node table (package executable config) and exits.
 #
 # Each node runs as `ros2 run <pkg> <exe> --ros-args --params-file <its config>`;
 # where ros2cli is not installed (the PyPI-wheel environment) the same installed
@@ -22,14 +25,18 @@ ALL_NODES=(
   "regrasp_perception perception_node perception.yaml"
   "regrasp_planner planner_node planner.yaml"
   "regrasp_executive executive_node executive.yaml"
+  "regrasp_viewer state_publisher_node state_publisher.yaml"
 )
+VIEWER_NODE="regrasp_viewer viewer_node viewer.yaml"
 LOG_DIR="$ROOT/log/nodes/$(date +%Y%m%d-%H%M%S)"
 ONLY=""
 while [ $# -gt 0 ]; do
   case "$1" in
     --log-dir) LOG_DIR=$2; shift 2 ;;
     --only) ONLY=$2; shift 2 ;;
-    -h|--help) sed -n '2,14p' "$0"; exit 0 ;;
+    --viewer) ALL_NODES+=("$VIEWER_NODE"); shift ;;
+    --list) printf '%s\n' "${ALL_NODES[@]}"; exit 0 ;;
+    -h|--help) sed -n '2,15p' "$0"; exit 0 ;;
     *) echo "run_nodes.sh: unknown argument '$1' (see --help)" >&2; exit 2 ;;
   esac
 done

@@ -142,7 +142,20 @@ fi
 # ---------------------------------------------------------------- colcon build
 # Python packages are installed with --symlink-install, so editing a module needs
 # no rebuild; the stamp covers what does (manifests, setup files, interfaces, configs).
-BUILD_INPUTS=$(find src -path '*/test' -prune -o \( -name package.xml -o -name setup.py -o -name setup.cfg \
+# compat/ holds interface packages some ROS distributions lack (tf2_msgs is not among
+# the PyPI wheels): built only where the underlay does not provide them, so a native
+# install's own package is never shadowed.
+BASE_PATHS=(src)
+for pkg_dir in compat/*/; do
+  pkg=$(basename "$pkg_dir")
+  underlay=$VENV; [ "$MODE" = native ] && underlay=/opt/ros/jazzy
+  if [ -f "$underlay/share/ament_index/resource_index/packages/$pkg" ]; then
+    rm -rf "install/$pkg" "build/$pkg"  # an earlier wheel-mode build's copy would shadow it
+    continue
+  fi
+  BASE_PATHS+=("$pkg_dir")
+done
+BUILD_INPUTS=$(find "${BASE_PATHS[@]}" -path '*/test' -prune -o \( -name package.xml -o -name setup.py -o -name setup.cfg \
   -o -name CMakeLists.txt -o -name '*.msg' -o -name '*.srv' -o -name '*.action' -o -path '*/config/*' \
   -o -path '*/resource/*' \) -type f -print | LC_ALL=C sort)
 BUILD_STAMP="$(cat "$VENV/.regrasp-stamp") $(echo "$BUILD_INPUTS" | hash_of - $BUILD_INPUTS)"
@@ -161,7 +174,7 @@ rm -f "$STAMPS/build"
   if [ "$MODE" = wheels ]; then
     export AMENT_PREFIX_PATH="$VIRTUAL_ENV" CMAKE_PREFIX_PATH="$VIRTUAL_ENV"
   fi
-  colcon --log-base log build --symlink-install --base-paths src \
+  colcon --log-base log build --symlink-install --base-paths "${BASE_PATHS[@]}" \
     --event-handlers console_cohesion- summary+ status- \
     --cmake-args -DBUILD_TESTING=OFF -DPython3_EXECUTABLE="$VIRTUAL_ENV/bin/python" \
       -DPYTHON_EXECUTABLE="$VIRTUAL_ENV/bin/python" -Wno-dev

@@ -40,7 +40,8 @@ def _group_members(pgid: int) -> list[int]:
 def test_run_nodes_starts_and_stops_every_node(tmp_path, ros_node):
     import rclpy
 
-    expected = [p.stem for p in (ROOT / "src").glob("regrasp_*/regrasp_*/*_node.py")]
+    # The live viewer starts only with --viewer.
+    expected = [p.stem for p in (ROOT / "src").glob("regrasp_*/regrasp_*/*_node.py") if p.stem != "viewer_node"]
     if not expected:
         pytest.skip("no node implemented yet")
     log_dir = tmp_path / "nodes"
@@ -55,7 +56,8 @@ def test_run_nodes_starts_and_stops_every_node(tmp_path, ros_node):
             return len(pids) == len(expected)
         wait_for(started, 60, what=f"{len(expected)} nodes to start")
         names = {"sim_node": "regrasp_sim", "perception_node": "regrasp_perception",
-                 "planner_node": "regrasp_planner", "executive_node": "regrasp_executive"}
+                 "planner_node": "regrasp_planner", "executive_node": "regrasp_executive",
+                 "state_publisher_node": "regrasp_state_publisher"}
         want = {names[e] for e in expected}
 
         def all_in_graph():

@@ -146,9 +146,24 @@ def matrix_to_list(T: np.ndarray) -> list:
     return [[float(x) for x in row] for row in np.asarray(T)]
 
 
+def object_frame_msg(hand_frame: str, object_frame: str, hand_in_object: np.ndarray, stamp):
+    """The object frame as a TransformStamped child of the holding hand's frame:
+    hand -> object = inv(hand_in_object) (CONVENTIONS.md), for TF and the live viewer."""
+    from geometry_msgs.msg import TransformStamped
+    T = np.linalg.inv(np.asarray(hand_in_object, float))
+    p = matrix_to_pose_msg(T)
+    m = TransformStamped()
+    m.header.frame_id, m.header.stamp, m.child_frame_id = hand_frame, stamp, object_frame
+    m.transform.translation.x, m.transform.translation.y, m.transform.translation.z = (
+        p.position.x, p.position.y, p.position.z)
+    m.transform.rotation = p.orientation
+    return m
+
+
 def model_markers(frame_id: str, stamp, crop_center, crop_radius: float, hand_in_object: np.ndarray | None,
-                  text: str):
-    """RViz markers in the object frame: the crop sphere, the holding hand, a status text."""
+                  text: str, cameras_done: np.ndarray | None = None):
+    """RViz markers in the object frame: the crop sphere, the holding hand, a status text and
+    the camera positions of the views merged so far ("views_done", blue)."""
     from visualization_msgs.msg import Marker, MarkerArray
     out = MarkerArray()
 
@@ -157,6 +172,7 @@ def model_markers(frame_id: str, stamp, crop_center, crop_radius: float, hand_in
         m.header.frame_id, m.header.stamp = frame_id, stamp
         m.ns, m.id, m.type, m.action = ns, mid, mtype, Marker.ADD
         m.pose.orientation.w = 1.0
+        m.frame_locked = True   # follows the object as the hand moves
         return m
 
     s = base(0, Marker.SPHERE, "crop")
@@ -177,6 +193,13 @@ def model_markers(frame_id: str, stamp, crop_center, crop_radius: float, hand_in
     t.color.r = t.color.g = t.color.b = t.color.a = 1.0
     t.text = text
     out.markers.append(t)
+    from geometry_msgs.msg import Point
+    d = base(3, Marker.SPHERE_LIST, "views_done")
+    d.scale.x = d.scale.y = d.scale.z = 0.05
+    d.color.r, d.color.g, d.color.b, d.color.a = 0.2, 0.4, 1.0, 0.9
+    for c in (np.empty((0, 3)) if cameras_done is None else np.asarray(cameras_done, float).reshape(-1, 3)):
+        d.points.append(Point(x=float(c[0]), y=float(c[1]), z=float(c[2])))
+    out.markers.append(d)
     return out
 
 

@@ -14,6 +14,8 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import TransformStamped
 from sensor_msgs.msg import JointState, PointCloud2
 from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
@@ -24,6 +26,7 @@ from . import conversions as conv
 from . import recording
 from .core.meshing import SaveError
 from .core.model_builder import FrameError, ModelBuilder, PerceptionConfig
+from regrasp_planner.core.robot_model import CAMERA_FRAME, HAND_FRAME
 from .parameters import DESCRIPTIONS, ros_value
 
 OBJECT_FRAME = "object"
@@ -42,6 +45,10 @@ class PerceptionNode(Node):
         self._lock = threading.Lock()
         self._seq = 0
         self._views = 0
+        # Stamp of the last view's cloud (the sim's clock): the model, markers and object
+        # frame carry it, so TF lookups happen in the clouds' clock; zero (= latest) before.
+        self._stamp = Time()
+        self._cameras_done: list[np.ndarray] = []   # accepted views' camera positions, object frame
 
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST)
@@ -52,6 +59,10 @@ class PerceptionNode(Node):
         self.view_cloud_pub = self.create_publisher(PointCloud2, recording.VIEW_CLOUD_TOPIC, reliable)
         self.view_js_pub = self.create_publisher(JointState, recording.VIEW_JOINT_STATE_TOPIC, reliable)
         self.events_pub = self.create_publisher(String, recording.EVENTS_TOPIC, reliable)
+        # The object frame (child of the holding hand, registration corrections included):
+        # regrasp_viewer's state publisher puts it on /tf; the live viewer reads it too.
+        self.object_frame_pub = self.create_publisher(TransformStamped, "/regrasp/perception/object_frame",
+                                                      latched)
         self.create_service(AddView, "/regrasp/perception/add_view", self._add_view)
         self.create_service(CommitGrasp, "/regrasp/perception/commit_grasp", self._commit_grasp)
         self.create_service(CheckFinish, "/regrasp/perception/check_finish", self._check_finish)
@@ -91,6 +102,7 @@ class PerceptionNode(Node):
                 resp.success, resp.message = False, f"reset refused: {exc}"
                 return self._log(resp, False)
             self._views = 0
+            self._cameras_done, self._stamp = [], Time()
             self._publish_event(recording.reset_event(self._next_seq(), self.builder.holding_arm, H,
                                                       self.config.to_flat()))
             self._publish_model()
@@ -122,6 +134,8 @@ class PerceptionNode(Node):
             resp.registration, resp.fitness, resp.rmse = r.registration, float(r.fitness), float(r.rmse)
             self._record_view(req, cam, r.accepted, r.points_in_model)
             if r.accepted:
+                self._stamp = req.cloud.header.stamp
+                self._camera_done(names, pos)
                 self._publish_model()
             self._views += 1
         if r.accepted:
@@ -185,6 +199,13 @@ class PerceptionNode(Node):
         except conv.ConversionError:
             return None
 
+    def _camera_done(self, names, positions) -> None:
+        try:
+            q = self.builder.frame.configuration(names, positions)
+            self._cameras_done.append(self.builder.frame.frame_in_object(q, CAMERA_FRAME)[:3, 3])
+        except FrameError:  # a robot without the camera frame: no done-view marker
+            pass
+
     def _next_seq(self) -> int:
         self._seq += 1
         return self._seq
@@ -209,15 +230,21 @@ class PerceptionNode(Node):
 
     def _publish_model(self) -> None:
         b = self.builder
-        if not self.get_parameter("publish_model").value or b is None:
+        if b is None:
+            return
+        stamp = self._stamp
+        if b.is_set:
+            self.object_frame_pub.publish(conv.object_frame_msg(HAND_FRAME[b.holding_arm], OBJECT_FRAME,
+                                                                b.hand_in_object(), stamp))
+        if not self.get_parameter("publish_model").value:
             return
         p, c, _ = b.model_arrays()
-        stamp = self.get_clock().now().to_msg()
         self.model_pub.publish(conv.arrays_to_cloud(p, c, OBJECT_FRAME, stamp))
         text = (f"grasp {b.grasp_index} ({b.holding_arm or '-'}): {len(b.P_i)} voxels in P_i, "
                 f"{len(b.model)} in model")
         self.marker_pub.publish(conv.model_markers(OBJECT_FRAME, stamp, b.crop_center, b.config.crop_radius,
-                                                   b.hand_in_object() if b.is_set else None, text))
+                                                   b.hand_in_object() if b.is_set else None, text,
+                                                   np.array(self._cameras_done).reshape(-1, 3)))
 
     def _log(self, resp, ok: bool):
         # rclpy forbids two severities at one call site: one line per severity.

@@ -162,3 +162,68 @@ def graph_to_msg(g: CoreGraph, frame_id: str = "object", stamp=None,
     msg.edge_from = [int(e.a) for e in g.edges]
     msg.edge_to = [int(e.b) for e in g.edges]
     return msg
+
+
+# -- markers (RViz, the live viewer) ----------------------------------------------------------
+# Colors (r, g, b, a) shared by RViz and the live viewer, which draws these same markers.
+VIEW_COLORS = {"reachable": (0.15, 0.75, 0.25, 0.9), "unreachable": (0.85, 0.15, 0.15, 0.6)}
+ARM_COLORS = {"left": (0.2, 0.45, 0.95, 0.7), "right": (0.95, 0.55, 0.1, 0.7)}
+CHOSEN_COLOR = (1.0, 0.9, 0.0, 1.0)
+VIEW_MARKER_DIAMETER = 0.04   # m
+
+
+def _marker(ns: str, mid: int, kind: int, frame_id: str, stamp, color, scale) -> "Marker":
+    from std_msgs.msg import ColorRGBA
+    from visualization_msgs.msg import Marker
+    m = Marker(ns=ns, id=mid, type=kind, action=Marker.ADD)
+    m.header = Header(frame_id=frame_id)
+    if stamp is not None:
+        m.header.stamp = stamp
+    m.pose.orientation.w = 1.0
+    m.scale = Vector3(x=float(scale[0]), y=float(scale[1]), z=float(scale[2]))
+    m.color = ColorRGBA(r=float(color[0]), g=float(color[1]), b=float(color[2]), a=float(color[3]))
+    return m
+
+
+def _points(xyz: np.ndarray) -> list:
+    return [Point(x=float(p[0]), y=float(p[1]), z=float(p[2])) for p in np.asarray(xyz, float).reshape(-1, 3)]
+
+
+def view_sphere_markers(reachable: list[ViewSolution], unreachable: list[int], center: np.ndarray,
+                        directions: np.ndarray, min_distance: float, frame_id: str = "object", stamp=None):
+    """The view sphere of one grasp (namespace "view_sphere"): the reachable views' camera
+    positions (green, id 0) and the unreachable faces at the minimum camera distance (red,
+    id 1), both in the object frame. Views done are drawn by perception's markers."""
+    from visualization_msgs.msg import Marker, MarkerArray
+    d = VIEW_MARKER_DIAMETER
+    ok = _marker("view_sphere", 0, Marker.SPHERE_LIST, frame_id, stamp, VIEW_COLORS["reachable"], (d, d, d))
+    ok.points = _points([v.camera_in_object[:3, 3] for v in reachable])
+    bad = _marker("view_sphere", 1, Marker.SPHERE_LIST, frame_id, stamp, VIEW_COLORS["unreachable"], (d, d, d))
+    c = np.asarray(center, float)
+    bad.points = _points([c + min_distance * np.asarray(directions[i], float) for i in unreachable])
+    return MarkerArray(markers=[ok, bad])
+
+
+def grasp_markers(nodes: list[Node], chosen: Node | None, grippers: dict, frame_id: str = "object", stamp=None):
+    """Grasp candidates (namespace "candidates", one line list, colored by arm) and the
+    chosen handover's grasp (namespace "handover", thicker, yellow), as hand sketches in the
+    object frame (GripperModel.glyph)."""
+    from std_msgs.msg import ColorRGBA
+    from visualization_msgs.msg import Marker, MarkerArray
+    cand = _marker("candidates", 0, Marker.LINE_LIST, frame_id, stamp, (1, 1, 1, 0.7), (0.002, 0, 0))
+    for n in nodes:
+        seg = grippers[n.arm].glyph(n.width)
+        T = np.asarray(n.pose, float)
+        cand.points += _points(seg @ T[:3, :3].T + T[:3, 3])
+        col = ColorRGBA(**dict(zip("rgba", map(float, ARM_COLORS[n.arm]))))
+        cand.colors += [col] * len(seg)
+    out = [cand]
+    pick = _marker("handover", 0, Marker.LINE_LIST, frame_id, stamp, CHOSEN_COLOR, (0.006, 0, 0))
+    if chosen is not None:
+        seg = grippers[chosen.arm].glyph(chosen.width)
+        T = np.asarray(chosen.pose, float)
+        pick.points = _points(seg @ T[:3, :3].T + T[:3, 3])
+    else:
+        pick.action = Marker.DELETE
+    out.append(pick)
+    return MarkerArray(markers=out)

@@ -15,12 +15,14 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
+from visualization_msgs.msg import MarkerArray
 
 from regrasp_interfaces.msg import ObservationGraph
 from regrasp_interfaces.srv import PlanNextGrasp, PlanViews
 
 from . import conversions as cv
 from .core.planner import Planner, PlannerConfig, PlannerInputError
+from .core.urdf_geometry import mesh_path
 
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
 
@@ -75,7 +77,7 @@ def _find_srdf(urdf: str) -> str | None:
     root = ET.fromstring(urdf)
     name = root.get("name", "")
     for m in root.iter("mesh"):
-        fn = m.get("filename", "")
+        fn = mesh_path(m.get("filename", ""))
         if "/meshes/" in fn:
             cand = os.path.join(fn.split("/meshes/")[0], "srdf", f"{name}.srdf")
             if os.path.isfile(cand):
@@ -93,6 +95,9 @@ class PlannerNode(Node):
         self.create_subscription(String, "/robot_description", self._on_urdf, LATCHED)
         self.create_subscription(String, "/robot_description_semantic", self._on_srdf, LATCHED)
         self.graph_pub = self.create_publisher(ObservationGraph, "/regrasp/planner/observation_graph", LATCHED)
+        # View sphere, candidates and chosen handover for RViz and the live viewer (frame "object").
+        self.marker_pub = self.create_publisher(MarkerArray, "/regrasp/planner/markers", LATCHED)
+        self._markers: dict[str, MarkerArray] = {}
         self.create_service(PlanViews, "/regrasp/planner/plan_views", self._plan_views)
         self.create_service(PlanNextGrasp, "/regrasp/planner/plan_next_grasp", self._plan_next_grasp)
         self.get_logger().info("waiting for /robot_description")
@@ -172,6 +177,9 @@ class PlannerNode(Node):
             names = self.planner.view_joint_names[g.arm]
             res.views = [cv.view_to_msg(self.planner.robot, v, names) for v in nv.reachable]
             res.unreachable_views = [int(i) for i in nv.unreachable]
+            self._publish_markers("views", cv.view_sphere_markers(
+                nv.reachable, nv.unreachable, nv.center, self.planner.views.directions,
+                self.planner.views.min_distance, stamp=self.get_clock().now().to_msg()))
             res.success = bool(nv.reachable)
             res.message = (f"{nv.count} of 20 views reachable ({nv.seconds:.2f} s)" if nv.reachable
                            else "no view of the view sphere is reachable for this grasp")
@@ -200,6 +208,9 @@ class PlannerNode(Node):
                                             reachable_views=out.reachable_views,
                                             current_id=int(req.current.id))
                 self.graph_pub.publish(res.graph)
+                self._publish_markers("grasps", cv.grasp_markers(
+                    out.graph.nodes, out.plans[0].node if out.plans else None, self.planner.grippers,
+                    stamp=self.get_clock().now().to_msg()))
                 self._dump(out.graph)
             self.get_logger().info(f"plan_next_grasp: {out.message} ({out.seconds:.2f} s)")
         except (PlannerInputError, ValueError) as e:
@@ -209,6 +220,11 @@ class PlannerNode(Node):
             res.success, res.message = False, f"internal error: {e}"
         return res
 
+
+    def _publish_markers(self, part: str, markers: MarkerArray) -> None:
+        """Latched depth 1: every message carries all parts, so a late subscriber gets both."""
+        self._markers[part] = markers
+        self.marker_pub.publish(MarkerArray(markers=[m for a in self._markers.values() for m in a.markers]))
 
     def _dump(self, graph):
         d = str(self.p("graph.dump_dir"))

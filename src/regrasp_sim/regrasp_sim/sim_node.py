@@ -114,7 +114,7 @@ class SimNode(Node):
         # really is in each hand -- what a recorded session is checked against offline.
         self.pub_gt_joints = self.create_publisher(JointState, "/regrasp/sim/ground_truth/joint_states", 10)
         self.pub_gt_mesh = self.create_publisher(String, "/regrasp/sim/ground_truth/mesh_path", LATCHED)
-        self.pub_description.publish(String(data=self.world.urdf))
+        self.pub_description.publish(String(data=rd.with_file_uris(self.world.urdf)))
 
         self.create_service(ResetSim, "/regrasp/sim/reset", self.on_reset, callback_group=group)
         self.create_service(Capture, "/regrasp/sim/capture", self.on_capture, callback_group=group)

@@ -190,6 +190,17 @@ class GripperModel:
             c = self._center_cache[key] = self.grasp_center(self.position_for_width(key * 1e-4))
         return c.copy()
 
+    def glyph(self, width: float) -> np.ndarray:
+        """Line segments (2k x 3, hand frame) of a sketch of the hand closed to `width`: the
+        two fingers ending at the pads, the bar joining them and the wrist stem, for markers."""
+        c = self.grasp_center_for_width(width)
+        ax, ap = self.closing_axis, self.approach_axis
+        finger = max(self.finger_depth, 0.02)
+        tips = [c + s * 0.5 * width * ax for s in (1.0, -1.0)]
+        roots = [t - finger * ap for t in tips]
+        palm = 0.5 * (roots[0] + roots[1])
+        return np.array([roots[0], tips[0], roots[1], tips[1], roots[0], roots[1], palm, palm - 0.5 * finger * ap])
+
     def fingertip_windows(self, width: float) -> list[tuple[float, float, float, float, float]]:
         """Per fingertip, with the pads `width` apart: (side, b_lo, b_hi, a_lo, a_hi) -- side
         +1 for side A (on +closing axis), -1 for side B, and the extent of the fingertip

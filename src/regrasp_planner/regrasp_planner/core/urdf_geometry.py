@@ -43,6 +43,12 @@ def _origin(el) -> np.ndarray:
     return T
 
 
+def mesh_path(filename: str) -> str:
+    """Local path of a URDF mesh reference: a file:// URI (what /robot_description carries)
+    or a plain path."""
+    return filename[len("file://"):] if filename.startswith("file://") else filename
+
+
 @functools.lru_cache(maxsize=64)
 def _mesh_hull(filename: str, scale: tuple) -> tuple[np.ndarray, np.ndarray]:
     import trimesh
@@ -112,8 +118,9 @@ def link_shapes(urdf: str, decompose: frozenset = frozenset(), slabs: int = 4) -
             if g.tag == "mesh":
                 scale = tuple(float(s) for s in g.get("scale", "1 1 1").split())
                 try:
-                    pieces = (_mesh_slabs(g.get("filename"), scale, slabs) if link.get("name") in decompose
-                              else (_mesh_hull(g.get("filename"), scale),))
+                    fn = mesh_path(g.get("filename", ""))
+                    pieces = (_mesh_slabs(fn, scale, slabs) if link.get("name") in decompose
+                              else (_mesh_hull(fn, scale),))
                 except Exception:  # unreadable mesh: the link keeps its other elements
                     continue
                 for v, f in pieces:

@@ -39,6 +39,7 @@ class NodeViews:
     unreachable: list[int]
     seconds: float
     ik_calls: int
+    center: np.ndarray | None = None   # view sphere center in the object frame
 
     @property
     def count(self) -> int:
@@ -131,7 +132,8 @@ class ViewPlanner:
                 s.visible_fraction = float(scene.visible(s.camera_in_object[:3, 3], model_points).mean())
         from .icosahedron import visiting_order
         tour = visiting_order(list(solved), self.directions[start])
-        out = NodeViews([solved[i] for i in tour], sorted(failed), time.perf_counter() - t0, calls)
+        out = NodeViews([solved[i] for i in tour], sorted(failed), time.perf_counter() - t0, calls,
+                        np.asarray(center, float).copy())
         if len(self._cache) >= self.cache_size:
             self._cache.pop(next(iter(self._cache)))
         self._cache[key] = out

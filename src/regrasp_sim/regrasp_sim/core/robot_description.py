@@ -69,6 +69,12 @@ def talos_urdf(lock_legs_and_torso: bool = True) -> str:
     return text
 
 
+def with_file_uris(urdf: str) -> str:
+    """The URDF with its absolute mesh paths as file:// URIs, as /robot_description carries
+    them: RViz and other URDF readers resolve URIs (package:// or file://), not bare paths."""
+    return re.sub(r'filename="/', 'filename="file:///', urdf)
+
+
 @functools.lru_cache(maxsize=None)
 def talos_srdf() -> str:
     """SRDF string (disabled collision pairs)."""

@@ -1,0 +1,27 @@
+# Parameters of the regrasp_viewer live view (viewer_node): a web page served on host:port.
+regrasp_viewer:
+  ros__parameters:
+    # address the web server listens on (0.0.0.0 = every interface)
+    host: 127.0.0.1
+    # TCP port of the web page (http://host:port)
+    port: 8080
+    # Hz (wall clock); robot pose updates sent to the browser at most this often
+    robot_rate: 10.0
+    # m; drawn size of the model's points
+    model_point_size: 0.004
+    # m; drawn size of the current view's points
+    view_point_size: 0.003
+    # points of the current view drawn at most (evenly subsampled)
+    max_view_points: 20000
+    # m, base_link; where a new browser tab's camera starts
+    camera_position: [1.5, -1.1, 0.7]
+    # m, base_link; the point it looks at
+    camera_look_at: [0.3, 0.0, 0.0]
+    # initial state of the page's 'robot' checkbox
+    show_robot: true
+    # initial state of the page's 'model' checkbox
+    show_model: true
+    # initial state of the page's 'current view' checkbox
+    show_view_cloud: true
+    # initial state of the page's 'views and grasps' checkbox
+    show_markers: true

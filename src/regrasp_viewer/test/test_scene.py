@@ -1,0 +1,95 @@
+"""The live viewer's message -> scene logic, without a browser: the robot's meshes at their
+links' poses, the object frame following the holding hand, a view's cloud placed with the
+joint state it was captured at, and the planner's / perception's markers as primitives."""
+import numpy as np
+import pytest
+
+from regrasp_planner.core.robot_model import CAMERA_FRAME, HAND_FRAME, RobotModel
+from regrasp_sim.core.robot_description import talos_urdf, with_file_uris
+from regrasp_viewer.core.scene import SessionScene
+
+
+@pytest.fixture(scope="module")
+def urdf():
+    return with_file_uris(talos_urdf())
+
+
+@pytest.fixture
+def scene(urdf):
+    s = SessionScene()
+    assert s.set_robot(urdf) == []          # every visual mesh is a local file
+    return s
+
+
+def _q(robot, seed):
+    return np.random.default_rng(seed).uniform(robot.lower, robot.upper)
+
+
+def test_robot_meshes_and_object_frame_follow_the_joint_state(scene, urdf):
+    import os
+    robot = RobotModel(urdf)
+    assert len(scene.visuals) > 40 and all(os.path.isfile(v.path) for v in scene.visuals)
+    assert scene.object_pose() is None       # nothing held yet
+    H = np.eye(4)
+    H[:3, 3] = [0.0, 0.01, -0.12]            # object 12 cm in front of the hand
+    scene.set_object_frame(HAND_FRAME["right"], H)
+    for seed in (1, 2):
+        q = _q(robot, seed)
+        scene.set_joint_state(robot.joint_names, q)
+        pin_q = robot.configuration(robot.joint_names, q)
+        np.testing.assert_allclose(scene.link_poses[HAND_FRAME["right"]], robot.hand_pose(pin_q, "right"), atol=1e-9)
+        np.testing.assert_allclose(scene.object_pose(), robot.hand_pose(pin_q, "right") @ H, atol=1e-9)
+
+
+def test_view_cloud_is_placed_with_its_own_joint_state(scene, urdf):
+    robot = RobotModel(urdf)
+    q_view, q_now = _q(robot, 3), _q(robot, 4)
+    scene.set_joint_state(robot.joint_names, q_now)     # the robot moved on since the capture
+    pts = np.array([[0.0, 0.0, 0.6], [0.05, -0.02, 0.7]])
+    assert not scene.set_view_cloud(10, CAMERA_FRAME, pts, np.full((2, 3), 200.0))
+    assert not scene.set_view_joint_state(11, robot.joint_names, q_view)   # other stamp: not this view
+    assert scene.set_view_joint_state(10, robot.joint_names, q_view)
+    T = robot.camera_pose(robot.configuration(robot.joint_names, q_view))
+    np.testing.assert_allclose(scene.view_cloud[0], pts @ T[:3, :3].T + T[:3, 3], atol=1e-9)
+    assert np.allclose(scene.view_cloud[1], 200 / 255)
+    with pytest.raises(ValueError, match="not a link"):
+        scene.set_view_cloud(12, "no_such_frame", pts, None)
+        scene.set_view_joint_state(12, robot.joint_names, q_view)
+
+
+def test_planner_and_perception_markers_become_primitives(scene, urdf):
+    from regrasp_perception import conversions as pconv
+    from regrasp_planner import conversions as plconv
+    from regrasp_planner.core.icosahedron import view_directions
+    from regrasp_planner.core.view_sphere import ViewSolution
+    from regrasp_viewer.conversions import markers_to_primitives
+    dirs = view_directions()
+    center = np.array([0.0, 0.0, -0.1])
+    reach = []
+    for i in (0, 3, 7):
+        T = np.eye(4)
+        T[:3, 3] = center + 0.6 * dirs[i]
+        reach.append(ViewSolution(i, dirs[i], np.zeros(3), 0.6, T))
+    msg = plconv.view_sphere_markers(reach, [1, 2], center, dirs, 0.5)
+    draw, deleted = markers_to_primitives(msg, "planner")
+    scene.set_markers("planner", draw, deleted)
+    ok = scene.primitives[("planner", "view_sphere", 0)]
+    bad = scene.primitives[("planner", "view_sphere", 1)]
+    assert ok.frame == "object" and ok.kind == "spheres"
+    np.testing.assert_allclose(ok.points, [r.camera_in_object[:3, 3] for r in reach], atol=1e-6)
+    np.testing.assert_allclose(bad.points, center + 0.5 * dirs[[1, 2]], atol=1e-6)
+    assert ok.colors[0, 1] > ok.colors[0, 0] and bad.colors[0, 0] > bad.colors[0, 1]   # green / red
+
+    done = np.array([[0.3, 0.0, 0.4], [0.0, 0.5, 0.1]])
+    from builtin_interfaces.msg import Time
+    pm = pconv.model_markers("object", Time(), np.zeros(3), 0.15, np.eye(4), "t", done)
+    draw, deleted = markers_to_primitives(pm, "perception")
+    scene.set_markers("perception", draw, deleted)
+    np.testing.assert_allclose(scene.primitives[("perception", "views_done", 3)].points, done, atol=1e-6)
+    arrow = scene.primitives[("perception", "holding_hand", 1)]
+    assert arrow.kind == "lines" and len(arrow.points) == 2
+    # A DELETE removes only that marker.
+    from visualization_msgs.msg import Marker, MarkerArray
+    gone = MarkerArray(markers=[Marker(ns="view_sphere", id=1, action=Marker.DELETE)])
+    scene.set_markers("planner", *markers_to_primitives(gone, "planner"))
+    assert ("planner", "view_sphere", 1) not in scene.primitives and ("planner", "view_sphere", 0) in scene.primitives
