@@ -25,6 +25,7 @@ setup(
         'console_scripts': [
             'state_publisher_node = regrasp_viewer.state_publisher_node:main',
             'viewer_node = regrasp_viewer.viewer_node:main',
+            'viewer_benchmark = regrasp_viewer.benchmarks.viewer_overhead:main',
         ],
     },
 )

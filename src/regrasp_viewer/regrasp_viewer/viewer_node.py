@@ -170,6 +170,7 @@ class ViewerNode(Node):
     # -- drawing ------------------------------------------------------------------------------
     def _load_robot(self) -> None:
         import trimesh
+        t0 = time.perf_counter()
         for h in self._link_handles.values():
             h.remove()
         self._link_handles = {}
@@ -186,6 +187,8 @@ class ViewerNode(Node):
             mesh.visual = trimesh.visual.ColorVisuals(mesh, face_colors=(180, 180, 185, 255))
             self.server.scene.add_mesh_trimesh(f"/robot/{v.link}/visual_{i}", mesh, position=v.origin[:3, 3],
                                                wxyz=_wxyz(v.origin))
+        self.get_logger().info(f"robot drawn: {len(self.scene.visuals)} meshes of {len(self._link_handles)} links "
+                               f"({time.perf_counter() - t0:.1f} s)")
 
     def _draw(self) -> None:
         js = self._last_js

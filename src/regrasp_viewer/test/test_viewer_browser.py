@@ -1,0 +1,169 @@
+"""The live viewer in headless Chromium during an end-to-end session: the page draws the
+robot (against the same page before the robot was known) and a model that grows between
+two screenshots (pixel difference). Screenshots are kept under the test's temp dir.
+
+Chromium is driven over its DevTools protocol (Page.captureScreenshot) with websockets,
+which the viser wheel already needs; WebGL runs on SwiftShader (no GPU)."""
+import base64
+import io
+import json
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import time
+import urllib.request
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from regrasp_testing import call_service, package_config, wait_for
+
+pytestmark = [pytest.mark.e2e, pytest.mark.integration]
+
+NODES = [("regrasp_sim", "sim_node", "sim.yaml"), ("regrasp_perception", "perception_node", "perception.yaml"),
+         ("regrasp_planner", "planner_node", "planner.yaml"), ("regrasp_executive", "executive_node", "executive.yaml"),
+         ("regrasp_viewer", "state_publisher_node", "state_publisher.yaml")]
+
+
+class Browser:
+    """One headless Chromium page; always killed by close()."""
+
+    def __init__(self, url: str, profile: Path, size=(1024, 768)):
+        from websockets.sync.client import connect
+        exe = shutil.which("chromium") or shutil.which("chromium-browser")
+        if exe is None:
+            pytest.skip("chromium is not installed (apt-get install chromium)")
+        self.proc = subprocess.Popen(
+            [exe, "--headless=new", "--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+             "--ignore-gpu-blocklist", f"--window-size={size[0]},{size[1]}", "--remote-debugging-port=0",
+             f"--user-data-dir={profile}", "--no-first-run", url],
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+        try:
+            port_file = profile / "DevToolsActivePort"
+            wait_for(lambda: port_file.exists() and len(port_file.read_text().split()) >= 2, 60, what="chromium")
+            port = port_file.read_text().split()[0]
+            pages = []
+
+            def page():
+                pages[:] = [p for p in json.load(urllib.request.urlopen(f"http://127.0.0.1:{port}/json/list"))
+                            if p["type"] == "page"]
+                return bool(pages)
+            wait_for(page, 30, what="a chromium page")
+            self.ws = connect(pages[0]["webSocketDebuggerUrl"], max_size=None)
+        except BaseException:
+            self.close()
+            raise
+        self.n = 0
+
+    def call(self, method, **params):
+        self.n += 1
+        self.ws.send(json.dumps({"id": self.n, "method": method, "params": params}))
+        while True:
+            m = json.loads(self.ws.recv(timeout=60))
+            if m.get("id") == self.n:
+                return m.get("result", m)
+
+    def screenshot(self, path: Path) -> np.ndarray:
+        from PIL import Image
+        data = base64.b64decode(self.call("Page.captureScreenshot", format="png")["data"])
+        path.write_bytes(data)
+        return np.asarray(Image.open(io.BytesIO(data)).convert("RGB"), dtype=int)
+
+    def close(self):
+        try:
+            os.killpg(self.proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        self.proc.wait(timeout=10)
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _grey(img: np.ndarray) -> np.ndarray:
+    """Shaded grey surfaces (the robot's meshes): neither the white background nor colored."""
+    return (img.max(axis=2) - img.min(axis=2) < 16) & (img.mean(axis=2) > 40) & (img.mean(axis=2) < 225)
+
+
+def _colored(img: np.ndarray) -> np.ndarray:
+    """Saturated pixels: the mug's painted bands (markers and the view cloud are hidden)."""
+    return img.max(axis=2) - img.min(axis=2) > 60
+
+
+def test_live_view_draws_the_robot_and_a_growing_model(run_node, ros_node, tmp_path):
+    import rclpy
+    from sensor_msgs.msg import PointCloud2
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+    from regrasp_interfaces.srv import StartModeling
+
+    port = _free_port()
+    viewer = run_node("regrasp_viewer", "viewer_node", params_file=package_config("regrasp_viewer", "viewer.yaml"),
+                      params={"port": port, "show_markers": False, "show_view_cloud": False,
+                              "camera_position": [1.1, -0.8, 0.5], "camera_look_at": [0.3, 0.0, 0.0]})
+    wait_for(lambda: "live view at" in viewer.log(), 60, what="the viewer's web server")
+    browser = Browser(f"http://127.0.0.1:{port}", tmp_path / "chromium")
+    try:
+        shots = tmp_path / "screenshots"
+        shots.mkdir()
+        empty = [None]
+
+        def page_up():
+            empty[0] = browser.screenshot(shots / "0_empty.png")
+            return empty[0].std() > 0      # the canvas is drawn (the grid on white)
+        wait_for(page_up, 60, interval=1.0, what="the viewer page")
+
+        for pkg, exe, cfg in NODES:
+            # The property is the page, not the executive's patience: on a loaded machine a sim
+            # reset or a view can take longer than the executive's default limits.
+            params = ({"results_root": str(tmp_path / "results"), "joint_states_timeout": 60.0,
+                       "service_timeout": 120.0} if pkg == "regrasp_executive" else None)
+            run_node(pkg, exe, params_file=package_config(pkg, cfg), params=params)
+        node = ros_node
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        model = {"n": 0}
+        node.create_subscription(PointCloud2, "/regrasp/perception/model",
+                                 lambda m: model.__setitem__("n", m.width * m.height), latched)
+
+        robot = [None]
+
+        def robot_drawn():
+            robot[0] = browser.screenshot(shots / "1_robot.png")
+            return (_grey(robot[0]) & ~_grey(empty[0])).mean() > 0.03
+        wait_for(robot_drawn, 180, interval=2.0, what="the robot on the page")
+
+        r = call_service(node, node.create_client(StartModeling, "/regrasp/start_modeling"),
+                         StartModeling.Request(object="mug", output_dir=str(tmp_path / "mug"), seed=0), timeout=120)
+        assert r.accepted, r.message
+
+        def spin_until(pred, timeout, what):
+            def step():
+                rclpy.spin_once(node, timeout_sec=0.1)
+                return pred()
+            wait_for(step, timeout, interval=0.0, what=what)
+
+        spin_until(lambda: model["n"] > 0, 600, "a first view merged")
+        first, n_first = [None], model["n"]
+
+        def model_drawn():
+            first[0] = browser.screenshot(shots / "2_model_first.png")
+            return _colored(first[0]).sum() > 200
+        wait_for(model_drawn, 60, interval=1.0, what="the model on the page")
+        spin_until(lambda: model["n"] > 1.5 * n_first, 900, "the model to grow by half")
+        later = [None]
+
+        def model_grew():
+            later[0] = browser.screenshot(shots / "3_model_later.png")
+            return _colored(later[0]).sum() > 1.2 * _colored(first[0]).sum()
+        wait_for(model_grew, 60, interval=1.0, what="the model to grow on the page")
+        changed = (np.abs(later[0] - first[0]).sum(axis=2) > 30).mean()
+        assert changed > 0.002, f"only {changed:.4f} of the pixels changed"
+    finally:
+        browser.close()
