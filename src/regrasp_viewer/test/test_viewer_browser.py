@@ -62,7 +62,7 @@ class Browser:
         self.n += 1
         self.ws.send(json.dumps({"id": self.n, "method": method, "params": params}))
         while True:
-            m = json.loads(self.ws.recv(timeout=60))
+            m = json.loads(self.ws.recv(timeout=300))   # a frame of ~200k triangles in software GL
             if m.get("id") == self.n:
                 return m.get("result", m)
 
@@ -137,7 +137,7 @@ def test_live_view_draws_the_robot_and_a_growing_model(run_node, ros_node, tmp_p
         def robot_drawn():
             robot[0] = browser.screenshot(shots / "1_robot.png")
             return (_grey(robot[0]) & ~_grey(empty[0])).mean() > 0.03
-        wait_for(robot_drawn, 180, interval=2.0, what="the robot on the page")
+        wait_for(robot_drawn, 600, interval=2.0, what="the robot on the page")
 
         r = call_service(node, node.create_client(StartModeling, "/regrasp/start_modeling"),
                          StartModeling.Request(object="mug", output_dir=str(tmp_path / "mug"), seed=0), timeout=120)
@@ -155,14 +155,14 @@ def test_live_view_draws_the_robot_and_a_growing_model(run_node, ros_node, tmp_p
         def model_drawn():
             first[0] = browser.screenshot(shots / "2_model_first.png")
             return _colored(first[0]).sum() > 200
-        wait_for(model_drawn, 60, interval=1.0, what="the model on the page")
+        wait_for(model_drawn, 300, interval=1.0, what="the model on the page")
         spin_until(lambda: model["n"] > 1.5 * n_first, 900, "the model to grow by half")
         later = [None]
 
         def model_grew():
             later[0] = browser.screenshot(shots / "3_model_later.png")
             return _colored(later[0]).sum() > 1.2 * _colored(first[0]).sum()
-        wait_for(model_grew, 60, interval=1.0, what="the model to grow on the page")
+        wait_for(model_grew, 300, interval=1.0, what="the model to grow on the page")
         changed = (np.abs(later[0] - first[0]).sum(axis=2) > 30).mean()
         assert changed > 0.002, f"only {changed:.4f} of the pixels changed"
     finally:
