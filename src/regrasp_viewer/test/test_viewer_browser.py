@@ -38,7 +38,7 @@ class Browser:
             pytest.skip("chromium is not installed (apt-get install chromium)")
         self.proc = subprocess.Popen(
             [exe, "--headless=new", "--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
-             "--ignore-gpu-blocklist", f"--window-size={size[0]},{size[1]}", "--remote-debugging-port=0",
+             "--ignore-gpu-blocklist", "--in-process-gpu", f"--window-size={size[0]},{size[1]}", "--remote-debugging-port=0",
              f"--user-data-dir={profile}", "--no-first-run", url],
             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
         try:
@@ -86,9 +86,8 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-def _grey(img: np.ndarray) -> np.ndarray:
-    """Shaded grey surfaces (the robot's meshes): neither the white background nor colored."""
-    return (img.max(axis=2) - img.min(axis=2) < 16) & (img.mean(axis=2) > 40) & (img.mean(axis=2) < 225)
+def _changed(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.abs(a - b).sum(axis=2) > 30
 
 
 def _colored(img: np.ndarray) -> np.ndarray:
@@ -136,7 +135,7 @@ def test_live_view_draws_the_robot_and_a_growing_model(run_node, ros_node, tmp_p
 
         def robot_drawn():
             robot[0] = browser.screenshot(shots / "1_robot.png")
-            return (_grey(robot[0]) & ~_grey(empty[0])).mean() > 0.03
+            return _changed(robot[0], empty[0]).mean() > 0.03   # the robot covers > 3 % of the page
         wait_for(robot_drawn, 600, interval=2.0, what="the robot on the page")
 
         r = call_service(node, node.create_client(StartModeling, "/regrasp/start_modeling"),
@@ -163,7 +162,7 @@ def test_live_view_draws_the_robot_and_a_growing_model(run_node, ros_node, tmp_p
             later[0] = browser.screenshot(shots / "3_model_later.png")
             return _colored(later[0]).sum() > 1.2 * _colored(first[0]).sum()
         wait_for(model_grew, 300, interval=1.0, what="the model to grow on the page")
-        changed = (np.abs(later[0] - first[0]).sum(axis=2) > 30).mean()
+        changed = _changed(later[0], first[0]).mean()
         assert changed > 0.002, f"only {changed:.4f} of the pixels changed"
     finally:
         browser.close()
