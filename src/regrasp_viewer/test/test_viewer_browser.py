@@ -12,6 +12,7 @@ import shutil
 import signal
 import socket
 import subprocess
+import tempfile
 import time
 import urllib.request
 from pathlib import Path
@@ -62,7 +63,7 @@ class Browser:
         self.n += 1
         self.ws.send(json.dumps({"id": self.n, "method": method, "params": params}))
         while True:
-            m = json.loads(self.ws.recv(timeout=300))   # a frame of ~200k triangles in software GL
+            m = json.loads(self.ws.recv(timeout=120))   # a frame of ~200k triangles in software GL
             if m.get("id") == self.n:
                 return m.get("result", m)
 
@@ -78,6 +79,30 @@ class Browser:
         except ProcessLookupError:
             pass
         self.proc.wait(timeout=10)
+
+
+def shoot_until(url: str, profile: Path, path: Path, pred, timeout: float, what: str) -> np.ndarray:
+    """Screenshots of a freshly opened page (the viewer sends a new page the whole scene)
+    until pred(image) holds; a page whose capture stalls (software GL under load) is closed
+    and a new one opened."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        profile.mkdir(parents=True, exist_ok=True)
+        browser = Browser(url, Path(tempfile.mkdtemp(dir=profile)))   # a fresh profile: no stale port file
+        try:
+            for _ in range(20):
+                try:
+                    img = browser.screenshot(path)
+                except TimeoutError:
+                    break
+                if pred(img):
+                    return img
+                if time.monotonic() > deadline:
+                    break
+                time.sleep(2.0)
+        finally:
+            browser.close()
+    raise TimeoutError(f"timed out after {timeout:.0f} s waiting for {what} (last screenshot: {path})")
 
 
 def _free_port() -> int:
@@ -107,62 +132,42 @@ def test_live_view_draws_the_robot_and_a_growing_model(run_node, ros_node, tmp_p
                       params={"port": port, "show_markers": False, "show_view_cloud": False,
                               "camera_position": [1.1, -0.8, 0.5], "camera_look_at": [0.3, 0.0, 0.0]})
     wait_for(lambda: "live view at" in viewer.log(), 60, what="the viewer's web server")
-    browser = Browser(f"http://127.0.0.1:{port}", tmp_path / "chromium")
-    try:
-        shots = tmp_path / "screenshots"
-        shots.mkdir()
-        empty = [None]
+    url, profile = f"http://127.0.0.1:{port}", tmp_path / "chromium"
+    shots = tmp_path / "screenshots"
+    shots.mkdir()
+    empty = shoot_until(url, profile, shots / "0_empty.png", lambda img: img.std() > 0, 120, "the viewer page")
+    for pkg, exe, cfg in NODES:
+        # The property is the page, not the executive's patience: on a loaded machine a sim
+        # reset or a view can take longer than the executive's default limits.
+        params = ({"results_root": str(tmp_path / "results"), "joint_states_timeout": 60.0,
+                   "service_timeout": 120.0} if pkg == "regrasp_executive" else None)
+        run_node(pkg, exe, params_file=package_config(pkg, cfg), params=params)
+    node = ros_node
+    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    model = {"n": 0}
+    node.create_subscription(PointCloud2, "/regrasp/perception/model",
+                             lambda m: model.__setitem__("n", m.width * m.height), latched)
 
-        def page_up():
-            empty[0] = browser.screenshot(shots / "0_empty.png")
-            return empty[0].std() > 0      # the canvas is drawn (the grid on white)
-        wait_for(page_up, 60, interval=1.0, what="the viewer page")
+    shoot_until(url, profile, shots / "1_robot.png", lambda img: _changed(img, empty).mean() > 0.03, 900,
+                "the robot on the page (> 3 % of the pixels changed)")
+    r = call_service(node, node.create_client(StartModeling, "/regrasp/start_modeling"),
+                     StartModeling.Request(object="mug", output_dir=str(tmp_path / "mug"), seed=0), timeout=120)
+    assert r.accepted, r.message
 
-        for pkg, exe, cfg in NODES:
-            # The property is the page, not the executive's patience: on a loaded machine a sim
-            # reset or a view can take longer than the executive's default limits.
-            params = ({"results_root": str(tmp_path / "results"), "joint_states_timeout": 60.0,
-                       "service_timeout": 120.0} if pkg == "regrasp_executive" else None)
-            run_node(pkg, exe, params_file=package_config(pkg, cfg), params=params)
-        node = ros_node
-        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        model = {"n": 0}
-        node.create_subscription(PointCloud2, "/regrasp/perception/model",
-                                 lambda m: model.__setitem__("n", m.width * m.height), latched)
+    def spin_until(pred, timeout, what):
+        def step():
+            rclpy.spin_once(node, timeout_sec=0.1)
+            return pred()
+        wait_for(step, timeout, interval=0.0, what=what)
 
-        robot = [None]
-
-        def robot_drawn():
-            robot[0] = browser.screenshot(shots / "1_robot.png")
-            return _changed(robot[0], empty[0]).mean() > 0.03   # the robot covers > 3 % of the page
-        wait_for(robot_drawn, 600, interval=2.0, what="the robot on the page")
-
-        r = call_service(node, node.create_client(StartModeling, "/regrasp/start_modeling"),
-                         StartModeling.Request(object="mug", output_dir=str(tmp_path / "mug"), seed=0), timeout=120)
-        assert r.accepted, r.message
-
-        def spin_until(pred, timeout, what):
-            def step():
-                rclpy.spin_once(node, timeout_sec=0.1)
-                return pred()
-            wait_for(step, timeout, interval=0.0, what=what)
-
-        spin_until(lambda: model["n"] > 0, 600, "a first view merged")
-        first, n_first = [None], model["n"]
-
-        def model_drawn():
-            first[0] = browser.screenshot(shots / "2_model_first.png")
-            return _colored(first[0]).sum() > 200
-        wait_for(model_drawn, 300, interval=1.0, what="the model on the page")
-        spin_until(lambda: model["n"] > 1.5 * n_first, 900, "the model to grow by half")
-        later = [None]
-
-        def model_grew():
-            later[0] = browser.screenshot(shots / "3_model_later.png")
-            return _colored(later[0]).sum() > 1.2 * _colored(first[0]).sum()
-        wait_for(model_grew, 300, interval=1.0, what="the model to grow on the page")
-        changed = _changed(later[0], first[0]).mean()
-        assert changed > 0.002, f"only {changed:.4f} of the pixels changed"
-    finally:
-        browser.close()
+    spin_until(lambda: model["n"] > 0, 600, "a first view merged")
+    n_first = model["n"]
+    first = shoot_until(url, profile, shots / "2_model_first.png", lambda img: _colored(img).sum() > 200, 600,
+                        "the model on the page")
+    spin_until(lambda: model["n"] > 1.5 * n_first, 900, "the model to grow by half")
+    later = shoot_until(url, profile, shots / "3_model_later.png",
+                        lambda img: _colored(img).sum() > 1.2 * _colored(first).sum(), 600,
+                        "the model to grow on the page")
+    changed = _changed(later, first).mean()
+    assert changed > 0.002, f"only {changed:.4f} of the pixels changed"
