@@ -115,6 +115,14 @@ def _changed(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.abs(a - b).sum(axis=2) > 30
 
 
+def _surfaces(img: np.ndarray) -> float:
+    """Fraction of the scene (below the page's top panels) covered by shaded grey surfaces:
+    the robot's meshes; neither the white background, nor a blank page, nor colored."""
+    r = img[190:]
+    m, c = r.mean(axis=2), r.max(axis=2) - r.min(axis=2)
+    return float(((m > 40) & (m < 245) & (c < 25)).mean())
+
+
 def _colored(img: np.ndarray) -> np.ndarray:
     """Saturated pixels: the mug's painted bands (markers and the view cloud are hidden)."""
     return img.max(axis=2) - img.min(axis=2) > 60
@@ -149,8 +157,8 @@ def test_live_view_draws_the_robot_and_a_growing_model(run_node, ros_node, tmp_p
     node.create_subscription(PointCloud2, "/regrasp/perception/model",
                              lambda m: model.__setitem__("n", m.width * m.height), latched)
 
-    shoot_until(url, profile, shots / "1_robot.png", lambda img: _changed(img, empty).mean() > 0.03, 900,
-                "the robot on the page (> 3 % of the pixels changed)")
+    shoot_until(url, profile, shots / "1_robot.png", lambda img: _surfaces(img) > _surfaces(empty) + 0.03, 900,
+                "the robot on the page (3 % more of it covered by grey surfaces)")
     r = call_service(node, node.create_client(StartModeling, "/regrasp/start_modeling"),
                      StartModeling.Request(object="mug", output_dir=str(tmp_path / "mug"), seed=0), timeout=120)
     assert r.accepted, r.message
