@@ -93,3 +93,26 @@ def test_planner_and_perception_markers_become_primitives(scene, urdf):
     gone = MarkerArray(markers=[Marker(ns="view_sphere", id=1, action=Marker.DELETE)])
     scene.set_markers("planner", *markers_to_primitives(gone, "planner"))
     assert ("planner", "view_sphere", 1) not in scene.primitives and ("planner", "view_sphere", 0) in scene.primitives
+
+
+def test_grasp_markers_sketch_each_candidate_with_its_pads_at_the_contacts(urdf):
+    from regrasp_planner import conversions as plconv
+    from regrasp_planner.core.graph import Node
+    from regrasp_planner.core.gripper import gripper_models
+    from regrasp_viewer.conversions import markers_to_primitives
+    grippers = gripper_models(RobotModel(urdf))
+    T = np.eye(4)
+    T[:3, 3] = [0.0, 0.0, 0.2]
+    nodes = [Node(0, 1, "left", T, 0.05), Node(1, 2, "right", np.eye(4), 0.03)]
+    draw, deleted = markers_to_primitives(plconv.grasp_markers(nodes, nodes[1], grippers), "planner")
+    cand = next(p for p in draw if p.key[1] == "candidates")
+    chosen = next(p for p in draw if p.key[1] == "handover")
+    assert cand.kind == "lines" and len(cand.points) == 16 and not deleted
+    # The sketch's fingertips are the pads, `width` apart around the grasp center.
+    g = grippers["left"]
+    c = g.grasp_center_for_width(0.05) + T[:3, 3]
+    np.testing.assert_allclose(np.linalg.norm(cand.points[1] - cand.points[3]), 0.05, atol=1e-9)
+    np.testing.assert_allclose(0.5 * (cand.points[1] + cand.points[3]), c, atol=1e-9)
+    assert np.allclose(chosen.points, cand.points[8:])          # the chosen one is the right-arm node
+    draw, deleted = markers_to_primitives(plconv.grasp_markers(nodes, None, grippers), "planner")
+    assert ("planner", "handover", 0) in deleted                # no choice: the old one is removed
