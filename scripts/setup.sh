@@ -147,6 +147,7 @@ fi
 # install's own package is never shadowed.
 BASE_PATHS=(src)
 for pkg_dir in compat/*/; do
+  [ -f "$pkg_dir/package.xml" ] || continue
   pkg=$(basename "$pkg_dir")
   underlay=$VENV; [ "$MODE" = native ] && underlay=/opt/ros/jazzy
   if [ -f "$underlay/share/ament_index/resource_index/packages/$pkg" ]; then
