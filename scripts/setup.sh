@@ -148,7 +148,21 @@ fi
 # ---------------------------------------------------------------- colcon build
 # Python packages are installed with --symlink-install, so editing a module needs
 # no rebuild; the stamp covers what does (manifests, setup files, interfaces, configs).
-BUILD_INPUTS=$(find src -path '*/test' -prune -o \( -name package.xml -o -name setup.py -o -name setup.cfg \
+# compat/ holds interface packages some ROS distributions lack (tf2_msgs is not among
+# the PyPI wheels): built only where the underlay does not provide them, so a native
+# install's own package is never shadowed.
+BASE_PATHS=(src)
+for pkg_dir in compat/*/; do
+  [ -f "$pkg_dir/package.xml" ] || continue
+  pkg=$(basename "$pkg_dir")
+  underlay=$VENV; [ "$MODE" = native ] && underlay=/opt/ros/jazzy
+  if [ -f "$underlay/share/ament_index/resource_index/packages/$pkg" ]; then
+    rm -rf "install/$pkg" "build/$pkg"  # an earlier wheel-mode build's copy would shadow it
+    continue
+  fi
+  BASE_PATHS+=("$pkg_dir")
+done
+BUILD_INPUTS=$(find "${BASE_PATHS[@]}" -path '*/test' -prune -o \( -name package.xml -o -name setup.py -o -name setup.cfg \
   -o -name CMakeLists.txt -o -name '*.msg' -o -name '*.srv' -o -name '*.action' -o -path '*/config/*' \
   -o -path '*/resource/*' \) -type f -print | LC_ALL=C sort)
 BUILD_STAMP="$(cat "$VENV/.regrasp-stamp") $(echo "$BUILD_INPUTS" | hash_of - $BUILD_INPUTS)"
@@ -171,7 +185,7 @@ rm -f "$STAMPS/build"
   # build, and only the venv's can import everything the nodes need (a system colcon
   # would write /usr/bin/python3).
   "$VENV/bin/python" -c 'import sys; from colcon_core.command import main; sys.argv[0] = "colcon"; sys.exit(main())' \
-    --log-base log build --symlink-install --base-paths src \
+    --log-base log build --symlink-install --base-paths "${BASE_PATHS[@]}" \
     --event-handlers console_cohesion- summary+ status- \
     --cmake-args -DBUILD_TESTING=OFF -DPython3_EXECUTABLE="$VIRTUAL_ENV/bin/python" \
       -DPYTHON_EXECUTABLE="$VIRTUAL_ENV/bin/python" -Wno-dev
