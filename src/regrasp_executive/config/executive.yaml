@@ -3,9 +3,10 @@ regrasp_executive:
     default_selector: view_aware   # paper = Algorithm 2 of the paper
     update_ratio_threshold: 0.1
     max_regrasps: 10
-    # Finish without a re-grasp when the selector predicts no candidate would bring u >= r
-    # (only selectors that predict: view_aware).
-    finish_by_prediction: true
+    # When a session is finished: prediction = no reachable grasp is predicted to add >= r
+    # of new surface (measured u where the selector predicts nothing); update_ratio = the
+    # paper's Algorithm 3 (u < r); auto = update_ratio for the paper selector, else prediction.
+    finish_rule: auto
     # Plans tried again (fresh candidates) after every candidate of a plan failed.
     replans: 3
     # A handover attempt that pushed the object ends its plan; the holding hand tours its

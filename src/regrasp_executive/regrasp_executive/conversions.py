@@ -84,7 +84,8 @@ def handover_from_msg(h: HandoverPlan) -> Handover:
                     approach=list(h.approach_positions), handover=list(h.handover_positions),
                     retreat=list(h.retreat_positions),
                     expected_gripper_position=float(h.expected_gripper_position),
-                    predicted_update_ratio=float(h.predicted_update_ratio))
+                    predicted_update_ratio=float(h.predicted_update_ratio),
+                    predicted_unseen_fraction=float(h.predicted_unseen_fraction))
 
 
 def status_to_msg(s: SessionStats, session_id: str, coverage: float, stamp) -> ModelingStatus:

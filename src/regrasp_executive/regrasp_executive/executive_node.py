@@ -39,6 +39,7 @@ from regrasp_interfaces.srv import (AddView, Capture, CheckFinish, CommitGrasp, 
 
 from regrasp_executive import conversions as conv
 from regrasp_executive.core import results
+from regrasp_planner.core import finish
 from regrasp_executive.core.session import (Cancelled, FinishCheck, GripperResult, ModelingSession, Motion,
                                             PortError, SessionConfig, SessionStats, ViewAdded, motion_duration)
 
@@ -64,8 +65,10 @@ PARAMS = {
     "relocalize_after_disturbance": (True, "a handover attempt that pushed the object ends its plan: the holding "
                                            "hand tours its views again, registration re-locates the object in "
                                            "it, and the planner plans from there"),
-    "finish_by_prediction": (True, "finish without a re-grasp when the selector predicts (view_aware) that no "
-                                   "candidate would bring an update ratio >= r"),
+    "finish_rule": ("auto", "when a session is finished: prediction = no reachable grasp is predicted to add >= r "
+                            "of new surface (the measured update ratio where the selector predicts nothing), "
+                            "update_ratio = the paper's Algorithm 3 (u < r), auto = update_ratio for the paper "
+                            "selector, prediction otherwise"),
     "default_seed": (0, "seed when the request gives < 0"),
     "default_arm": ("left", "arm holding the object at the start when the request names none"),
     "results_root": ("results", "sessions without output_dir go to <results_root>/<session_id>"),
@@ -384,7 +387,7 @@ class ExecutiveNode(Node):
                 initial_arm=req.initial_arm or self.p("default_arm"),
                 output_dir=os.path.abspath(out),
                 max_regrasps=int(self.p("max_regrasps")),
-                finish_by_prediction=bool(self.p("finish_by_prediction")),
+                finish_rule=str(self.p("finish_rule")),
                 replans=int(self.p("replans")),
                 relocalize_after_disturbance=bool(self.p("relocalize_after_disturbance")),
                 grasp_failure_tolerance=float(self.p("grasp_failure_tolerance")),
@@ -434,6 +437,10 @@ class ExecutiveNode(Node):
                 return f"parameter rest_posture_{arm} needs 7 joint positions"
         if not 0.0 <= req.update_ratio_threshold < 1.0:
             return f"update_ratio_threshold {req.update_ratio_threshold} is outside [0, 1)"
+        try:
+            finish.rule_for(req.selector or self.p("default_selector"), str(self.p("finish_rule")))
+        except ValueError as e:
+            return f"parameter finish_rule: {e}"
         # Right after a graph starts, discovery may lag by a second or two.
         deadline = time.monotonic() + float(self.p("peer_wait"))
         peers = self._missing_peers()
@@ -466,7 +473,9 @@ class ExecutiveNode(Node):
             "regrasps": stats.regrasps, "grasp_failures": stats.grasp_failures,
             "views_captured": stats.views_captured, "failed_views": stats.failed_views,
             "points": int(session.saved.get("points", stats.points_in_model)),
-            "update_ratio_final": stats.last_update_ratio, "coverage": None, "chamfer_l1_mm": None,
+            "update_ratio_final": stats.last_update_ratio, "end_reason": stats.end_reason,
+            "finish_rule": finish.rule_for(cfg.selector, cfg.finish_rule),
+            "predicted_unseen_fraction": stats.predicted_unseen_fraction, "coverage": None, "chamfer_l1_mm": None,
             "f_score_5mm": None, "sim_time_s": round(self.sim_time - sim_start, 3),
             "wall_time_s": round(time.monotonic() - wall_start, 3), "detail": stats.detail,
             "output_dir": cfg.output_dir, "model_ply": session.saved.get("model"),

@@ -136,8 +136,11 @@ def test_done_after_one_handover():
     assert stats.state == State.DONE
     assert stats.regrasps == 1 and stats.grasp_failures == 0 and stats.views_captured == 6
     assert stats.active_arm == "right"
+    # u < r: the planner is asked whether a reachable grasp would still add r; it has no
+    # candidate (and no prediction), so the update ratio decides.
     assert states(s) == ["RESETTING", "OBSERVE", "CHECK_FINISH", "PLAN_NEXT_GRASP", "HANDOVER", "OBSERVE",
-                         "CHECK_FINISH", "DONE"]
+                         "CHECK_FINISH", "PLAN_NEXT_GRASP", "DONE"]
+    assert stats.end_reason.startswith("update ratio 0.0100 < r = 0.1 and no grasp candidate left")
     # Handover order: receiving gripper opens, giver + head to the handover, taker approaches,
     # taker reaches, close, giver loosens (after reading its hold) and the taker is re-closed,
     # giver opens, commit, giver retreats, giver parks.
@@ -197,7 +200,7 @@ def test_every_candidate_failing_plans_again_and_the_new_plan_succeeds():
     closed = -0.959931088597
     ports = ScriptedPorts([1.0, 0.01], [[plan("right", 1)], [plan("right", 2)], [plan("right", 3)]],
                           [closed, closed, -0.6])
-    stats = ModelingSession(SessionConfig("mug"), ports, log=lambda m: None).run()
+    stats = ModelingSession(SessionConfig("mug", finish_rule="update_ratio"), ports, log=lambda m: None).run()
     assert stats.state == State.DONE and stats.regrasps == 1 and stats.grasp_failures == 2
     seeds = [c for c in ports.calls if c[0] == "plan_next_grasp"]
     assert len(seeds) == 3
@@ -354,7 +357,7 @@ def test_a_pushed_object_is_relocated_before_planning_again(failure):
     ports = ScriptedPorts([1.0, 0.01], [[plan("right", 1), plan("right", 2)], [plan("right", 3)]], closings,
                           slip_on_loosen=0 if failure.startswith("blocked") else 1)
     ports.hand_in_object = moved
-    s = ModelingSession(SessionConfig("mug"), ports, log=lambda m: None)
+    s = ModelingSession(SessionConfig("mug", finish_rule="update_ratio"), ports, log=lambda m: None)
     stats = s.run()
     assert stats.state == State.DONE and stats.grasp_failures == 1 and stats.regrasps == 1
     assert stats.grasp_sequence[-1]["id"] == 3
@@ -380,7 +383,7 @@ def test_a_relocated_planner_grasp_goes_back_with_id_0():
     ports = ScriptedPorts([1.0, 0.5, 0.01], [[plan("right", 5)], [plan("left", 6), plan("left", 7)], [plan("left", 8)]],
                           [-0.4, -0.2, -0.4])
     ports.hand_in_object = moved
-    stats = ModelingSession(SessionConfig("mug", finish_by_prediction=False), ports, log=lambda m: None).run()
+    stats = ModelingSession(SessionConfig("mug", finish_rule="update_ratio"), ports, log=lambda m: None).run()
     assert stats.state == State.DONE and stats.regrasps == 2 and stats.grasp_failures == 1
     assert ports.planned_ids == [(0, [0]), (5, [0, 5]), (0, [0, 0])]
     np.testing.assert_allclose(ports.planned_from[2][0], moved)
@@ -425,11 +428,59 @@ def test_a_prediction_below_r_finishes_without_the_confirming_regrasp():
     s = ModelingSession(SessionConfig("mug", output_dir="/tmp/x"), ports, log=lambda m: None)
     stats = s.run()
     assert stats.state == State.DONE and stats.regrasps == 1
-    assert "prediction" in stats.transitions[-1]["detail"] and "0.0400" in stats.transitions[-1]["detail"]
+    assert "no reachable grasp would add" in stats.end_reason and "0.0400" in stats.end_reason
+    assert stats.end_reason == stats.transitions[-1]["detail"]
     assert [c[0] for c in ports.calls].count("commit_grasp") == 1
 
 
-@pytest.mark.parametrize("case", ["first grasp", "one candidate above r", "no prediction", "switched off"])
+def test_a_low_update_ratio_does_not_finish_while_a_reachable_grasp_would_add_r():
+    """The failure this rule fixes: after a re-grasp whose views mostly repeated earlier
+    ones, u = 0.063 < r = 0.1, yet a candidate's views would see 15 % of the surface for the
+    first time. Not done: the session hands over to it, and finishes once the best
+    candidate predicts less than r."""
+    ports = ScriptedPorts([1.0, 0.063, 0.12],
+                          [[predicted_plan("right", 1, 0.5)],
+                           [predicted_plan("left", 2, 0.15), predicted_plan("left", 3, 0.05)],
+                           [predicted_plan("right", 4, 0.03)]], [-0.6, -0.6])
+    for p in ports.plans_per_call[1]:
+        p.predicted_unseen_fraction = 0.16
+    ports.plans_per_call[2][0].predicted_unseen_fraction = 0.02
+    s = ModelingSession(SessionConfig("mug", output_dir="/tmp/x"), ports, log=lambda m: None)
+    stats = s.run()
+    assert stats.state == State.DONE and stats.regrasps == 2
+    assert [g["id"] for g in stats.grasp_sequence] == [0, 1, 2]
+    assert "no reachable grasp would add >= r = 0.1: the best predicts 0.0300" in stats.end_reason
+    assert stats.predicted_unseen_fraction == pytest.approx(0.02)
+    # the paper's rule on the same measurements stops at u = 0.063 (Algorithm 3)
+    ports = ScriptedPorts([1.0, 0.063], [[plan("right", 1)]], [-0.6])
+    stats = ModelingSession(SessionConfig("mug", selector="paper"), ports, log=lambda m: None).run()
+    assert stats.state == State.DONE and stats.regrasps == 1
+    assert "update ratio 0.0630 < r = 0.1 (Algorithm 3)" in stats.end_reason
+
+
+def test_the_paper_selector_finishes_by_algorithm_3_without_planning():
+    # u < r after a re-grasp: done before any plan is asked for (the paper's loop, Table I)
+    ports = ScriptedPorts([1.0, 0.2, 0.05], [[plan("right", 1)], [plan("left", 2)]], [-0.6, -0.6])
+    stats = ModelingSession(SessionConfig("mug", selector="paper"), ports, log=lambda m: None).run()
+    assert stats.state == State.DONE and stats.regrasps == 2
+    assert [c[0] for c in ports.calls].count("plan_next_grasp") == 2
+    assert stats.predicted_unseen_fraction == -1.0
+
+
+@pytest.mark.parametrize("case", ["no candidate", "every handover fails"])
+def test_a_low_update_ratio_finishes_when_the_predicted_regrasp_cannot_happen(case):
+    closed = -0.959931088597
+    second = [] if case == "no candidate" else [predicted_plan("left", 2, 0.2)]
+    ports = ScriptedPorts([1.0, 0.05], [[predicted_plan("right", 1, 0.5)], second], [-0.6, closed])
+    stats = ModelingSession(SessionConfig("mug", replans=0), ports, log=lambda m: None).run()
+    assert stats.state == State.DONE and stats.regrasps == 1
+    assert stats.end_reason.startswith("update ratio 0.0500 < r = 0.1 and ")
+    # with u >= r the same is a give-up
+    ports = ScriptedPorts([1.0, 0.3], [[predicted_plan("right", 1, 0.5)], list(second)], [-0.6, closed])
+    assert ModelingSession(SessionConfig("mug", replans=0), ports, log=lambda m: None).run().state == State.GAVE_UP
+
+
+@pytest.mark.parametrize("case", ["first grasp", "one candidate above r", "no prediction", "update ratio rule"])
 def test_a_prediction_never_finishes_when_it_should_not(case):
     second = {"one candidate above r": [predicted_plan("left", 2, 0.04), predicted_plan("left", 3, 0.2)],
               "no prediction": [predicted_plan("left", 2, 0.04), predicted_plan("left", 3, -1.0)]}
@@ -439,7 +490,8 @@ def test_a_prediction_never_finishes_when_it_should_not(case):
         ports = ScriptedPorts([1.0, 0.3, 0.01], [[predicted_plan("right", 1, 0.6)],
                                                  second.get(case, [predicted_plan("left", 2, 0.01)])],
                               [-0.6, -0.6])
-    cfg = SessionConfig("mug", output_dir="/tmp/x", finish_by_prediction=case != "switched off")
+    cfg = SessionConfig("mug", output_dir="/tmp/x",
+                        finish_rule="update_ratio" if case == "update ratio rule" else "auto")
     stats = ModelingSession(cfg, ports, log=lambda m: None).run()
     assert stats.state == State.DONE
     assert stats.regrasps == (1 if case == "first grasp" else 2)

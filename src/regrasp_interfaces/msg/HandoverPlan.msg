@@ -16,3 +16,7 @@ float64 expected_gripper_position
 # The selector's estimate of the update ratio (Algorithm 3, 0..1) the views of this
 # grasp will bring; -1 when the selector makes no prediction (e.g. "paper").
 float64 predicted_update_ratio
+# The selector's estimate of the share of the model's hull surface still to see (no
+# point on it, no view taken looked at it), the same for every plan of a call; -1 when
+# the selector makes none.
+float64 predicted_unseen_fraction

@@ -146,7 +146,8 @@ def plan_to_msg(p: HandoverPlanData) -> HandoverPlan:
                         approach_positions=[float(x) for x in p.approach],
                         retreat_positions=[float(x) for x in p.retreat],
                         expected_gripper_position=float(p.expected_gripper_position),
-                        predicted_update_ratio=float(p.predicted_update_ratio))
+                        predicted_update_ratio=float(p.predicted_update_ratio),
+                        predicted_unseen_fraction=float(p.predicted_unseen_fraction))
 
 
 def graph_to_msg(g: CoreGraph, frame_id: str = "object", stamp=None,

@@ -13,7 +13,7 @@ from typing import Optional
 import numpy as np
 
 SUMMARY_KEYS = ("status", "object", "selector", "regrasps", "grasp_failures", "views_captured", "points",
-                "update_ratio_final", "coverage", "chamfer_l1_mm", "f_score_5mm", "sim_time_s",
+                "update_ratio_final", "end_reason", "predicted_unseen_fraction", "coverage", "chamfer_l1_mm", "f_score_5mm", "sim_time_s",
                 "wall_time_s")
 
 

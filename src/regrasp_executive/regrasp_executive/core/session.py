@@ -15,6 +15,8 @@ from typing import Callable, Optional, Protocol, Sequence
 
 import numpy as np
 
+from regrasp_planner.core import finish
+
 
 class State(enum.IntEnum):
     """Same numbering as regrasp_interfaces/msg/ModelingStatus STATE_*."""
@@ -71,6 +73,7 @@ class Handover:
     retreat: list[float]
     expected_gripper_position: float
     predicted_update_ratio: float = -1.0   # the selector's estimate for this grasp (-1: none)
+    predicted_unseen_fraction: float = -1.0   # ... of the model's surface still to see (-1: none)
 
 
 @dataclass
@@ -141,9 +144,11 @@ class SessionConfig:
     initial_arm: str = "left"
     output_dir: str = ""
     max_regrasps: int = 10
-    # Finish without a re-grasp when the selector predicts no candidate would bring an
-    # update ratio >= r (Algorithm 3 would stop right after it anyway).
-    finish_by_prediction: bool = True
+    # When the session is finished (regrasp_planner/core/finish.py): "prediction" = no
+    # reachable grasp is predicted to add >= r of new surface (the measured update ratio
+    # where there is no prediction); "update_ratio" = the paper's Algorithm 3 (u < r);
+    # "auto" = "update_ratio" for the paper's selector, "prediction" otherwise.
+    finish_rule: str = "auto"
     # Plans tried after every candidate of the previous one failed, before giving up.
     replans: int = 3
     # TALOS: 0 rad = fingers open (92 mm), -0.96 rad = fully closed.
@@ -195,6 +200,10 @@ class SessionStats:
     grasp_sequence: list = field(default_factory=list)
     transitions: list = field(default_factory=list)
     failed_views: int = 0
+    end_reason: str = ""                  # why the session ended (the last transition's detail)
+    # The selector's latest estimate of the share of the model's hull surface still to see
+    # (-1: no estimate, e.g. the paper's selector).
+    predicted_unseen_fraction: float = -1.0
 
     def elapsed(self) -> float:
         return time.monotonic() - self.started_wall
@@ -227,6 +236,8 @@ class ModelingSession:
 
     def _enter(self, state: State, detail: str) -> None:
         s = self.stats
+        if state in (State.DONE, State.GAVE_UP, State.ABORTED):
+            s.end_reason = detail
         if state != s.state:
             s.transitions.append({"t": round(s.elapsed(), 3), "from": s.state.name, "to": state.name,
                                   "detail": detail})
@@ -265,19 +276,27 @@ class ModelingSession:
                                      f"its {captured} views registered with the model (u = "
                                      f"{fc.update_ratio:.4f} says nothing); the model keeps what the earlier "
                                      f"grasps saw")
-                # The first grasp has no earlier model: u = 1 by definition, never finished.
-                if len(history) > 1 and fc.finished:
-                    self._enter(State.DONE, f"update ratio {fc.update_ratio:.4f} < r = "
-                                            f"{cfg.update_ratio_threshold:g} after {s.regrasps} re-grasps")
-                    break
+                rule = finish.rule_for(cfg.selector, cfg.finish_rule)
+                r = cfg.update_ratio_threshold
+                done_note = f" after {s.regrasps} re-grasps"
+                if rule == "update_ratio":
+                    d = finish.measured(fc.update_ratio, r, s.regrasps)
+                    if d.finished:
+                        self._enter(State.DONE, d.reason + " (Algorithm 3)" + done_note)
+                        break
                 if s.regrasps >= cfg.max_regrasps:
-                    self._enter(State.GAVE_UP, f"re-grasp limit {cfg.max_regrasps} reached "
-                                               f"(update ratio {fc.update_ratio:.4f})")
+                    d = finish.without_regrasp(fc.update_ratio, r, s.regrasps,
+                                               f"the re-grasp limit {cfg.max_regrasps} is reached")
+                    if d.finished:
+                        self._enter(State.DONE, d.reason + done_note)
+                    else:
+                        self._enter(State.GAVE_UP, f"re-grasp limit {cfg.max_regrasps} reached "
+                                                   f"(update ratio {fc.update_ratio:.4f})")
                     break
                 self._check_cancel()
                 self._enter(State.PLAN_NEXT_GRASP, f"u = {fc.update_ratio:.4f}; selecting the next grasp "
                                                    f"({cfg.selector})")
-                new, done, reason = None, False, ""
+                new, done, reason, best = None, False, "", -1.0
                 # When every candidate of a plan fails (grasp failures, a reach that collides),
                 # the object is still in the holding hand: plan again with fresh candidates.
                 for attempt in range(cfg.replans + 1):
@@ -293,14 +312,17 @@ class ModelingSession:
                                                                cfg.seed + 1000 * len(history) + 97 * attempt)
                     if not plans:
                         break
-                    predicted = [p.predicted_update_ratio for p in plans]
-                    if (cfg.finish_by_prediction and attempt == 0 and len(history) > 1 and min(predicted) >= 0.0
-                            and max(predicted) < cfg.update_ratio_threshold):
-                        self._enter(State.DONE, f"no candidate's views would add more than u = "
-                                                f"{max(predicted):.4f} < r = {cfg.update_ratio_threshold:g} "
-                                                f"({cfg.selector} prediction) after {s.regrasps} re-grasps")
-                        done = True
-                        break
+                    if plans[0].predicted_unseen_fraction >= 0.0:
+                        s.predicted_unseen_fraction = plans[0].predicted_unseen_fraction
+                    if rule == "prediction" and attempt == 0:
+                        d = finish.predicted(fc.update_ratio, r, s.regrasps,
+                                             [p.predicted_update_ratio for p in plans])
+                        best = d.best_predicted
+                        if d.finished:
+                            self._enter(State.DONE, f"{d.reason} ({cfg.selector} prediction){done_note}")
+                            done = True
+                            break
+                        self.log(f"not finished: {d.reason}")
                     new = self._handover(current, plans)
                     if new is not None:
                         break
@@ -314,7 +336,12 @@ class ModelingSession:
                                f"planning again found none: {reason}")
                     else:
                         why = f"every handover candidate failed in {attempt + 1} plans ({s.grasp_failures} grasp failures)"
-                    self._enter(State.GAVE_UP, why)
+                    d = finish.without_regrasp(fc.update_ratio, r, s.regrasps, why)
+                    if d.finished:
+                        extra = f"; the best candidate predicted {best:.4f}" if best >= 0.0 else ""
+                        self._enter(State.DONE, d.reason + extra + done_note)
+                    else:
+                        self._enter(State.GAVE_UP, why)
                     break
                 current = new
                 history.append(new)

@@ -102,7 +102,8 @@ class InProcessPorts:
             plans.append(Handover(GraspSpec(arm=n.arm, pose=np.asarray(n.pose, float), width=float(n.width),
                                             score=float(max(n.score, 0.0)), id=int(n.grasp_id)),
                                   list(p.joint_names), list(p.approach), list(p.handover), list(p.retreat),
-                                  float(p.expected_gripper_position), float(p.predicted_update_ratio)))
+                                  float(p.expected_gripper_position), float(p.predicted_update_ratio),
+                                  float(p.predicted_unseen_fraction)))
         return plans, ""
 
     def gripper(self, arm, target):
@@ -142,7 +143,9 @@ def run(obj: str, seed: int = 0, selector: str = "view_aware", grasp_failure_rat
     result = {"status": stats.state.name, "detail": stats.detail, "object": obj, "selector": selector,
               "seed": seed, "regrasps": stats.regrasps, "grasp_failures": stats.grasp_failures,
               "injected_grasp_failures": ports.world.injected_grasp_failures,
-              "views_captured": stats.views_captured, "wall_time_s": time.monotonic() - t0,
+              "views_captured": stats.views_captured, "update_ratio_final": stats.last_update_ratio,
+              "end_reason": stats.end_reason, "predicted_unseen_fraction": stats.predicted_unseen_fraction,
+              "wall_time_s": time.monotonic() - t0,
               "sim_time_s": ports.world.time, "grasp_sequence": stats.grasp_sequence}
     result.update(ports.evaluate())
     if out_dir:

@@ -99,6 +99,8 @@ class HandoverPlanData:
     expected_gripper_position: float
     q_handover: np.ndarray      # full reduced q (internal)
     predicted_update_ratio: float = -1.0   # the selector's estimate for this grasp (-1: none)
+    # The selector's estimate of the hull surface still to see (same for every plan of a call; -1: none).
+    predicted_unseen_fraction: float = -1.0
     # The opened giver, or its first stretch out, touches the object the taker holds (the
     # robot still checked).
     release_touches: bool = False
@@ -116,6 +118,7 @@ class NextGraspResult:
     # The selector's estimate of the update ratio the chosen grasp will bring (-1: it
     # makes none); lets Algorithm 1 finish without a re-grasp that cannot add anything.
     predicted_update_ratio: float = -1.0
+    predicted_unseen_fraction: float = -1.0   # share of the hull surface still to see (-1: no estimate)
 
 
 class PlannerInputError(ValueError):
@@ -134,22 +137,30 @@ def clean_model(points: np.ndarray, hand_pieces_in_object: list[np.ndarray], rad
     holding hand's leftovers reach 5.2 mm past its pieces (box, seed 1: two points 30 mm
     off the object, the hull grew past the giver's opened fingertips and every handover
     lost its path checks), hence 8 mm."""
-    from scipy.spatial import ConvexHull, QhullError, cKDTree
+    from scipy.spatial import cKDTree
     pts = np.asarray(points, float)
     if len(pts) >= 50:
         tree = cKDTree(pts)
         d, _ = tree.query(pts, k=min_neighbors + 1)
         r = max(radius, 3.0 * float(np.median(d[:, 1])))    # sparse clouds keep their points
         pts = pts[d[:, min_neighbors] <= r]                 # >= min_neighbors others within r
-    keep = np.ones(len(pts), bool)
-    for pieces, m in ((hand_pieces_in_object, margin), (earlier_pieces_in_object, earlier_margin)):
-        for v in pieces:
-            try:
-                eq = ConvexHull(v).equations
-            except (QhullError, ValueError):
-                continue
-            keep &= ~np.all(pts @ eq[:, :3].T + eq[:, 3] <= m, axis=1)
+    keep = ~inside_pieces(pts, hand_pieces_in_object, margin) & ~inside_pieces(pts, earlier_pieces_in_object,
+                                                                              earlier_margin)
     return pts[keep]
+
+
+def inside_pieces(points: np.ndarray, pieces: list[np.ndarray], margin: float) -> np.ndarray:
+    """Mask of the points inside one of the convex pieces (vertex sets) grown by `margin` (m)."""
+    from scipy.spatial import ConvexHull, QhullError
+    pts = np.asarray(points, float).reshape(-1, 3)
+    inside = np.zeros(len(pts), bool)
+    for v in pieces:
+        try:
+            eq = ConvexHull(v).equations
+        except (QhullError, ValueError):
+            continue
+        inside |= np.all(pts @ eq[:, :3].T + eq[:, 3] <= margin, axis=1)
+    return inside
 
 
 def steadiest_first(ranked: list[int], nodes, limit: float, band: float) -> list[int]:
@@ -202,6 +213,9 @@ class Planner:
         self._issued: dict[int, np.ndarray] = {}
         self._clean_cache: dict = {}
         self._last_call: tuple[int, list[HeldGrasp]] = (self.FIRST_ID, [])   # (first id issued, history)
+        # Camera positions (object frame) of the views plan_views gave each grasp: the views
+        # its tour took (grasp key -> array); planned again for a grasp not asked about.
+        self._toured: dict = {}
         self._next_id = self.FIRST_ID
         # Per plan_next_grasp call, shared by its rounds: the wall grasps (sampled at the first
         # round that wants them) and whether the holding hand reaches inside the hull.
@@ -319,7 +333,41 @@ class Planner:
             except GraspError:
                 hull = None
         center = self.object_center(pts, grasp)
-        return self.views.plan(grasp.arm, grasp.pose, self.grasp_width(grasp), center, q, hull, pts, seed=seed)
+        nv = self.views.plan(grasp.arm, grasp.pose, self.grasp_width(grasp), center, q, hull, pts, seed=seed)
+        if len(self._toured) > 64:
+            self._toured.clear()
+        self._toured[self._grasp_key(grasp)] = np.array([v.camera_in_object[:3, 3] for v in nv.reachable])
+        return nv
+
+    def _grasp_key(self, g: HeldGrasp) -> tuple:
+        return g.arm, np.round(np.asarray(g.pose, float), 5).tobytes(), round(self.grasp_width(g), 5)
+
+    # Unseen hull surface this close (m) to a hand is not "looked at" by that hand's tour: the
+    # self filter removes the object's points within its robot padding (15 mm) of the hand.
+    TOURED_HAND_MARGIN = 0.02
+
+    def _toured_see(self, hist: list[HeldGrasp], q, pts, hull, targets: np.ndarray) -> np.ndarray:
+        """Which target points a view of a grasp held so far looked at past the hull and that
+        grasp's hand (the views its tour took; planned anew, other arm parked, for a grasp
+        plan_views was not asked about), away from that hand."""
+        seen = np.zeros(len(targets), bool)
+        for h in hist:
+            cams = self._toured.get(self._grasp_key(h))
+            if cams is None:
+                q_h = self.after_handover(q, Node(0, -1, h.arm, np.asarray(h.pose, float), self.grasp_width(h)))
+                nv = self.views.plan(h.arm, h.pose, self.grasp_width(h), 0.5 * (pts.min(0) + pts.max(0)), q_h,
+                                     hull.points, pts)
+                cams = np.array([v.camera_in_object[:3, 3] for v in nv.reachable])
+            todo = ~seen & ~inside_pieces(targets, self.hand_in_object(h), self.TOURED_HAND_MARGIN)
+            if not len(cams) or not todo.any():
+                continue
+            gm = self.grippers[h.arm]
+            scene = OcclusionScene([(hull.points, hull.faces)]
+                                   + hand_meshes(gm.pieces(gm.position_for_width(self.grasp_width(h))), h.pose))
+            idx = np.flatnonzero(todo)
+            for c in cams:
+                seen[idx] |= scene.visible(c, targets[idx])
+        return seen
 
     # -- service 2: next grasp ------------------------------------------------------------------
     def candidates(self, model_points: np.ndarray, seed: int = 0, avoid: list = ()):
@@ -480,7 +528,8 @@ class Planner:
         ctx = SelectionContext(graph, 0, hist, rng, self.placement,
                                node_views=lambda i: self._node_views(graph, i, q, pts, hull),
                                model_points=pts, hull=hull, observed_points=observed,
-                               views_see=lambda i, targets: self._views_see(graph, i, q, pts, hull, targets))
+                               views_see=lambda i, targets: self._views_see(graph, i, q, pts, hull, targets),
+                               toured_see=lambda targets: self._toured_see(hist, q, pts, hull, targets))
         ranked = sel.rank(ctx)
         if com_limit > c.max_com_offset:
             ranked = steadiest_first(ranked, graph.nodes, c.max_com_offset, c.relaxed_com_band)
@@ -503,14 +552,12 @@ class Planner:
                 (touching if p.release_touches else clear).append(p)
         plans = (clear + touching)[:max_plans]
         if not plans:
-            self._per_call["unchecked"] = (graph, cur, ranked, hull, pts, skin_geom, name, q, max_plans,
-                                           getattr(sel, "predicted_for", None))
+            self._per_call["unchecked"] = (graph, cur, ranked, hull, pts, skin_geom, name, q, max_plans, sel)
             return NextGraspResult(False, "no candidate: no handover has collision-free approach and "
                                           "retreat motions", [], graph, seconds=time.perf_counter() - t0)
         touches = any(p.release_touches for p in plans)
         checks = " (the giver's opening fingers may touch the object the taker holds)" if touches else ""
-        return self._planned(plans, graph, ranked, current, pts, q, seed, name, checks,
-                             getattr(sel, "predicted_for", None), t0)
+        return self._planned(plans, graph, ranked, current, pts, q, seed, name, checks, sel, t0)
 
     # Every search for handover plans stops at this many times the time budget, plans or not
     # (the postures-only fallback after it is quick).
@@ -528,7 +575,7 @@ class Planner:
         motions checked against the other arm only (they may brush the object in the giver's
         hand), or "none", the postures alone. A taker that meets the giver's fingers stops
         the handover (the sim's code -4) and can knock the object out of the giver's hand."""
-        graph, cur, ranked, hull, pts, skin_geom, name, q, max_plans, predicted = stash
+        graph, cur, ranked, hull, pts, skin_geom, name, q, max_plans, sel = stash
         checks = {"robot": " (motions checked against the other arm only: they may brush the object in the "
                            "giver's hand)",
                   "none": " (motions not collision-free: the arms may brush each other or the object on the "
@@ -544,17 +591,21 @@ class Planner:
                 break
         if not plans:
             return None
-        return self._planned(plans, graph, ranked, current, pts, q, seed, name, checks, predicted, t0)
+        return self._planned(plans, graph, ranked, current, pts, q, seed, name, checks, sel, t0)
 
-    def _planned(self, plans, graph, ranked, current, pts, q, seed, name, checks, predicted, t0) -> NextGraspResult:
-        if predicted is not None:
-            for p in plans:
+    def _planned(self, plans, graph, ranked, current, pts, q, seed, name, checks, sel, t0) -> NextGraspResult:
+        predicted = getattr(sel, "predicted_for", None)
+        unseen = float(getattr(sel, "predicted_unseen_fraction", -1.0))
+        for p in plans:
+            p.predicted_unseen_fraction = unseen
+            if predicted is not None:
                 p.predicted_update_ratio = float(predicted(p.node.index))
         # Views of the current node, for inspection of the graph.
         rv = {0: self.plan_views(current, q, pts, seed=seed).count}
         return NextGraspResult(True, f"{len(ranked)} candidates, selector '{name}'{checks}", plans, graph,
                                seconds=time.perf_counter() - t0, reachable_views=rv,
-                               predicted_update_ratio=plans[0].predicted_update_ratio)
+                               predicted_update_ratio=plans[0].predicted_update_ratio,
+                               predicted_unseen_fraction=unseen)
 
     def after_handover(self, q_handover: np.ndarray, receiver: Node) -> np.ndarray:
         """The configuration plan_views will be asked about after this handover: the

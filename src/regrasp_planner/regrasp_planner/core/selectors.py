@@ -45,6 +45,10 @@ class SelectionContext:
     # (node index, points in the object frame) -> mask of the points some reachable view of
     # that node sees past the hull and the node's own hand (view-aware selectors)
     views_see: Callable[[int, np.ndarray], np.ndarray] | None = None
+    # points in the object frame -> mask of the points some view already taken (the tours of
+    # the grasps in history) looked at past the hull and that grasp's hand, away from the
+    # hand (view-aware selectors: unseen hull surface looked at is not the object's surface)
+    toured_see: Callable[[np.ndarray], np.ndarray] | None = None
 
 
 class Selector(Protocol):

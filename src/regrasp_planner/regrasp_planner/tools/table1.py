@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..core import finish
 from ..core.grasps import Hull, grasp_candidates
 from ..core.optimum import bfs_optimum, dilate, neighbor_lists, simulate_observation
 from ..core.planner import Planner, PlannerConfig
@@ -185,6 +186,7 @@ def run_online(planner: Planner, bench: ObjectBench, start, seed: int, update_ra
     seen_all = np.zeros(len(bench.samples), bool)
     regrasps, failures, ratios = 0, 0, []
     status = "DONE"
+    rule = finish.rule_for(selector)
     while True:
         model = P if len(P) >= planner.config.min_model_points else None
         nv = planner.plan_views(held, q, model, seed=seed)
@@ -197,15 +199,17 @@ def run_online(planner: Planner, bench: ObjectBench, start, seed: int, update_ra
         seen_all |= seen
         vox_P |= new
         P = bench.samples[seen_all]
-        if regrasps > 0 and u < update_ratio:
+        # The executive's finish rule (core/finish.py): Algorithm 3 for the paper's selector.
+        if rule == "update_ratio" and finish.measured(u, update_ratio, regrasps).finished:
             break
         if regrasps >= max_regrasps:
-            status = "MAX_REGRASPS"
+            if not finish.without_regrasp(u, update_ratio, regrasps, "the re-grasp limit").finished:
+                status = "MAX_REGRASPS"
             break
         res = planner.plan_next_grasp(P, held, history, selector, seed + regrasps, q)
-        pred = [p.predicted_update_ratio for p in res.plans] if res.success else []
-        if pred and regrasps > 0 and min(pred) >= 0.0 and max(pred) < update_ratio:
-            break   # no candidate's views would add r of new surface (as the executive decides)
+        if res.success and rule == "prediction" and finish.predicted(
+                u, update_ratio, regrasps, [p.predicted_update_ratio for p in res.plans]).finished:
+            break
         nxt = None
         for p in res.plans if res.success else []:
             cand = HeldGrasp(p.node.pose, p.node.arm, p.node.width, p.node.grasp_id)
@@ -214,7 +218,8 @@ def run_online(planner: Planner, bench: ObjectBench, start, seed: int, update_ra
                 break
             failures += 1
         if nxt is None:
-            status = "GAVE_UP"
+            if not finish.without_regrasp(u, update_ratio, regrasps, "no re-grasp").finished:
+                status = "GAVE_UP"
             break
         held = nxt
         history.append(held)
