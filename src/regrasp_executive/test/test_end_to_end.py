@@ -115,6 +115,8 @@ def test_models_an_object_through_a_handover_and_rejects_bad_requests(graph, tmp
     logs = "\n".join(p.log()[-3000:] for p in procs.values())
     assert result.status == "DONE", f"{result.status}: {result.detail}\n{logs}"
     assert summary["status"] == "DONE"
+    assert summary["end_reason"] == summary["transitions"][-1]["detail"]      # why it ended, said once
+    assert summary["finish_rule"] == "prediction" and 0.0 <= summary["predicted_unseen_fraction"] <= 1.0
     assert summary["regrasps"] >= 1
     assert summary["views_captured"] >= 6
     # Checked against ground truth (evaluation only): most of the true surface is

@@ -234,6 +234,13 @@ def test_planner_predicts_a_face_its_tour_did_not_look_at(planner, synthetic_box
     share_looked = np.array([looked[m].mean() for m in on])
     hidden, watched = normals[int(np.argmin(share_looked))], normals[int(np.argmax(share_looked))]
     assert share_looked.min() < 0.3 and share_looked.max() > 0.9, share_looked
+    # A planner that was not asked for that tour's views (restarted) plans them again.
+    toured, planner._toured = planner._toured, {}
+    try:
+        again = planner._toured_see([held], q, pts, hull, grid)
+    finally:
+        planner._toured = toured
+    assert np.mean(again == looked) > 0.9
 
     def without(face):
         a, s = face
