@@ -480,6 +480,17 @@ def test_a_low_update_ratio_finishes_when_the_predicted_regrasp_cannot_happen(ca
     assert ModelingSession(SessionConfig("mug", replans=0), ports, log=lambda m: None).run().state == State.GAVE_UP
 
 
+def test_a_new_plan_after_every_candidate_failed_is_held_to_the_same_rule():
+    # the grasp predicted to add 20 % cannot be handed over; planning again, the best left
+    # predicts 3 %: done (u = 0.3 says nothing of what the next grasp would add)
+    closed = -0.959931088597
+    ports = ScriptedPorts([1.0, 0.3], [[predicted_plan("right", 1, 0.5)], [predicted_plan("left", 2, 0.2)],
+                                       [predicted_plan("left", 3, 0.03)]], [-0.6, closed])
+    stats = ModelingSession(SessionConfig("mug", replans=1), ports, log=lambda m: None).run()
+    assert stats.state == State.DONE and stats.regrasps == 1 and stats.grasp_failures == 1
+    assert "the best predicts 0.0300" in stats.end_reason
+
+
 @pytest.mark.parametrize("case", ["first grasp", "one candidate above r", "no prediction", "update ratio rule"])
 def test_a_prediction_never_finishes_when_it_should_not(case):
     second = {"one candidate above r": [predicted_plan("left", 2, 0.04), predicted_plan("left", 3, 0.2)],

@@ -314,10 +314,10 @@ class ModelingSession:
                         break
                     if plans[0].predicted_unseen_fraction >= 0.0:
                         s.predicted_unseen_fraction = plans[0].predicted_unseen_fraction
-                    if rule == "prediction" and attempt == 0:
+                    if rule == "prediction":
                         d = finish.predicted(fc.update_ratio, r, s.regrasps,
                                              [p.predicted_update_ratio for p in plans])
-                        best = d.best_predicted
+                        best = max(best, d.best_predicted)
                         if d.finished:
                             self._enter(State.DONE, f"{d.reason} ({cfg.selector} prediction){done_note}")
                             done = True
