@@ -322,7 +322,8 @@ class ModelingSession:
                             self._enter(State.DONE, f"{d.reason} ({cfg.selector} prediction){done_note}")
                             done = True
                             break
-                        self.log(f"not finished: {d.reason}")
+                        if s.regrasps:
+                            self.log(f"not finished: {d.reason}")
                     new = self._handover(current, plans)
                     if new is not None:
                         break

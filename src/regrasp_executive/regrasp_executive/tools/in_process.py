@@ -8,7 +8,7 @@ graph paces motions by wall time and idles the sim between calls, so its outcome
 seed can differ.
 
   python -m regrasp_executive.tools.in_process box --seed 1 --grasp-failure-rate 0.6 \
-      --grasp-failure-seed 1 [--selector paper] [--noise-seed 7] [--out DIR]
+      --grasp-failure-seed 1 [--selector paper] [--noise-seed 7] [--finish-rule update_ratio] [--out DIR]
 """
 from __future__ import annotations
 
@@ -132,12 +132,13 @@ class InProcessPorts:
 
 def run(obj: str, seed: int = 0, selector: str = "view_aware", grasp_failure_rate: float = 0.0,
         grasp_failure_seed: int = 0, noise_seed: Optional[int] = None, out_dir: str = "",
-        log=print) -> dict:
+        log=print, finish_rule: str = "auto") -> dict:
     ports = InProcessPorts(noise_seed=noise_seed)
     if grasp_failure_rate > 0:
         ports.world.set_grasp_failure(grasp_failure_rate, grasp_failure_seed)
     t0 = time.monotonic()
-    session = ModelingSession(SessionConfig(obj, selector=selector, seed=seed, output_dir=out_dir), ports,
+    session = ModelingSession(SessionConfig(obj, selector=selector, seed=seed, output_dir=out_dir,
+                                            finish_rule=finish_rule), ports,
                               log=lambda m: log(f"{time.monotonic() - t0:7.1f} s  {m}"))
     stats = session.run()
     result = {"status": stats.state.name, "detail": stats.detail, "object": obj, "selector": selector,
@@ -162,10 +163,14 @@ def main(argv=None) -> int:
     ap.add_argument("--grasp-failure-rate", type=float, default=0.0, help="fraction of new grasps that fail")
     ap.add_argument("--grasp-failure-seed", type=int, default=0)
     ap.add_argument("--noise-seed", type=int, default=None, help="encoder-noise draw (default: the seed's)")
+    ap.add_argument("--finish-rule", default="auto", choices=["auto", "prediction", "update_ratio"],
+                    help="when the session is finished (auto: Algorithm 3 for the paper selector, else the "
+                         "prediction; regrasp_planner/core/finish.py)")
     ap.add_argument("--out", default="", help="directory for model.ply, mesh.ply and in_process.json")
     a = ap.parse_args(argv)
     try:
-        r = run(a.object, a.seed, a.selector, a.grasp_failure_rate, a.grasp_failure_seed, a.noise_seed, a.out)
+        r = run(a.object, a.seed, a.selector, a.grasp_failure_rate, a.grasp_failure_seed, a.noise_seed, a.out,
+                finish_rule=a.finish_rule)
     except Exception as e:   # a bad object name or mesh: say so, no traceback
         print(f"in_process: {type(e).__name__}: {e}", file=sys.stderr)
         return 2
