@@ -343,7 +343,8 @@ class Planner:
         return g.arm, np.round(np.asarray(g.pose, float), 5).tobytes(), round(self.grasp_width(g), 5)
 
     # Unseen hull surface this close (m) to a hand is not "looked at" by that hand's tour: the
-    # self filter removes the object's points within its robot padding (15 mm) of the hand.
+    # self filter removes the object's points within its robot padding (15 mm) of the hand,
+    # and an unseen sample is one 6 mm from every point.
     TOURED_HAND_MARGIN = 0.02
 
     def _toured_see(self, hist: list[HeldGrasp], q, pts, hull, targets: np.ndarray) -> np.ndarray:
