@@ -48,3 +48,15 @@ def test_hand_in_object_of_add_view():
     T = np.eye(4)
     T[:3, 3] = [0.01, -0.02, 0.03]
     np.testing.assert_allclose(conv.hand_in_object_from_msg(conv.matrix_to_pose(T)), T, atol=1e-12)
+
+
+def test_a_handover_plan_keeps_the_selectors_predictions():
+    from regrasp_interfaces.msg import HandoverPlan
+    msg = HandoverPlan(joint_names=["a"], handover_positions=[1.0], approach_positions=[2.0],
+                       retreat_positions=[3.0], expected_gripper_position=-0.4,
+                       predicted_update_ratio=0.12, predicted_unseen_fraction=0.16)
+    msg.grasp.arm = "right"
+    msg.grasp.pose.orientation.w = 1.0
+    h = conv.handover_from_msg(msg)
+    assert h.predicted_update_ratio == pytest.approx(0.12)
+    assert h.predicted_unseen_fraction == pytest.approx(0.16)

@@ -16,6 +16,11 @@ surface the best one would see is the prediction the finish rule (`core/finish.p
 compares with r. Candidates with the same gain (within a small tolerance) keep the
 paper's order, so the paper's preference for dissimilar grasps still breaks ties and
 supplies the alternatives.
+
+The open boundary of the seen surface (points with no neighbour on one side) marks
+unseen surface too, but not robustly: the rim of a thin wall (a cup's lip) is such a
+boundary for any neighbourhood wider than the wall, and a boundary has a length, not the
+area behind it. The hull less what was looked at gives an area, and is what is used.
 """
 from __future__ import annotations
 
