@@ -13,8 +13,8 @@ regrasp_executive:
     replans: 3
     # A handover attempt that pushed the object ends its plan: the holding hand tours its views again, registration re-locates the object in it, and the planner plans from there. (can change at run time)
     relocalize_after_disturbance: true
-    # Finish without a re-grasp when the selector predicts (view_aware) that no candidate would bring an update ratio >= r. (can change at run time)
-    finish_by_prediction: true
+    # When a session is finished: prediction = no reachable grasp is predicted to add >= r of new surface (the measured update ratio where the selector predicts nothing); update_ratio = the paper's Algorithm 3 (u < r); auto = update_ratio for the paper's selector, prediction otherwise. (one of auto, prediction, update_ratio; can change at run time)
+    finish_rule: "auto"
     # Seed when the request gives < 0. (range [0, 2147483647]; can change at run time)
     default_seed: 0
     # Arm holding the object at the start when the request names none. (one of left, right; can change at run time)

@@ -50,6 +50,7 @@ from regrasp_executive.core import results
 from regrasp_executive.core.liveness import PeerWatch
 from regrasp_planner.core.budget import HARD_STOP, longest_search
 from regrasp_executive.parameters import PARAMS, ExecutiveParams, relations
+from regrasp_planner.core import finish
 from regrasp_executive.core.session import (Cancelled, FinishCheck, GripperResult, ModelingSession, Motion,
                                             PortError, SessionConfig, SessionStats, ViewAdded, motion_duration)
 
@@ -409,6 +410,10 @@ class ExecutiveNode(Node):
             return str(e)
         if not 0.0 <= req.update_ratio_threshold < 1.0:
             return f"update_ratio_threshold {req.update_ratio_threshold} is outside [0, 1)"
+        try:
+            finish.rule_for(req.selector or self.p("default_selector"), str(self.p("finish_rule")))
+        except ValueError as e:
+            return f"parameter finish_rule: {e}"
         # Right after a graph starts, discovery may lag by a second or two.
         deadline = time.monotonic() + float(self.p("peer_wait"))
         peers = self._missing_peers()
@@ -463,7 +468,9 @@ class ExecutiveNode(Node):
             "regrasps": stats.regrasps, "grasp_failures": stats.grasp_failures,
             "views_captured": stats.views_captured, "failed_views": stats.failed_views,
             "points": int(session.saved.get("points", stats.points_in_model)),
-            "update_ratio_final": stats.last_update_ratio, "coverage": None, "chamfer_l1_mm": None,
+            "update_ratio_final": stats.last_update_ratio, "end_reason": stats.end_reason,
+            "finish_rule": finish.rule_for(cfg.selector, cfg.finish_rule),
+            "predicted_unseen_fraction": stats.predicted_unseen_fraction, "coverage": None, "chamfer_l1_mm": None,
             "f_score_5mm": None, "sim_time_s": round(self.sim_time - sim_start, 3),
             "wall_time_s": round(time.monotonic() - wall_start, 3), "detail": stats.detail,
             "output_dir": cfg.output_dir, "model_ply": session.saved.get("model"),

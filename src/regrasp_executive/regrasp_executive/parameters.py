@@ -32,9 +32,11 @@ class ExecutiveParams:
                                                "the object ends its plan: the holding hand tours its views again, "
                                                "registration re-locates the object in it, and the planner plans "
                                                "from there.", dynamic=True)
-    finish_by_prediction: bool = param(C.finish_by_prediction, "Finish without a re-grasp when the selector "
-                                       "predicts (view_aware) that no candidate would bring an update ratio >= r.",
-                                       dynamic=True)
+    finish_rule: str = param(C.finish_rule, "When a session is finished: prediction = no reachable grasp is "
+                             "predicted to add >= r of new surface (the measured update ratio where the selector "
+                             "predicts nothing); update_ratio = the paper's Algorithm 3 (u < r); auto = "
+                             "update_ratio for the paper's selector, prediction otherwise.",
+                             choices=("auto", "prediction", "update_ratio"), dynamic=True)
     default_seed: int = param(C.seed, "Seed when the request gives < 0.", "", (0, 2**31 - 1), dynamic=True,
                               core="seed")
     default_arm: str = param(C.initial_arm, "Arm holding the object at the start when the request names none.",
