@@ -12,7 +12,9 @@ OUT=$(cd "$OUT" && pwd)
 # shellcheck disable=SC1091
 source "$ROOT/scripts/env.sh"
 # A domain of our own: another graph on this machine must not answer our calls.
-export ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-$((100 + $$ % 100))}
+# shellcheck disable=SC1091
+source "$ROOT/scripts/domain.sh"
+regrasp_claim_domain --auto || exit 1
 
 "$ROOT/scripts/run_nodes.sh" --log-dir "$OUT/logs" > "$OUT/logs.run_nodes.txt" 2>&1 &
 RUN_PID=$!

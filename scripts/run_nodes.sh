@@ -3,18 +3,23 @@
 #
 #   scripts/run_nodes.sh [--log-dir DIR] [--only pkg/exe[,pkg/exe...]]
 #
-# Each node runs as `ros2 run <pkg> <exe> --ros-args --params-file <its config>`;
-# where ros2cli is not installed (the PyPI-wheel environment) the same installed
-# executable install/<pkg>/lib/<pkg>/<exe> runs with the same arguments.
-# One log per node in the log dir (default log/nodes/<date-time>), PIDs in
-# <log dir>/pids. Ctrl-C / SIGTERM stops every node started (SIGINT, then SIGTERM,
-# then SIGKILL per process group) and cleans Fast DDS shared-memory files.
+# Each node runs as `ros2 run <pkg> <exe> --ros-args --params-file <its config>` (the
+# real ros2cli, or the project's stand-in where it is absent); --only may also name any
+# other installed package's executable. One log per node in the log dir (default
+# log/nodes/<date-time>), PIDs in <log dir>/pids.
+# The graph gets a ROS domain no other graph on this machine uses (scripts/domain.sh):
+# ROS_DOMAIN_ID as given (refused if another graph holds it), else 0 if free, else a free one.
+# Ctrl-C / SIGTERM stops every node started (SIGINT, then SIGTERM, then SIGKILL per process
+# group, 5 s each) and cleans Fast DDS shared-memory files; a further signal during the stop
+# hastens it (the next signal at once), and the script leaves only when every node is gone.
 # Extra ROS arguments for every node: REGRASP_ROS_ARGS="-p use_sim_time:=true".
 set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$ROOT"
 # shellcheck disable=SC1091
 source scripts/env.sh
+# shellcheck disable=SC1091
+source scripts/domain.sh
 
 # package executable config-file
 ALL_NODES=(
@@ -29,16 +34,31 @@ while [ $# -gt 0 ]; do
   case "$1" in
     --log-dir) LOG_DIR=$2; shift 2 ;;
     --only) ONLY=$2; shift 2 ;;
-    -h|--help) sed -n '2,14p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,17p' "$0"; exit 0 ;;
     *) echo "run_nodes.sh: unknown argument '$1' (see --help)" >&2; exit 2 ;;
   esac
 done
 mkdir -p "$LOG_DIR"
 : > "$LOG_DIR/pids"
 
+regrasp_claim_domain || exit 1
+
 PIDS=()
 NAMES=()
 stopping=0
+hasten=0
+# Wait up to 5 s for every node to be gone; a signal meanwhile (hasten) cuts it short.
+wait_gone() {
+  local seen=$hasten pid any
+  for _ in $(seq 1 50); do
+    any=0
+    for pid in "${PIDS[@]}"; do kill -0 "$pid" 2>/dev/null && any=1; done
+    [ $any = 0 ] && return 0
+    [ $hasten != "$seen" ] && return 1
+    sleep 0.1
+  done
+  return 1
+}
 stop_all() {
   [ $stopping = 1 ] && return
   stopping=1
@@ -52,45 +72,46 @@ stop_all() {
       alive=1
     done
     [ $alive = 0 ] && break
-    for _ in $(seq 1 50); do  # up to 5 s per signal
-      local any=0
-      for pid in "${PIDS[@]}"; do kill -0 "$pid" 2>/dev/null && any=1; done
-      [ $any = 0 ] && break
-      sleep 0.1
-    done
+    wait_gone || true
   done
   # Children that outlived their group leader.
   for pid in "${PIDS[@]}"; do kill -KILL -- -"$pid" 2>/dev/null || true; done
+  for pid in "${PIDS[@]}"; do wait "$pid" 2>/dev/null || true; done
   command -v fastdds >/dev/null 2>&1 && fastdds shm clean >/dev/null 2>&1 || true
   echo "[run_nodes] all nodes stopped"
 }
-trap 'stop_all; exit 0' INT TERM
+# A signal while a stop is under way must not end the script with nodes alive: it only
+# hastens the stop (the trap returns into it), which then runs to its end.
+on_signal() {
+  if [ $stopping = 1 ]; then hasten=$((hasten + 1)); echo "[run_nodes] signal during the stop: hastening it"; return; fi
+  stop_all
+  exit 0
+}
+trap on_signal INT TERM
 trap 'stop_all' EXIT
 
-if command -v ros2 >/dev/null 2>&1 && ros2 run --help >/dev/null 2>&1; then
-  RUNNER=ros2
-else
-  RUNNER=direct
-fi
-echo "[run_nodes] logs in $LOG_DIR (runner: $RUNNER, ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-0})"
+command -v ros2 >/dev/null 2>&1 || { echo "[run_nodes] ERROR: no 'ros2' command: run 'make setup'" >&2; exit 1; }
+echo "[run_nodes] logs in $LOG_DIR (ROS_DOMAIN_ID=$ROS_DOMAIN_ID)"
 
+SELECTED=()
 for entry in "${ALL_NODES[@]}"; do
   read -r pkg exe cfg <<<"$entry"
-  if [ -n "$ONLY" ] && [[ ",$ONLY," != *",$pkg/$exe,"* ]]; then continue; fi
-  exe_path="$ROOT/install/$pkg/lib/$pkg/$exe"
-  module="$ROOT/src/$pkg/$pkg/$exe.py"
+  if [ -z "$ONLY" ] || [[ ",$ONLY," == *",$pkg/$exe,"* ]]; then SELECTED+=("$entry"); fi
+done
+if [ -n "$ONLY" ]; then
+  IFS=, read -r -a wanted <<<"$ONLY"
+  for w in "${wanted[@]}"; do
+    case " ${ALL_NODES[*]} " in *" ${w%%/*} ${w#*/} "*) ;; *) SELECTED+=("${w%%/*} ${w#*/} -") ;; esac
+  done
+fi
+for entry in "${SELECTED[@]}"; do
+  read -r pkg exe cfg <<<"$entry"
   params="$ROOT/install/$pkg/share/$pkg/config/$cfg"
-  if [ ! -x "$exe_path" ]; then
-    echo "[run_nodes] ERROR: $exe_path missing: run 'make build'" >&2; exit 1
-  fi
-  if [ ! -f "$module" ]; then
-    echo "[run_nodes] skipping $pkg/$exe: not implemented yet ($module missing)"; continue
-  fi
   args=(--ros-args)
-  [ -f "$params" ] && args+=(--params-file "$params")
+  [ "$cfg" != - ] && [ -f "$params" ] && args+=(--params-file "$params")
   # shellcheck disable=SC2206
   [ -n "${REGRASP_ROS_ARGS:-}" ] && args+=(${REGRASP_ROS_ARGS})
-  if [ $RUNNER = ros2 ]; then cmd=(ros2 run "$pkg" "$exe" "${args[@]}"); else cmd=("$exe_path" "${args[@]}"); fi
+  cmd=(ros2 run "$pkg" "$exe" "${args[@]}")
   # setsid: each node leads its own process group, so a stop reaches its children.
   setsid "${cmd[@]}" > "$LOG_DIR/$exe.log" 2>&1 < /dev/null &
   pid=$!

@@ -161,7 +161,14 @@ rm -f "$STAMPS/build"
   if [ "$MODE" = wheels ]; then
     export AMENT_PREFIX_PATH="$VIRTUAL_ENV" CMAKE_PREFIX_PATH="$VIRTUAL_ENV"
   fi
-  colcon --log-base log build --symlink-install --base-paths src \
+  # The project's stand-in `ros2` (src/regrasp_ros2cli) only where the real ros2cli is
+  # absent (the wheels have none): elsewhere nothing of it is built or left installed.
+  SKIP=()
+  if python -c 'import ros2cli' 2>/dev/null; then
+    SKIP=(--packages-skip regrasp_ros2cli)
+    rm -rf install/regrasp_ros2cli build/regrasp_ros2cli
+  fi
+  colcon --log-base log build --symlink-install --base-paths src "${SKIP[@]}" \
     --event-handlers console_cohesion- summary+ status- \
     --cmake-args -DBUILD_TESTING=OFF -DPython3_EXECUTABLE="$VIRTUAL_ENV/bin/python" \
       -DPYTHON_EXECUTABLE="$VIRTUAL_ENV/bin/python" -Wno-dev

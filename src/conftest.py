@@ -1,7 +1,8 @@
 """Shared pytest fixtures: start real nodes as separate processes and always stop them.
 
-Every test session gets its own ROS_DOMAIN_ID so that parallel runs on one machine
-(developers, CI) never see each other's nodes.
+Every test session claims a ROS_DOMAIN_ID no other graph on the machine uses
+(regrasp_executive.core.domains), so parallel runs (developers, CI) never see each
+other's nodes.
 """
 from __future__ import annotations
 
@@ -17,7 +18,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parent / "test_support"))
 from regrasp_testing import NodeProcess  # noqa: E402
 
 if "REGRASP_TEST_DOMAIN_FIXED" not in os.environ:
-    os.environ["ROS_DOMAIN_ID"] = str(1 + os.getpid() % 200)
+    # Held (an flock) until this pytest process ends: no other graph on the machine --
+    # another test run, run_nodes.sh, a benchmark -- is given this domain meanwhile.
+    from regrasp_executive.core.domains import claim  # noqa: E402
+    _DOMAIN = claim()
+    os.environ["ROS_DOMAIN_ID"] = str(_DOMAIN.domain)
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 os.environ.setdefault("MUJOCO_GL", "egl")
 

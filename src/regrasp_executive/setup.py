@@ -24,7 +24,6 @@ setup(
         'console_scripts': [
             'executive_node = regrasp_executive.executive_node:main',
             'start_modeling = regrasp_executive.tools.start_modeling:main',
-            'recorder = regrasp_executive.tools.recorder:main',
             'modeling_benchmark = regrasp_executive.benchmarks.modeling_benchmark:main',
             'replay_benchmark = regrasp_executive.benchmarks.replay_benchmark:main',
             'in_process = regrasp_executive.tools.in_process:main',

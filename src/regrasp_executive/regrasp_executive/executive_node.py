@@ -43,8 +43,10 @@ from regrasp_executive.core.session import (Cancelled, FinishCheck, GripperResul
                                             PortError, SessionConfig, SessionStats, ViewAdded, motion_duration)
 
 PEERS = {"regrasp_sim": "sim", "regrasp_perception": "perception", "regrasp_planner": "planner"}
+# Recorded with `ros2 bag record` (rosbag2, or the project's stand-in where ros2cli is
+# absent): each topic with its publishers' offered QoS, so a replay latches what was latched.
 RECORDED_TOPICS = [
-    "/robot_description", "/joint_states", "/regrasp/status",
+    "/clock", "/robot_description", "/joint_states", "/regrasp/status",
     "/regrasp/perception/model", "/regrasp/perception/view_cloud", "/regrasp/perception/view_joint_state",
     "/regrasp/perception/events", "/regrasp/planner/observation_graph",
     # Evaluation only, when the sim publishes them: where the object really was in the hand
@@ -539,11 +541,12 @@ class ExecutiveNode(Node):
         bag = Path(out_dir) / "bag"
         if bag.exists():
             shutil.rmtree(bag)
-        if shutil.which("ros2") and subprocess.run(["ros2", "bag", "--help"], capture_output=True).returncode == 0:
-            cmd = ["ros2", "bag", "record", "-s", "mcap", "-o", str(bag), *RECORDED_TOPICS]
-        else:
-            recorder = shutil.which("recorder") or _installed_executable("recorder")
-            cmd = [recorder, "--out", str(bag), "--topics", *RECORDED_TOPICS]
+        ros2 = shutil.which("ros2")
+        if ros2 is None:
+            self.get_logger().error("no `ros2` command on PATH (run 'make setup' and source scripts/env.sh): "
+                                    "this session is not recorded")
+            return
+        cmd = [ros2, "bag", "record", "-s", "mcap", "-o", str(bag), *RECORDED_TOPICS]
         before = {t: self.count_subscribers(t) for t in REBUILD_TOPICS}
         log = open(Path(out_dir) / "recorder.log", "w")
         self._recorder = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
@@ -578,16 +581,6 @@ class ExecutiveNode(Node):
             self.session.cancel()
             self.thread.join(30)
         self._stop_recorder()
-
-
-def _installed_executable(name: str) -> str:
-    """install/regrasp_executive/lib/regrasp_executive/<name> next to this node's own script."""
-    import sys
-    here = Path(sys.argv[0]).resolve().parent
-    cand = here / name
-    if cand.exists():
-        return str(cand)
-    raise FileNotFoundError(f"executable '{name}' not found next to {here}")
 
 
 def main(args=None):

@@ -1,4 +1,5 @@
-"""scripts/run_nodes.sh starts every implemented node and stops them all on SIGTERM."""
+"""scripts/run_nodes.sh starts every node with `ros2 run` and stops them all on SIGTERM,
+also when a second signal arrives during the stop."""
 import os
 import signal
 import subprocess
@@ -41,8 +42,7 @@ def test_run_nodes_starts_and_stops_every_node(tmp_path, ros_node):
     import rclpy
 
     expected = [p.stem for p in (ROOT / "src").glob("regrasp_*/regrasp_*/*_node.py")]
-    if not expected:
-        pytest.skip("no node implemented yet")
+    assert len(expected) == 4, expected
     log_dir = tmp_path / "nodes"
     script = subprocess.Popen([str(ROOT / "scripts" / "run_nodes.sh"), "--log-dir", str(log_dir)],
                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
@@ -78,5 +78,58 @@ def test_run_nodes_starts_and_stops_every_node(tmp_path, ros_node):
         if script.poll() is None:
             os.killpg(script.pid, signal.SIGKILL)
         for p in pids:
+            for q in _group_members(p):
+                os.kill(q, signal.SIGKILL)
+
+
+BUSY_NODE = """#!/usr/bin/env python3
+# A node stuck in work that no INT or TERM interrupts (only SIGKILL ends it), with a child.
+import signal, subprocess, sys, time
+signal.signal(signal.SIGINT, signal.SIG_IGN)
+signal.signal(signal.SIGTERM, signal.SIG_IGN)
+child = subprocess.Popen(["sleep", "600"])
+open(sys.argv[1], "w").write(str(child.pid))
+while True:
+    time.sleep(0.05)
+"""
+
+
+def _busy_package(prefix: Path, ready: Path) -> None:
+    """An installed package `busy_pkg` (ament index + lib/busy_pkg/busy_node) under prefix."""
+    (prefix / "share" / "ament_index" / "resource_index" / "packages").mkdir(parents=True)
+    (prefix / "share" / "ament_index" / "resource_index" / "packages" / "busy_pkg").write_text("")
+    exe = prefix / "lib" / "busy_pkg" / "busy_node"
+    exe.parent.mkdir(parents=True)
+    exe.write_text(BUSY_NODE.replace("sys.argv[1]", repr(str(ready))))
+    exe.chmod(0o755)
+
+
+def test_second_term_during_the_stop_leaves_no_process(tmp_path):
+    """Two TERMs 0.3 s apart while a node ignores them: the second one hastens the stop
+    (TERM, then KILL sooner), and the runner leaves only once every process is gone."""
+    ready = tmp_path / "ready"
+    _busy_package(tmp_path / "prefix", ready)
+    env = {**os.environ, "AMENT_PREFIX_PATH": f"{tmp_path / 'prefix'}:{os.environ.get('AMENT_PREFIX_PATH', '')}"}
+    log_dir = tmp_path / "nodes"
+    script = subprocess.Popen([str(ROOT / "scripts" / "run_nodes.sh"), "--log-dir", str(log_dir),
+                               "--only", "busy_pkg/busy_node"], env=env, stdout=subprocess.PIPE,
+                              stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    node_pid = child_pid = None
+    try:
+        wait_for(lambda: ready.exists() and ready.read_text().strip(), 60, what="the busy node to start")
+        child_pid = int(ready.read_text())
+        node_pid = int((log_dir / "pids").read_text().split()[0])
+        os.kill(script.pid, signal.SIGTERM)
+        time.sleep(0.3)  # the test's subject: a second signal 0.3 s into the stop
+        os.kill(script.pid, signal.SIGTERM)
+        out, _ = script.communicate(timeout=60)
+        left = [p for p in (node_pid, child_pid) if _alive(p)] + _group_members(node_pid)
+        assert not left, f"processes left after two TERMs: {left}\n{out}"
+        assert script.returncode == 0, out
+        assert "hastening" in out and "all nodes stopped" in out, out
+    finally:
+        if script.poll() is None:
+            os.killpg(script.pid, signal.SIGKILL)
+        for p in ([node_pid] if node_pid else []):
             for q in _group_members(p):
                 os.kill(q, signal.SIGKILL)

@@ -18,6 +18,8 @@ import sys
 import time
 from pathlib import Path
 
+from regrasp_executive.core.domains import claim
+
 TARGETS = {"coverage": 0.98, "f_score_5mm": 0.95, "wall_time_s": 180.0}
 
 
@@ -83,8 +85,11 @@ def main(argv=None):
     objects = list_objects() if args.objects == "all" else args.objects.split(",")
     out = Path(args.out).resolve()
     out.mkdir(parents=True, exist_ok=True)
-    env = {**os.environ, "ROS_DOMAIN_ID": os.environ.get("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))}
-    os.environ.update(env)
+    if "ROS_DOMAIN_ID" not in os.environ:
+        # Held until this process ends; run_nodes.sh sees it was claimed for it.
+        domain = claim()
+        os.environ["ROS_DOMAIN_ID"] = str(domain.domain)
+    env = dict(os.environ)
     graph = subprocess.Popen([str(_root() / "scripts" / "run_nodes.sh"), "--log-dir", str(out / "logs")],
                              stdout=open(out / "run_nodes.txt", "w"), stderr=subprocess.STDOUT, env=env,
                              start_new_session=True)
