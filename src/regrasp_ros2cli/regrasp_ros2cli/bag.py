@@ -91,7 +91,12 @@ def qos_from_bag(offers) -> QoSProfile:
     from rosbags.interfaces import QosDurability, QosReliability
     reliable = bool(offers) and all(q.reliability == QosReliability.RELIABLE for q in offers)
     latched = bool(offers) and all(q.durability == QosDurability.TRANSIENT_LOCAL for q in offers)
-    depth = max([int(q.depth) for q in offers] + [1]) if offers else 10
+    # The graph does not report a remote publisher's history (recorded as unknown, depth 0):
+    # then a latched topic keeps its last message, as latched publishers do, and a volatile
+    # one a queue deep enough for a slow subscriber to catch up without losing messages.
+    depth = max([int(q.depth) for q in offers] + [0])
+    if depth <= 0:
+        depth = 1 if latched else 100
     return QoSProfile(depth=depth, history=HistoryPolicy.KEEP_LAST,
                       reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
@@ -102,8 +107,10 @@ def describe_qos(offers) -> str:
     """'reliable transient_local keep_last(1)' per offer, for `ros2 bag info`."""
     def one(q):
         hist = q.history.name.lower()
-        return f"{q.reliability.name.lower()} {q.durability.name.lower()} " + (
-            f"{hist}({q.depth})" if hist == "keep_last" else hist)
+        text = f"{q.reliability.name.lower()} {q.durability.name.lower()}"
+        if hist == "keep_last":
+            return f"{text} keep_last({q.depth})"
+        return text if hist == "unknown" else f"{text} {hist}"
     return "; ".join(sorted({one(q) for q in offers})) or "none recorded"
 
 
@@ -221,15 +228,16 @@ def info(args) -> int:
     except (ReaderError, FileNotFoundError, OSError) as exc:
         raise CliError(f"Could not read metadata for {path}: {exc}") from None
     try:
-        files = [p.name for p in reader.paths]
-        size = sum(p.stat().st_size for p in reader.paths if p.exists())
-        meta = reader.metadata
+        import yaml
+        meta = yaml.safe_load((path / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+        files = [Path(f).name for f in meta.get("relative_file_paths", [])]
+        size = sum((path / f).stat().st_size for f in files if (path / f).exists())
         storage = meta.get("storage_identifier", "")
         pad = " " * 19
         lines = ["", f"Files:             {files[0] if files else ''}"] + [pad + f for f in files[1:]]
         lines += [f"Bag size:          {_size(size)}",
                   f"Storage id:        {storage}",
-                  f"ROS Distro:        {meta.get('ros_distro', 'jazzy') or 'jazzy'}",
+                  f"ROS Distro:        {meta.get('ros_distro') or 'jazzy'}",
                   f"Duration:          {reader.duration / 1e9:.9f}s",
                   f"Start:             {_stamp(reader.start_time)}",
                   f"End:               {_stamp(reader.end_time)}",
