@@ -52,6 +52,8 @@ regrasp_perception:
     publish_recording: true
     # Publish the model cloud after each change.
     publish_model: true
+    # Build the model from the recording topics (a `ros2 bag play` of a session bag) with the session's recorded configuration, instead of from requests; the node then publishes no recording of its own. Read only.
+    follow_recording: false
     registration:
       # Registration: colored_icp (Open3D) or paper_icp (6-D distance + downhill simplex).
       method: "colored_icp"

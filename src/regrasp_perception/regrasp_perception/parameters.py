@@ -8,7 +8,7 @@ from __future__ import annotations
 from .core.model_builder import PerceptionConfig
 
 NODE_NAME = "regrasp_perception"
-NODE_ONLY = {"publish_recording": True, "publish_model": True}
+NODE_ONLY = {"publish_recording": True, "publish_model": True, "follow_recording": False}
 
 DESCRIPTIONS = {
     "voxel_size": "Voxel map resolution (m): constant density of P and P_i.",
@@ -72,6 +72,9 @@ DESCRIPTIONS = {
     "registration.paper_max_evaluations": "Paper ICP: cost evaluations per simplex stage.",
     "publish_recording": "Publish every model-changing request on the recording topics (for bags).",
     "publish_model": "Publish the model cloud after each change.",
+    "follow_recording": "Build the model from the recording topics (a `ros2 bag play` of a session bag) with the "
+                        "session's recorded configuration, instead of from requests; the node then publishes no "
+                        "recording of its own. Read only.",
 }
 
 

@@ -37,6 +37,8 @@ class PerceptionNode(Node):
             self.declare_parameter(name, ros_value(value), ParameterDescriptor(description=DESCRIPTIONS[name]))
         self.declare_parameter("publish_recording", True, ParameterDescriptor(description=DESCRIPTIONS["publish_recording"]))
         self.declare_parameter("publish_model", True, ParameterDescriptor(description=DESCRIPTIONS["publish_model"]))
+        self.declare_parameter("follow_recording", False,
+                               ParameterDescriptor(description=DESCRIPTIONS["follow_recording"], read_only=True))
         self.config = PerceptionConfig.from_flat({n: self.get_parameter(n).value for n in defaults})
         self.builder: ModelBuilder | None = None
         self._lock = threading.Lock()
@@ -57,6 +59,14 @@ class PerceptionNode(Node):
         self.create_service(CheckFinish, "/regrasp/perception/check_finish", self._check_finish)
         self.create_service(ResetModel, "/regrasp/perception/reset", self._reset)
         self.create_service(SaveModel, "/regrasp/perception/save_model", self._save_model)
+        self._urdf: str | None = None
+        self._follower: recording.Follower | None = None
+        if self.get_parameter("follow_recording").value:
+            self._follower = recording.Follower(self._recorded_builder)
+            self.create_subscription(String, recording.EVENTS_TOPIC, self._on_recorded_event, reliable)
+            self.create_subscription(PointCloud2, recording.VIEW_CLOUD_TOPIC, self._on_recorded_cloud, reliable)
+            self.create_subscription(JointState, recording.VIEW_JOINT_STATE_TOPIC, self._on_recorded_joints, reliable)
+            self.get_logger().info("following a recorded session on the recording topics (ros2 bag play)")
         self.get_logger().info(f"waiting for /robot_description (registration: {self.config.registration.method}, "
                                f"voxel {self.config.voxel_size * 1000:.1f} mm)")
 
@@ -69,10 +79,66 @@ class PerceptionNode(Node):
             return
         with self._lock:
             self.builder = builder
+            self._urdf = msg.data
+        self._follow()
         self.get_logger().info(f"robot model ready ({len(builder.body.links)} links with collision geometry)")
         if builder.body.skipped:
             self.get_logger().warning(f"{len(builder.body.skipped)} robot meshes not found, so the self filter "
                                       f"keeps their points: {'; '.join(builder.body.skipped[:3])}")
+
+    # -- following a recorded session ---------------------------------------------
+    def _recorded_builder(self, config_flat: dict) -> ModelBuilder:
+        from .tools.rebuild_model import builder_factory
+        return builder_factory(self._urdf)(config_flat)
+
+    def _on_recorded_event(self, msg: String) -> None:
+        try:
+            ev = recording.loads(msg.data)
+        except ValueError as exc:
+            self.get_logger().warning(f"ignoring a recorded event that is not one: {exc}")
+            return
+        with self._lock:
+            self._follower.queue_event(ev)
+        self._follow()
+
+    def _on_recorded_cloud(self, msg: PointCloud2) -> None:
+        try:
+            pts, cols = conv.cloud_to_arrays(msg)
+        except conv.ConversionError:
+            pts, cols = np.empty((0, 3)), None   # rejected as online
+        with self._lock:
+            self._follower.views.append(recording.RecordedView(conv.stamp_to_ns(msg.header.stamp),
+                                                               msg.header.frame_id, pts, cols))
+        self._follow()
+
+    def _on_recorded_joints(self, msg: JointState) -> None:
+        names, pos = conv.joint_state_arrays(msg)
+        with self._lock:
+            self._follower.joint_states.append(recording.RecordedJointState(conv.stamp_to_ns(msg.header.stamp),
+                                                                            names, pos))
+        self._follow()
+
+    def _follow(self) -> None:
+        """Apply what the recording received so far allows (once the robot is known)."""
+        if self._follower is None:
+            return
+        with self._lock:
+            if self._urdf is None:
+                return
+            try:
+                applied = self._follower.advance()
+            except Exception as exc:  # a bad recording must not kill the node
+                self.get_logger().error(f"cannot follow the recording: {exc}")
+                self._follower.drop_pending()
+                return
+            if self._follower.builder is not None:
+                self.builder = self._follower.builder
+            if applied:
+                r = self._follower.report
+                self._publish_model()
+                self.get_logger().info(f"recording followed: {r.resets} reset(s), {r.views} view(s) "
+                                       f"({r.accepted} accepted), {r.commits} handover(s); "
+                                       f"{len(self.builder.model) if self.builder else 0} voxels in the model")
 
     def _no_robot(self) -> str:
         return "no robot model yet: /robot_description (transient local) has not been received"
@@ -189,12 +255,16 @@ class PerceptionNode(Node):
         self._seq += 1
         return self._seq
 
+    def _recording_on(self) -> bool:
+        # A follower republishing what it follows would feed itself.
+        return self.get_parameter("publish_recording").value and self._follower is None
+
     def _publish_event(self, event: dict) -> None:
-        if self.get_parameter("publish_recording").value:
+        if self._recording_on():
             self.events_pub.publish(String(data=recording.dumps(event)))
 
     def _record_view(self, req, cam, accepted: bool, points_in_model: int) -> None:
-        if not self.get_parameter("publish_recording").value:
+        if not self._recording_on():
             return
         stamp = req.cloud.header.stamp
         self.view_cloud_pub.publish(req.cloud)

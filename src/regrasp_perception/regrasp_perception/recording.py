@@ -85,6 +85,97 @@ class ReplayReport:
     messages: list = field(default_factory=list)
 
 
+class Follower:
+    """A recorded session re-run as its messages come (a `ros2 bag play` of a session bag
+    into a fresh perception node), with the same calls as `replay`, in seq order.
+
+    An add_view waits for its cloud and joint state (other topics, which may arrive a
+    little later); with complete=True (every message is already there) one whose data is
+    missing is skipped and named in the report instead."""
+
+    def __init__(self, make_builder: Callable[[dict], object],
+                 on_view: Callable[[dict, object, object, object], None] | None = None, complete: bool = False):
+        self.make_builder, self.on_view, self.complete = make_builder, on_view, complete
+        self.builder = None
+        self.report = ReplayReport()
+        self.views: list[RecordedView] = []
+        self.joint_states: list[RecordedJointState] = []
+        self._events: list[dict] = []
+        self._vi = self._ji = 0
+
+    def add_view(self, view: RecordedView) -> list:
+        self.views.append(view)
+        return self.advance()
+
+    def add_joint_state(self, js: RecordedJointState) -> list:
+        self.joint_states.append(js)
+        return self.advance()
+
+    def add_event(self, ev: dict) -> list:
+        self.queue_event(ev)
+        return self.advance()
+
+    def queue_event(self, ev: dict) -> None:
+        """Take an event without applying anything yet (advance() does)."""
+        self._events.append(ev)
+        self._events.sort(key=lambda e: e["seq"])
+
+    def drop_pending(self) -> None:
+        self._events.clear()
+
+    @property
+    def pending(self) -> int:
+        """Events waiting for their data."""
+        return len(self._events)
+
+    def advance(self) -> list:
+        """Apply the events whose data is here, in seq order; the applied ones."""
+        done = []
+        while self._events:
+            ev = self._events[0]
+            if ev["event"] == "add_view" and not self._apply_view(ev):
+                break
+            self._events.pop(0)
+            if ev["event"] == "reset":
+                self.builder = self.make_builder(ev.get("config", {}))
+                self.builder.reset(ev["holding_arm"], np.asarray(ev["hand_in_object"], float))
+                self.report.resets += 1
+            elif ev["event"] == "commit_grasp" and self.builder is not None and ev.get("success", True):
+                self.builder.commit_grasp(ev["joint_names"], ev["positions"], ev["new_arm"])
+                self.report.commits += 1
+            done.append(ev)
+        return done
+
+    def _apply_view(self, ev: dict) -> bool:
+        """Apply one add_view; False while its cloud or joint state has not arrived."""
+        stamp = int(ev["stamp_ns"])
+        k = _next_with_stamp(self.views, self._vi, stamp)
+        m = _next_with_stamp(self.joint_states, self._ji, stamp)
+        if k is None or m is None:
+            if not self.complete:
+                return False
+            self.report.messages.append(f"event {ev['seq']}: no recorded cloud/joint state with stamp {stamp}")
+            return True
+        v, j = self.views[k], self.joint_states[m]
+        self._vi, self._ji = k + 1, m + 1
+        if self.builder is None:
+            self.report.messages.append(f"event {ev['seq']}: add_view before any reset (skipped)")
+            return True
+        cam = None if ev.get("camera_pose") is None else np.asarray(ev["camera_pose"], float)
+        if ev.get("object_may_have_moved"):
+            self.builder.suspect_object_moved()
+        before = self.builder.hand_in_object() if self.on_view is not None else None
+        r = self.builder.add_view(v.points, v.colors, v.frame_id, j.names, j.positions, cam)
+        if self.on_view is not None:
+            self.on_view(ev, j, before, r)
+        self.report.views += 1
+        self.report.accepted += int(r.accepted)
+        if "accepted" in ev and bool(ev["accepted"]) != r.accepted:
+            self.report.mismatches.append(f"view {ev.get('view')}: online accepted={ev['accepted']}, "
+                                          f"offline accepted={r.accepted} ({r.message})")
+        return True
+
+
 def replay(events: Iterable[dict], views: list[RecordedView], joint_states: list[RecordedJointState],
            make_builder: Callable[[dict], object],
            on_view: Callable[[dict, object, object, object], None] | None = None) -> tuple[object, ReplayReport]:
@@ -93,45 +184,11 @@ def replay(events: Iterable[dict], views: list[RecordedView], joint_states: list
     (called at each reset, so the recorded configuration is the one replayed).
     on_view(event, joint_state, hand_in_object_before, result), after each replayed view:
     what an evaluation of the object frame's tracking needs."""
-    report = ReplayReport()
-    builder = None
-    vi = ji = 0
+    f = Follower(make_builder, on_view, complete=True)
+    f.views, f.joint_states = list(views), list(joint_states)
     for ev in sorted(events, key=lambda e: e["seq"]):
-        kind = ev["event"]
-        if kind == "reset":
-            builder = make_builder(ev.get("config", {}))
-            builder.reset(ev["holding_arm"], np.asarray(ev["hand_in_object"], float))
-            report.resets += 1
-        elif kind == "add_view":
-            stamp = int(ev["stamp_ns"])
-            k = _next_with_stamp(views, vi, stamp)
-            m = _next_with_stamp(joint_states, ji, stamp)
-            if k is None or m is None:
-                report.messages.append(f"event {ev['seq']}: no recorded cloud/joint state with stamp {stamp}")
-                continue
-            v, j = views[k], joint_states[m]
-            vi, ji = k + 1, m + 1
-            if builder is None:
-                report.messages.append(f"event {ev['seq']}: add_view before any reset (skipped)")
-                continue
-            cam = None if ev.get("camera_pose") is None else np.asarray(ev["camera_pose"], float)
-            if ev.get("object_may_have_moved"):
-                builder.suspect_object_moved()
-            before = builder.hand_in_object() if on_view is not None else None
-            r = builder.add_view(v.points, v.colors, v.frame_id, j.names, j.positions, cam)
-            if on_view is not None:
-                on_view(ev, j, before, r)
-            report.views += 1
-            report.accepted += int(r.accepted)
-            if "accepted" in ev and bool(ev["accepted"]) != r.accepted:
-                report.mismatches.append(f"view {ev.get('view')}: online accepted={ev['accepted']}, "
-                                         f"offline accepted={r.accepted} ({r.message})")
-        elif kind == "commit_grasp":
-            if builder is None or not ev.get("success", True):
-                continue
-            builder.commit_grasp(ev["joint_names"], ev["positions"], ev["new_arm"])
-            report.commits += 1
-    return builder, report
+        f.add_event(ev)
+    return f.builder, f.report
 
 
 def _next_with_stamp(items, start: int, stamp: int):
