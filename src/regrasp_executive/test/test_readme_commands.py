@@ -65,6 +65,11 @@ def session(tmp_path_factory):
     procs = [start(ln, cwd, cwd / f"{ln.split()[2]}.log") for ln in run_lines]
     out = {"cwd": cwd, "use": use}
     try:
+        # What a user waits for before the first call: each node saying it is ready.
+        ready = {"regrasp_sim": "regrasp_sim ready", "regrasp_perception": "robot model ready",
+                 "regrasp_planner": "robot model ready", "regrasp_executive": "executive ready"}
+        for pkg, text in ready.items():
+            wait_for(lambda: text in (cwd / f"{pkg}.log").read_text(), 300, what=f"{pkg}: '{text}'")
         call = next(ln for ln in use if ln.startswith("ros2 service call /regrasp/start_modeling"))
         assert call.endswith('"{object: box}"'), call
         r = shell(call, cwd, 300)
@@ -72,6 +77,7 @@ def session(tmp_path_factory):
         assert r.returncode == 0, r.stdout + r.stderr
         sid = re.search(r"session_id='([^']+)'", r.stdout)
         out["session_id"] = sid.group(1) if sid else None
+        assert "accepted=True" in r.stdout, r.stdout
         for key, prefix in (("status", "ros2 topic echo /regrasp/status --once"),
                             ("result", "ros2 topic echo /regrasp/result --once"),
                             ("param", "ros2 param get /regrasp_executive default_selector"),
@@ -93,8 +99,9 @@ def test_readme_lines_start_the_graph_and_model_the_box(session):
     assert sid
 
     status = echo_yaml(session["status"].stdout)
-    assert status["session_id"] == sid and status["state_name"] in (
-        "RESETTING", "OBSERVE", "CHECK_FINISH", "PLAN_NEXT_GRASP", "HANDOVER", "DONE"), session["status"].stdout
+    from regrasp_interfaces.msg import ModelingStatus
+    names = {k[len("STATE_"):] for k in dir(ModelingStatus) if k.startswith("STATE_")}
+    assert status["session_id"] == sid and status["state_name"] in names, session["status"].stdout
 
     result = echo_yaml(session["result"].stdout)
     assert result["session_id"] == sid and result["object"] == "box"
