@@ -58,14 +58,6 @@ def typestore_for(type_names: Iterable[str] = ()):
     return store
 
 
-def workspace_typestore(bag_path: str | Path):
-    """A typestore that knows every type of an existing bag (for reading it)."""
-    from rosbags.rosbag2 import Reader
-    with Reader(bag_path) as reader:
-        names = {c.msgtype for c in reader.connections}
-    return typestore_for(names)
-
-
 # ------------------------------------------------------------------------------ QoS
 def _time_ns(d) -> int:
     ns = d.nanoseconds if isinstance(d, Duration) else int(d)
@@ -218,15 +210,21 @@ def _stamp(ns: int) -> str:
     return f"{dt.strftime('%b %e %Y %H:%M:%S')}.{ns % 1_000_000_000:09d} ({ns // 1_000_000_000}.{ns % 1_000_000_000:09d})"
 
 
-def info(args) -> int:
+def open_bag(path: Path):
+    """An open rosbags Reader of a bag directory, or a CliError naming what is wrong."""
     from rosbags.rosbag2 import Reader
     from rosbags.rosbag2.errors import ReaderError
-    path = Path(args.bag_path)
     try:
         reader = Reader(path)
         reader.open()
     except (ReaderError, FileNotFoundError, OSError) as exc:
-        raise CliError(f"Could not read metadata for {path}: {exc}") from None
+        raise CliError(f"Could not read the bag {path}: {exc}") from None
+    return reader
+
+
+def info(args) -> int:
+    path = Path(args.bag_path)
+    reader = open_bag(path)
     try:
         import yaml
         meta = yaml.safe_load((path / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
@@ -280,16 +278,10 @@ def _wait_for_matches(node, pubs: dict, timeout: float) -> None:
 
 
 def play(args) -> int:
-    from rosbags.rosbag2 import Reader
-    from rosbags.rosbag2.errors import ReaderError
     if args.rate <= 0:
         raise CliError("rate must be greater than zero")
     path = Path(args.bag_path)
-    try:
-        reader = Reader(path)
-        reader.open()
-    except (ReaderError, FileNotFoundError, OSError) as exc:
-        raise CliError(f"Could not read bag {path}: {exc}") from None
+    reader = open_bag(path)
     remap = _remaps(args.remap)
     wanted = set(args.topics or [])
     conns = [c for c in reader.connections if not wanted or c.topic in wanted]

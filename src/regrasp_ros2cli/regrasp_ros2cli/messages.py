@@ -160,8 +160,9 @@ _Dumper.add_representer(OrderedDict, lambda d, data: d.represent_dict(data.items
 
 def value_to_yaml(value, truncate_length: int | None = None, no_arr: bool = False, no_str: bool = False) -> str:
     """A message (its fields in order, nested as mappings) or a field's value as YAML."""
-    return yaml.dump(_value(value, truncate_length, no_arr, no_str), Dumper=_Dumper, allow_unicode=True,
+    text = yaml.dump(_value(value, truncate_length, no_arr, no_str), Dumper=_Dumper, allow_unicode=True,
                      width=sys.maxsize, sort_keys=False)
+    return text[:-len("...\n")] if text.endswith("\n...\n") else text   # a scalar's end-of-document mark
 
 
 message_to_yaml = value_to_yaml
