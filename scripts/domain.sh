@@ -32,7 +32,7 @@ _regrasp_is_ancestor() {  # $1 = pid
   local p=$$
   while [ -n "$p" ] && [ "$p" -gt 1 ]; do
     [ "$p" = "$1" ] && return 0
-    p=$(awk '{print $4}' "/proc/$p/stat" 2>/dev/null) || return 1
+    p=$(sed 's/.*) //' "/proc/$p/stat" 2>/dev/null | cut -d' ' -f2) || return 1  # ppid (after the comm)
   done
   return 1
 }
