@@ -142,15 +142,15 @@ def test_bag_play_into_a_fresh_perception_node_rebuilds_the_model(session, tmp_p
 
     sid, cwd = session["session_id"], session["cwd"]
     bag = cwd / "results" / sid / "bag"
-    readme = (ROOT / "README.md").read_text()
-    follow = re.search(r"`(ros2 run regrasp_perception perception_node --ros-args -p follow_recording:=true)`",
-                       readme.replace("\n", " ")).group(1)
-    play = re.search(r"`(ros2 bag play BAG --topics [^`]+)`", readme.replace("\n", " ")).group(1)
+    use = session["use"]
+    follow = next(ln for ln in use if ln.startswith("ros2 run regrasp_perception perception_node"))
+    play = next(ln for ln in use if ln.startswith("ros2 bag play") and "--topics" in ln)
+    assert "follow_recording:=true" in follow
     node = start(follow, tmp_path, tmp_path / "perception.log")
     try:
         log = tmp_path / "perception.log"
         wait_for(lambda: "robot model ready" in log.read_text(), 120, what="the fresh perception node")
-        r = shell(play.replace("BAG", str(bag)), tmp_path, SESSION_TIMEOUT)
+        r = shell(play.replace("results/<session_id>/bag", str(bag)), tmp_path, SESSION_TIMEOUT)
         assert r.returncode == 0, r.stdout + r.stderr
         # Every recorded view applied (the follower's log line counts them), then saved.
         _, events, _, _ = read_session(bag)
