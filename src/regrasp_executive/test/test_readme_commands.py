@@ -149,7 +149,8 @@ def test_bag_play_into_a_fresh_perception_node_rebuilds_the_model(session, tmp_p
     node = start(follow, tmp_path, tmp_path / "perception.log")
     try:
         log = tmp_path / "perception.log"
-        wait_for(lambda: "robot model ready" in log.read_text(), 120, what="the fresh perception node")
+        # Up and subscribed; its robot description comes from the bag.
+        wait_for(lambda: "following a recorded session" in log.read_text(), 120, what="the fresh perception node")
         r = shell(play.replace("results/<session_id>/bag", str(bag)), tmp_path, SESSION_TIMEOUT)
         assert r.returncode == 0, r.stdout + r.stderr
         # Every recorded view applied (the follower's log line counts them), then saved.
