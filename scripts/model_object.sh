@@ -23,7 +23,9 @@ except ObjectError as e:
 if len(names) != 1:
     sys.exit(f"[model_object] one object at a time, not {len(names)} ({sys.argv[1]}): see modeling_benchmark")' "$OBJECT"
 # A domain of our own: another graph on this machine must not answer our calls.
-export ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-$((100 + $$ % 100))}
+# shellcheck disable=SC1091
+source "$ROOT/scripts/domain.sh"
+regrasp_claim_domain --auto || exit 1
 
 # REGRASP_VIEWER=1 (make demo's default): the live 3D view too; its URL is printed below.
 VIEWER_ARGS=(); [ "${REGRASP_VIEWER:-0}" = 1 ] && VIEWER_ARGS=(--viewer)

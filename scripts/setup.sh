@@ -181,11 +181,18 @@ rm -f "$STAMPS/build"
   if [ "$MODE" = wheels ]; then
     export AMENT_PREFIX_PATH="$VIRTUAL_ENV" CMAKE_PREFIX_PATH="$VIRTUAL_ENV"
   fi
+  # The project's stand-in `ros2` (src/regrasp_ros2cli) only where the real ros2cli is
+  # absent (the wheels have none): elsewhere nothing of it is built or left installed.
+  SKIP=()
+  if python -c 'import ros2cli' 2>/dev/null; then
+    SKIP=(--packages-skip regrasp_ros2cli)
+    rm -rf install/regrasp_ros2cli build/regrasp_ros2cli
+  fi
   # colcon through the venv's Python: the executables' shebang is the Python that ran the
   # build, and only the venv's can import everything the nodes need (a system colcon
   # would write /usr/bin/python3).
   "$VENV/bin/python" -c 'import sys; from colcon_core.command import main; sys.argv[0] = "colcon"; sys.exit(main())' \
-    --log-base log build --symlink-install --base-paths "${BASE_PATHS[@]}" \
+    --log-base log build --symlink-install --base-paths "${BASE_PATHS[@]}" "${SKIP[@]}" \
     --event-handlers console_cohesion- summary+ status- \
     --cmake-args -DBUILD_TESTING=OFF -DPython3_EXECUTABLE="$VIRTUAL_ENV/bin/python" \
       -DPYTHON_EXECUTABLE="$VIRTUAL_ENV/bin/python" -Wno-dev

@@ -126,3 +126,5 @@ regrasp_perception:
     publish_recording: true
     # Publish the model cloud after each change. (can change at run time)
     publish_model: true
+    # Build the model from the recording topics (a `ros2 bag play` of a session bag) with the session's recorded configuration, instead of from requests; the node then publishes no recording of its own. Read only. (read-only)
+    follow_recording: false

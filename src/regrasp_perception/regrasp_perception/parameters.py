@@ -12,7 +12,7 @@ from regrasp_sim.parameter_spec import Param, render_yaml, ros_value
 from .core.model_builder import PerceptionConfig
 
 NODE_NAME = "regrasp_perception"
-NODE_ONLY = {"publish_recording": True, "publish_model": True}
+NODE_ONLY = {"publish_recording": True, "publish_model": True, "follow_recording": False}
 
 DESCRIPTIONS = {
     "voxel_size": "Voxel map resolution (m): constant density of P and P_i.",
@@ -76,6 +76,9 @@ DESCRIPTIONS = {
     "registration.paper_max_evaluations": "Paper ICP: cost evaluations per simplex stage.",
     "publish_recording": "Publish every model-changing request on the recording topics (for bags).",
     "publish_model": "Publish the model cloud after each change.",
+    "follow_recording": "Build the model from the recording topics (a `ros2 bag play` of a session bag) with the "
+                        "session's recorded configuration, instead of from requests; the node then publishes no "
+                        "recording of its own. Read only.",
 }
 
 
@@ -135,7 +138,7 @@ RULES = {
     "registration.paper_max_points": ("", (10, 1000000)),
     "registration.paper_max_evaluations": ("", (10, 1000000)),
 }
-DYNAMIC = set(NODE_ONLY)        # read at each use; the rest build the model builder at start
+DYNAMIC = {"publish_recording", "publish_model"}   # read at each use; the rest at start
 
 
 def _param(name: str, default) -> Param:
