@@ -23,6 +23,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "srv/PlanNextGrasp.srv"
   "srv/PlanViews.srv"
   "srv/ResetModel.srv"
+  "srv/RenderObserver.srv"
   "srv/ResetSim.srv"
   "srv/SaveModel.srv"
   "srv/StartModeling.srv"

@@ -9,7 +9,7 @@ from rclpy.serialization import serialize_message
 
 MSGS = ["Grasp", "HandoverPlan", "ModelingResult", "ModelingStatus", "ObservationGraph", "ViewPoint"]
 SRVS = ["AddView", "Capture", "CheckFinish", "CommitGrasp", "Gripper", "PlanNextGrasp", "PlanViews",
-        "ResetModel", "ResetSim", "SaveModel", "StartModeling"]
+        "RenderObserver", "ResetModel", "ResetSim", "SaveModel", "StartModeling"]
 ACTIONS = ["ExecuteTrajectory"]
 
 

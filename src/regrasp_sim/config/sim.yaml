@@ -65,3 +65,13 @@ regrasp_sim:
     initial_seed: 0
     # where the true mesh of the loaded object is written
     ground_truth_dir: "/tmp/regrasp_sim_ground_truth"
+    # render_observer picture width when the request gives 0 (px)
+    observer_width: 640
+    # render_observer picture height when the request gives 0 (px)
+    observer_height: 480
+    # default observer camera azimuth (deg, base_link; 180 = in front of the robot looking back at it)
+    observer_azimuth: 200.0
+    # default observer camera elevation (deg; < 0 = from above)
+    observer_elevation: -15.0
+    # default observer camera distance from its aim point (m)
+    observer_distance: 1.2

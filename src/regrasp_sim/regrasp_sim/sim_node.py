@@ -28,14 +28,14 @@ from sensor_msgs.msg import CameraInfo, Image, JointState  # noqa: E402
 from geometry_msgs.msg import PoseStamped  # noqa: E402
 
 from regrasp_interfaces.action import ExecuteTrajectory  # noqa: E402
-from regrasp_interfaces.srv import Capture, Gripper, ResetSim  # noqa: E402
+from regrasp_interfaces.srv import Capture, Gripper, RenderObserver, ResetSim  # noqa: E402
 from regrasp_sim import conversions as conv  # noqa: E402
 from regrasp_sim.core import robot_description as rd  # noqa: E402
 from regrasp_sim.core.model_builder import PhysicsConfig  # noqa: E402
 from regrasp_sim.core.objects import ObjectError  # noqa: E402
 from regrasp_sim.core.sensors import SensorConfig  # noqa: E402
 from regrasp_sim.core.trajectory import TrajectoryError, TrajectoryStatus  # noqa: E402
-from regrasp_sim.core.world import SimError, TalosWorld  # noqa: E402
+from regrasp_sim.core.world import OBSERVER_VIEW, SimError, TalosWorld  # noqa: E402
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
@@ -74,6 +74,12 @@ PARAMETERS = {
     "initial_arm": ("left", "arm holding initial_object"),
     "initial_seed": (0, "grasp seed for initial_object"),
     "ground_truth_dir": ("/tmp/regrasp_sim_ground_truth", "where the true mesh of the loaded object is written"),
+    "observer_width": (640, "render_observer picture width when the request gives 0 (px)"),
+    "observer_height": (480, "render_observer picture height when the request gives 0 (px)"),
+    "observer_azimuth": (OBSERVER_VIEW[0], "default observer camera azimuth (deg, base_link; 180 = in front of the "
+                                           "robot looking back at it)"),
+    "observer_elevation": (OBSERVER_VIEW[1], "default observer camera elevation (deg; < 0 = from above)"),
+    "observer_distance": (OBSERVER_VIEW[2], "default observer camera distance from its aim point (m)"),
 }
 
 
@@ -119,6 +125,8 @@ class SimNode(Node):
         self.create_service(ResetSim, "/regrasp/sim/reset", self.on_reset, callback_group=group)
         self.create_service(Capture, "/regrasp/sim/capture", self.on_capture, callback_group=group)
         self.create_service(Gripper, "/regrasp/sim/gripper", self.on_gripper, callback_group=group)
+        self.create_service(RenderObserver, "/regrasp/sim/render_observer", self.on_render_observer,
+                            callback_group=group)
         self.action = ActionServer(self, ExecuteTrajectory, "/regrasp/sim/execute_trajectory",
                                    execute_callback=self.on_execute, goal_callback=lambda _: GoalResponse.ACCEPT,
                                    cancel_callback=lambda _: CancelResponse.ACCEPT, callback_group=group)
@@ -245,6 +253,22 @@ class SimNode(Node):
         response.joint_state = conv.joint_state_msg(cap.joint_names, cap.joint_positions, seconds=cap.stamp)
         response.success = True
         response.message = f"{len(cap.points)} points"
+        return response
+
+    def on_render_observer(self, request: RenderObserver.Request, response: RenderObserver.Response):
+        p = self.p
+        view = ((request.azimuth, request.elevation, request.distance) if request.distance > 0 else
+                (float(p["observer_azimuth"]), float(p["observer_elevation"]), float(p["observer_distance"])))
+        try:
+            with self.lock:
+                rgb = self.world.render_observer(int(request.width or p["observer_width"]),
+                                                 int(request.height or p["observer_height"]), *view)
+                now = self.world.time
+        except SimError as exc:
+            response.success, response.message = False, f"observer picture refused: {exc}"
+            return response
+        response.image = conv.rgb_image_msg(rgb, rd.BASE_FRAME, now)
+        response.success, response.message = True, f"{rgb.shape[1]}x{rgb.shape[0]} observer picture"
         return response
 
     def on_gripper(self, request: Gripper.Request, response: Gripper.Response):

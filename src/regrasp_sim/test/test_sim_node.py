@@ -17,6 +17,11 @@ def _client_types():
     return ExecuteTrajectory, Capture, Gripper, ResetSim
 
 
+def _observer_picture(msg) -> np.ndarray:
+    assert msg.encoding == "rgb8" and msg.header.frame_id == "base_link"
+    return np.frombuffer(bytes(msg.data), np.uint8).reshape(msg.height, msg.width, 3)
+
+
 def _send_goal(node, client, goal, timeout=60.0):
     assert client.wait_for_server(timeout_sec=30.0), "trajectory action server not available"
     fut = client.send_goal_async(goal)
@@ -131,6 +136,21 @@ def test_sim_node_over_dds(run_node, ros_node):
     assert abs(empty.measured_position + 0.96) < 0.05 < abs(held.measured_position + 0.96)
     refused = call_service(node, gripper, Gripper.Request(arm="middle", target=-0.5))
     assert not refused.success and "middle" in refused.message
+
+    # The observer's picture: the node's default view and size, or the request's; a view it
+    # cannot take is refused by name and the node keeps running.
+    from regrasp_interfaces.srv import RenderObserver
+    observer = node.create_client(RenderObserver, "/regrasp/sim/render_observer")
+    pic = call_service(node, observer, RenderObserver.Request())
+    assert pic.success, pic.message
+    img = _observer_picture(pic.image)
+    assert img.shape == (480, 640, 3) and img.std() > 20 and pic.image.header.stamp.sec + \
+        pic.image.header.stamp.nanosec > 0
+    small = call_service(node, observer, RenderObserver.Request(width=160, height=120, azimuth=160.0,
+                                                                elevation=-30.0, distance=1.5))
+    assert small.success and _observer_picture(small.image).shape == (120, 160, 3)
+    bad_view = call_service(node, observer, RenderObserver.Request(elevation=95.0, distance=1.0))
+    assert not bad_view.success and "elevation" in bad_view.message
 
     # Still holding after all that; the node is alive.
     cap2 = call_service(node, capture, Capture.Request(max_range=1.0))

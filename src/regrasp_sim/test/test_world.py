@@ -222,6 +222,44 @@ def test_every_builtin_object_is_held_and_renders_in_color(world, left_gripper, 
     assert len(distinct) >= 2 and cols.std(axis=0).max() > 15, name
 
 
+def test_observer_picture_shows_the_held_object_where_its_camera_projects_it(world):
+    """The observer's free camera (session reports): the object is in the picture, at the
+    pixel the camera's own geometry puts its center, and bad views are refused."""
+    world.reset("box", "left", seed=0)
+    az, el, dist = 190.0, -20.0, 1.0
+    seen = world.render_observer(160, 120, az, el, dist)
+    # The same picture with the object's geoms in a group nobody renders: what differs is the object.
+    geoms = np.flatnonzero(world.model.geom_bodyid == world.object_body)
+    groups = world.model.geom_group[geoms].copy()
+    world.model.geom_group[geoms] = 5
+    try:
+        without = world.render_observer(160, 120, az, el, dist)
+    finally:
+        world.model.geom_group[geoms] = groups
+    changed = np.abs(seen.astype(int) - without.astype(int)).max(axis=2) > 30
+    assert 0.002 < changed.mean() < 0.3
+    # Where the free camera (aimed at the mean of the head camera, the hands and the object) projects
+    # the object's center: the changed pixels' centroid (off the picture's center: the head
+    # camera, which centers the object, would not pass).
+    aim = np.mean([world.frame_pose(f)[:3, 3] for f in (rd.CAMERA_FRAME, *rd.HAND_FRAME.values())]
+                  + [world.object_pose()[:3, 3]], axis=0)
+    a, e = math.radians(az), math.radians(el)
+    fwd = np.array([math.cos(e) * math.cos(a), math.cos(e) * math.sin(a), math.sin(e)])
+    right = np.cross(fwd, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, fwd)
+    v = world.object_pose()[:3, 3] - (aim - dist * fwd)
+    focal = 60.0 / math.tan(math.radians(world.model.vis.global_.fovy) / 2)
+    u_px, v_px = 80 + focal * (v @ right) / (v @ fwd), 60 - focal * (v @ up) / (v @ fwd)
+    rows, cols = np.nonzero(changed)
+    assert abs(cols.mean() - u_px) < 4 and abs(rows.mean() - v_px) < 4 and abs(u_px - 80) > 6
+    assert seen[0, 0].tolist() == [235, 235, 235]    # nothing in view there: the background
+    with pytest.raises(SimError, match="elevation"):
+        world.render_observer(160, 120, az, 90.0, dist)
+    with pytest.raises(SimError, match="render size"):
+        world.render_observer(4, 120)
+
+
 def test_user_mesh_file_is_held_and_seen(world, tmp_path):
     path = tmp_path / "rounded_block.obj"
     mesh = trimesh.creation.capsule(height=0.06, radius=0.025, count=[16, 16])

@@ -38,6 +38,10 @@ PALM_HALF = 0.058
 MIN_GRASP_WIDTH = 0.012   # thinner than this the pads cannot squeeze it reliably
 # Where the hand presents the object: grasp center this far in front of the camera.
 PRESENT_DISTANCE = 0.55
+# The observer's default view (azimuth deg, elevation deg, distance m; render_observer):
+# in front of the robot and to its left, from a little above, both hands and the head in view.
+OBSERVER_VIEW = (200.0, -15.0, 1.2)
+OBSERVER_BACKGROUND = (235, 235, 235)   # where nothing is in view (no skybox)
 
 
 class SimError(ValueError):
@@ -96,9 +100,11 @@ class _OffscreenCamera:
         self.near = np.float32(model.vis.map.znear * extent)
         self.far = np.float32(model.vis.map.zfar * extent)
 
-    def render(self, model: mujoco.MjModel, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+    def render(self, model: mujoco.MjModel, data: mujoco.MjData,
+               camera: mujoco.MjvCamera | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Color and depth from the head camera, or from `camera` (an observer's)."""
         self.gl.make_current()
-        mujoco.mjv_updateScene(model, data, self.option, self.perturb, self.camera,
+        mujoco.mjv_updateScene(model, data, self.option, self.perturb, camera or self.camera,
                                mujoco.mjtCatBit.mjCAT_ALL, self.scene)
         for flag in (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION,
                      mujoco.mjtRndFlag.mjRND_SKYBOX):
@@ -133,7 +139,8 @@ class _RenderThread:
             cam.close()
         self._cameras.clear()
 
-    def render(self, model, data, width: int, height: int) -> tuple[np.ndarray, np.ndarray]:
+    def render(self, model, data, width: int, height: int,
+               camera: mujoco.MjvCamera | None = None) -> tuple[np.ndarray, np.ndarray]:
         def work():
             if model is not self._model:
                 self._close_all()
@@ -141,7 +148,7 @@ class _RenderThread:
             cam = self._cameras.get((width, height))
             if cam is None:
                 cam = self._cameras[(width, height)] = _OffscreenCamera(model, width, height)
-            return cam.render(model, data)
+            return cam.render(model, data, camera)
         return self.run(work)
 
     def close(self):
@@ -815,6 +822,36 @@ class TalosWorld:
         depth = depth.astype(np.float32)
         depth[depth >= 0.99 * far] = np.inf
         return rgb, depth
+
+    def render_observer(self, width: int = 640, height: int = 480, azimuth: float = OBSERVER_VIEW[0],
+                        elevation: float = OBSERVER_VIEW[1], distance: float = OBSERVER_VIEW[2]) -> np.ndarray:
+        """Noise-free color picture (uint8, H x W x 3) of the robot and what it holds, from an
+        observer's free camera:
+        `azimuth` and `elevation` (deg) in MuJoCo's free-camera convention in base_link
+        (azimuth 180 = in front of the robot looking back at it, elevation < 0 = from above),
+        `distance` (m) from the aim point. For people (session reports), never for perception."""
+        for name, v in (("azimuth", azimuth), ("elevation", elevation), ("distance", distance)):
+            if not math.isfinite(v):
+                raise SimError(f"observer {name} is not a finite number")
+        if not -90.0 < elevation < 90.0 or distance <= 0.0:
+            raise SimError(f"observer elevation {elevation:g} deg must be in (-90, 90) and distance "
+                           f"{distance:g} m positive")
+        if width < 8 or height < 8 or width > self.model.vis.global_.offwidth \
+                or height > self.model.vis.global_.offheight:
+            raise SimError(f"render size {width}x{height} outside 8x8..{self.model.vis.global_.offwidth}x"
+                           f"{self.model.vis.global_.offheight}")
+        mujoco.mj_forward(self.model, self.data)
+        cam = mujoco.MjvCamera()
+        cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+        # Aimed at the middle of the hands, the head camera and the object: all of them in view.
+        aim = [self.frame_pose(f)[:3, 3] for f in (rd.CAMERA_FRAME, *rd.HAND_FRAME.values())]
+        if self.obj is not None:
+            aim.append(self.object_pose()[:3, 3])
+        cam.lookat[:] = np.mean(aim, axis=0)
+        cam.azimuth, cam.elevation, cam.distance = float(azimuth), float(elevation), float(distance)
+        rgb, depth = self._render.render(self.model, self.data, width, height, cam)
+        rgb[depth >= 0.99 * self.model.vis.map.zfar * self.model.stat.extent] = OBSERVER_BACKGROUND
+        return rgb
 
     def capture(self, max_range: float | None = None, width: int | None = None,
                 height: int | None = None, noise: bool = True) -> CaptureResult:
