@@ -28,6 +28,7 @@ setup(
             'modeling_benchmark = regrasp_executive.benchmarks.modeling_benchmark:main',
             'replay_benchmark = regrasp_executive.benchmarks.replay_benchmark:main',
             'in_process = regrasp_executive.tools.in_process:main',
+            'make_report = regrasp_executive.tools.make_report:main',
         ],
     },
 )

@@ -32,3 +32,5 @@ regrasp_executive:
     rest_posture_left: [0.0, 0.45, 0.0, -0.6, 0.0, 0.0, 0.0]
     rest_posture_right: [0.0, -0.45, 0.0, -0.6, 0.0, 0.0, 0.0]
     grasp_width_margin: 0.2
+    write_report: true
+    grasp_pictures: true

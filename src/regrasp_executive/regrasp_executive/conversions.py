@@ -66,6 +66,16 @@ def hand_in_object_from_msg(p: Pose) -> Optional[np.ndarray]:
     return pose_to_matrix(p)
 
 
+def rgb_from_image_msg(msg) -> np.ndarray:
+    """An rgb8 sensor_msgs/Image as an H x W x 3 uint8 array (rows may be padded: step)."""
+    if msg.encoding != "rgb8":
+        raise ValueError(f"image encoding '{msg.encoding}', expected rgb8")
+    if msg.step < 3 * msg.width or len(msg.data) < msg.step * msg.height:
+        raise ValueError(f"image of {len(msg.data)} bytes is too short for {msg.height} rows of step {msg.step}")
+    rows = np.frombuffer(bytes(msg.data), np.uint8)[:msg.step * msg.height].reshape(msg.height, msg.step)
+    return rows[:, :3 * msg.width].reshape(msg.height, msg.width, 3).copy()
+
+
 def grasp_from_msg(g: Grasp) -> GraspSpec:
     return GraspSpec(arm=g.arm, pose=pose_to_matrix(g.pose), width=g.width, score=g.score, id=g.id)
 

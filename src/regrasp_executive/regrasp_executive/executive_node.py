@@ -35,7 +35,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from regrasp_interfaces.action import ExecuteTrajectory
 from regrasp_interfaces.msg import ModelingResult, ModelingStatus
 from regrasp_interfaces.srv import (AddView, Capture, CheckFinish, CommitGrasp, Gripper, PlanNextGrasp,
-                                    PlanViews, ResetModel, ResetSim, SaveModel, StartModeling)
+                                    PlanViews, RenderObserver, ResetModel, ResetSim, SaveModel, StartModeling)
 
 from regrasp_executive import conversions as conv
 from regrasp_executive.core import results
@@ -89,6 +89,9 @@ PARAMS = {
     "grasp_width_margin": (0.2, "rad; fingers closing this much past the grasp width's position missed"),
     "gripper_open_position": (0.0, "rad; gripper joint command that opens the fingers fully"),
     "gripper_closed_position": (-0.959931088597, "rad; gripper joint command that closes the fingers fully"),
+    "write_report": (True, "write <output_dir>/report.html (pictures, plots, the summary) when a session ends"),
+    "grasp_pictures": (True, "ask the sim for an observer's picture of each grasp (at the start and after each "
+                             "handover) for the report"),
 }
 
 
@@ -245,6 +248,14 @@ class RosPorts:
             raise PortError(f"save model: {r.message}")
         return r.cloud_path, r.mesh_path, int(r.points)
 
+    def render_observer(self):
+        if not self.n.p("grasp_pictures"):
+            raise PortError("grasp_pictures is off")
+        r = self._call(self.n.cli_render_observer, RenderObserver.Request(), self.quick, "observer picture")
+        if not r.success:
+            raise PortError(f"observer picture: {r.message}")
+        return conv.rgb_from_image_msg(r.image)
+
     def _js_msg(self) -> JointState:
         js = self.n.latest_joint_state
         if js is None:
@@ -264,6 +275,8 @@ class ExecutiveNode(Node):
         self.cli_reset_sim = self.create_client(ResetSim, "/regrasp/sim/reset", callback_group=cb)
         self.cli_capture = self.create_client(Capture, "/regrasp/sim/capture", callback_group=cb)
         self.cli_gripper = self.create_client(Gripper, "/regrasp/sim/gripper", callback_group=cb)
+        self.cli_render_observer = self.create_client(RenderObserver, "/regrasp/sim/render_observer",
+                                                      callback_group=cb)
         # rclpy's ActionClient registers a request only after sending it: a response handled
         # meanwhile by another executor thread is dropped ("unexpected goal response").
         # Requests are therefore sent from a callback of the client's own mutually exclusive
@@ -471,7 +484,8 @@ class ExecutiveNode(Node):
             "wall_time_s": round(time.monotonic() - wall_start, 3), "detail": stats.detail,
             "output_dir": cfg.output_dir, "model_ply": session.saved.get("model"),
             "mesh_ply": session.saved.get("mesh"), "grasp_sequence": stats.grasp_sequence,
-            "transitions": stats.transitions,
+            "transitions": stats.transitions, **results.session_trace(stats),
+            "parameters_changed": {n: self.p(n) for n, (default, _) in PARAMS.items() if self.p(n) != default},
         }
         if "error" in session.saved:
             summary["save_error"] = session.saved["error"]
@@ -480,7 +494,7 @@ class ExecutiveNode(Node):
             try:
                 ev = results.evaluate_model(session.saved["model"], self.true_mesh_path, truth.pose)
                 summary.update(ev)
-                summary["true_mesh"] = self.true_mesh_path
+                summary["true_mesh"] = results.keep_true_mesh(self.true_mesh_path, cfg.output_dir)
                 # The sim's first grasp (hand in the mesh frame): the model's frame against the truth offline.
                 summary["true_hand_in_mesh"] = np.asarray(truth.pose, float).round(9).tolist()
                 self.coverage = ev["coverage"]
@@ -493,12 +507,23 @@ class ExecutiveNode(Node):
         # The bag is closed before the result goes out: whoever reacts to the result
         # finds every output complete (the bag holds the final status, not the result).
         self._stop_recorder()
+        if self.p("write_report"):
+            self._write_report(cfg.output_dir)
         finished.set()
         self.pub_result.publish(conv.result_to_msg(summary, session_id, self.get_clock().now().to_msg()))
         self.get_logger().info(
             f"session {session_id} {summary['status']}: {summary['regrasps']} re-grasps, "
             f"{summary['views_captured']} views, {summary['points']} points, coverage {summary['coverage']}, "
             f"summary in {cfg.output_dir}/summary.json")
+
+    def _write_report(self, out_dir: str) -> None:
+        """report.html beside the outputs; a failure is logged, the session's outputs stay."""
+        from regrasp_executive.core import report
+        try:
+            path = report.build_session_report(out_dir)
+            self.get_logger().info(f"session report: {path}")
+        except Exception as e:   # a report is never worth a session
+            self.get_logger().error(f"the session report failed: {type(e).__name__}: {e}")
 
     def _on_session_status(self, stats: SessionStats):
         self._publish_status()

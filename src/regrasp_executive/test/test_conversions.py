@@ -48,3 +48,16 @@ def test_hand_in_object_of_add_view():
     T = np.eye(4)
     T[:3, 3] = [0.01, -0.02, 0.03]
     np.testing.assert_allclose(conv.hand_in_object_from_msg(conv.matrix_to_pose(T)), T, atol=1e-12)
+
+
+def test_rgb_image_rows_with_padding_and_bad_encodings():
+    from sensor_msgs.msg import Image
+    rgb = np.arange(2 * 3 * 3, dtype=np.uint8).reshape(2, 3, 3)
+    padded = np.zeros((2, 12), np.uint8)          # rows padded to 12 bytes (3 past 3 * width)
+    padded[:, :9] = rgb.reshape(2, 9)
+    msg = Image(height=2, width=3, encoding="rgb8", step=12, data=padded.tobytes())
+    assert np.array_equal(conv.rgb_from_image_msg(msg), rgb)
+    with pytest.raises(ValueError, match="bgr8"):
+        conv.rgb_from_image_msg(Image(height=2, width=3, encoding="bgr8", step=9, data=rgb.tobytes()))
+    with pytest.raises(ValueError, match="too short"):
+        conv.rgb_from_image_msg(Image(height=2, width=3, encoding="rgb8", step=9, data=rgb.tobytes()[:10]))

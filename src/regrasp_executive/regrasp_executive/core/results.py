@@ -67,3 +67,23 @@ def write_summary(out_dir: str, summary: dict) -> Path:
 def read_summary(out_dir: str) -> Optional[dict]:
     path = Path(out_dir) / "summary.json"
     return json.loads(path.read_text()) if path.exists() else None
+
+
+def session_trace(stats) -> dict:
+    """What the session report plots, from a session's SessionStats: every view, finish
+    check, grasp failure and port call, with its time (s of wall time since the start)."""
+    return {"views": list(stats.views), "finish_checks": list(stats.finish_checks),
+            "failures": list(stats.failures), "port_calls": list(stats.port_calls)}
+
+
+def keep_true_mesh(mesh_path: str, out_dir: str) -> str:
+    """Copy the sim's true mesh (evaluation only) into the output directory as true_mesh.ply,
+    so the directory stays complete after the sim's temporary files are gone; returns the
+    copy's path (the original's when it cannot be copied)."""
+    import shutil
+    src, dst = Path(mesh_path), Path(out_dir) / ("true_mesh" + Path(mesh_path).suffix)
+    try:
+        shutil.copyfile(src, dst)
+        return str(dst)
+    except OSError:
+        return str(src)

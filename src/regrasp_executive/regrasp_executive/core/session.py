@@ -130,6 +130,38 @@ class Ports(Protocol):
     def gripper(self, arm: str, target: float) -> GripperResult: ...
     def commit_grasp(self, new_arm: str) -> int: ...
     def save_model(self, out_dir: str) -> tuple[str, str, int]: ...
+    # Optional (a Ports without it gets no pictures): an observer's RGB picture (H x W x 3
+    # uint8) of the robot holding the object, for the session report.
+    def render_observer(self) -> np.ndarray: ...
+
+
+# What each port call spends its time on, for the session's timeline (report).
+PORT_ACTIVITY = {"plan_views": "planning", "plan_next_grasp": "planning", "move": "motion", "gripper": "motion",
+                 "reset_sim": "motion", "capture_and_add": "perception", "check_finish": "perception",
+                 "commit_grasp": "perception", "reset_model": "perception", "save_model": "perception",
+                 "render_observer": "report"}
+
+
+class TimedPorts:
+    """Ports that log every call's activity and wall-time interval [activity, name, t0, t1]
+    (s since the session started) into `calls`; everything else passes through."""
+
+    def __init__(self, ports, calls: list, clock: Callable[[], float]):
+        self._ports, self._calls, self._clock = ports, calls, clock
+
+    def __getattr__(self, name):
+        fn = getattr(self._ports, name)
+        activity = PORT_ACTIVITY.get(name)
+        if activity is None or not callable(fn):
+            return fn
+
+        def timed(*args, **kwargs):
+            t0 = self._clock()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                self._calls.append([activity, name, round(t0, 3), round(self._clock(), 3)])
+        return timed
 
 
 @dataclass
@@ -195,6 +227,13 @@ class SessionStats:
     grasp_sequence: list = field(default_factory=list)
     transitions: list = field(default_factory=list)
     failed_views: int = 0
+    # For the session report: every captured view {t, grasp (index in grasp_sequence), view
+    # (sphere face), accepted, points_in_model}, every finish check {t, grasp, update_ratio,
+    # views}, every grasp failure {t, arm, why}, every port call [activity, name, t0, t1].
+    views: list = field(default_factory=list)
+    finish_checks: list = field(default_factory=list)
+    failures: list = field(default_factory=list)
+    port_calls: list = field(default_factory=list)
 
     def elapsed(self) -> float:
         return time.monotonic() - self.started_wall
@@ -207,10 +246,13 @@ class ModelingSession:
                  on_status: Callable[[SessionStats], None] = lambda s: None,
                  log: Callable[[str], None] = print):
         self.cfg = config
-        self.ports = ports
         self.on_status = on_status
         self.log = log
         self.stats = SessionStats(active_arm=config.initial_arm)
+        self.ports = TimedPorts(ports, self.stats.port_calls, self.stats.elapsed)
+        # Observer pictures (grasp index in grasp_sequence, RGB array) at the start and after
+        # each handover; _save writes them beside the model.
+        self.pictures: list[tuple[int, np.ndarray]] = []
         self.cancel_event = threading.Event()
         self.initial_grasp_truth: Optional[GraspSpec] = None
         self.saved: dict = {}
@@ -251,11 +293,14 @@ class ModelingSession:
                                 width=self.initial_grasp_truth.width, id=0)
             history = [current]
             s.grasp_sequence.append(current.as_dict())
+            self._picture()
             while True:
                 self._observe(current)
                 self._enter(State.CHECK_FINISH, "computing the update ratio")
                 fc = self.ports.check_finish(cfg.update_ratio_threshold)
                 s.last_update_ratio, s.points_in_model = fc.update_ratio, fc.model_voxels
+                s.finish_checks.append({"t": round(s.elapsed(), 3), "grasp": len(s.grasp_sequence) - 1,
+                                        "update_ratio": float(fc.update_ratio), "views": s.views_captured})
                 registered, captured = self._tour
                 if len(history) > 1 and registered == 0:
                     # No view of this grasp agreed with the model: the object moved in the
@@ -319,6 +364,7 @@ class ModelingSession:
                 current = new
                 history.append(new)
                 s.grasp_sequence.append(new.as_dict())
+                self._picture()
         except Cancelled as e:
             self._enter(State.ABORTED, str(e))
         except PortError as e:
@@ -358,6 +404,8 @@ class ModelingSession:
                 located, pose = True, np.asarray(added.hand_in_object, float)
             s.views_captured += 1
             captured += 1
+            s.views.append({"t": round(s.elapsed(), 3), "grasp": len(s.grasp_sequence) - 1, "view": int(view.index),
+                            "accepted": bool(added.accepted), "points_in_model": int(added.points_in_model)})
             self.on_status(s)
         self._tour = (registered, captured)
         if captured == 0:
@@ -439,6 +487,7 @@ class ModelingSession:
                 pushed = why is not None
             if why is not None:
                 s.grasp_failures += 1
+                s.failures.append({"t": round(s.elapsed(), 3), "arm": taker, "why": why})
                 self._detail(f"grasp failure with candidate {k + 1} ({why})")
                 self.log(f"grasp failure: {taker} hand, {why}")
                 self.ports.gripper(taker, cfg.gripper_open)
@@ -541,10 +590,36 @@ class ModelingSession:
         if not result.ok:
             raise PortError(f"{what}: {result.message}")
 
+    def _picture(self) -> None:
+        """The observer's picture of the grasp just made (the last of grasp_sequence); a port
+        without pictures, or one that fails, costs the report a picture, never the session."""
+        render = getattr(self.ports, "render_observer", None)
+        if render is None:
+            return
+        try:
+            self.pictures.append((len(self.stats.grasp_sequence) - 1, np.asarray(render(), np.uint8)))
+        except (PortError, AttributeError, ValueError) as e:
+            self.log(f"no observer picture of grasp {len(self.stats.grasp_sequence) - 1}: {e}")
+
+    def _save_pictures(self) -> None:
+        """grasps/grasp_<k>.png in the output directory; each grasp_sequence entry names its picture."""
+        from pathlib import Path
+
+        from PIL import Image
+        out = Path(self.cfg.output_dir) / "grasps"
+        for k, rgb in self.pictures:
+            out.mkdir(parents=True, exist_ok=True)
+            Image.fromarray(rgb).save(out / f"grasp_{k}.png")
+            self.stats.grasp_sequence[k]["picture"] = f"grasps/grasp_{k}.png"
+
     def _save(self) -> None:
         """Save whatever the model holds, whatever the outcome."""
         if not self.cfg.output_dir:
             return
+        try:
+            self._save_pictures()
+        except (OSError, ValueError) as e:
+            self.log(f"saving the observer pictures failed: {e}")
         try:
             cloud, mesh, points = self.ports.save_model(self.cfg.output_dir)
             self.saved = {"model": cloud, "mesh": mesh, "points": points}

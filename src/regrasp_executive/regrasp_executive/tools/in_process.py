@@ -38,6 +38,8 @@ class InProcessPorts:
         self.model = ModelBuilder(self.world.urdf)
         self.speed, self.min_time, self.noise_seed = max_joint_speed, min_motion_time, noise_seed
         self.truth = None
+        self.snapshots = []      # the model after every view (the report's per-view plots)
+        self._grasp = 0
 
     def _q(self):
         names, q, _, _ = self.world.measured_joint_state()
@@ -85,6 +87,8 @@ class InProcessPorts:
             self.model.suspect_object_moved()
         r = self.model.add_view(cap.points, cap.colors, "rgbd_optical_frame", cap.joint_names, cap.joint_positions,
                                 cap.camera_pose)
+        from regrasp_executive.core.report import Snapshot
+        self.snapshots.append(Snapshot(self._grasp, bool(r.accepted), self._model_points()))
         return ViewAdded(int(r.points_in_model), bool(r.accepted), self.model.hand_in_object())
 
     def check_finish(self, threshold):
@@ -112,7 +116,11 @@ class InProcessPorts:
     def commit_grasp(self, new_arm):
         names, q, _, _ = self.world.measured_joint_state()
         self.model.commit_grasp(list(names), list(q), new_arm)
+        self._grasp += 1
         return len(self.model.model)
+
+    def render_observer(self):
+        return self.world.render_observer()
 
     def save_model(self, out_dir):
         Path(out_dir).mkdir(parents=True, exist_ok=True)
@@ -148,7 +156,33 @@ def run(obj: str, seed: int = 0, selector: str = "view_aware", grasp_failure_rat
     if out_dir:
         Path(out_dir).mkdir(parents=True, exist_ok=True)
         (Path(out_dir) / "in_process.json").write_text(json.dumps(result, indent=1))
+        _write_outputs(out_dir, result, session, ports,
+                       {"sim.grasp_failure_rate": grasp_failure_rate, "sim.grasp_failure_seed": grasp_failure_seed,
+                        "sim.noise_seed": noise_seed})
     return result
+
+
+def _write_outputs(out_dir: str, result: dict, session: ModelingSession, ports: InProcessPorts,
+                   sim_params: dict) -> None:
+    """What a node session's output directory holds (summary.json, the true mesh, the model
+    after every view in place of the bag) and its report."""
+    from regrasp_executive.core import report, results
+    out = Path(out_dir)
+    stats = session.stats
+    summary = {**result, "update_ratio_threshold": session.cfg.update_ratio_threshold,
+               "points": int(session.saved.get("points", stats.points_in_model)),
+               "update_ratio_final": stats.last_update_ratio, "failed_views": stats.failed_views,
+               "output_dir": str(out), "model_ply": session.saved.get("model"), "mesh_ply": session.saved.get("mesh"),
+               "transitions": stats.transitions, **results.session_trace(stats),
+               "parameters_changed": {k: v for k, v in sim_params.items() if v not in (None, 0, 0.0)}}
+    for k in ("coverage", "chamfer_l1_mm", "f_score_5mm"):
+        summary.setdefault(k, None)
+    if ports.truth is not None:
+        summary["true_mesh"] = str(ports.world.obj.write_mesh(out / "true_mesh.ply"))
+        summary["true_hand_in_mesh"] = np.asarray(ports.truth.hand_in_object, float).round(9).tolist()
+    results.write_summary(str(out), summary)
+    report.write_snapshots(out / "views.npz", ports.snapshots)
+    report.build_session_report(out)
 
 
 def main(argv=None) -> int:
@@ -159,7 +193,8 @@ def main(argv=None) -> int:
     ap.add_argument("--grasp-failure-rate", type=float, default=0.0, help="fraction of new grasps that fail")
     ap.add_argument("--grasp-failure-seed", type=int, default=0)
     ap.add_argument("--noise-seed", type=int, default=None, help="encoder-noise draw (default: the seed's)")
-    ap.add_argument("--out", default="", help="directory for model.ply, mesh.ply and in_process.json")
+    ap.add_argument("--out", default="", help="directory for model.ply, mesh.ply, summary.json, report.html and "
+                                              "in_process.json")
     a = ap.parse_args(argv)
     try:
         r = run(a.object, a.seed, a.selector, a.grasp_failure_rate, a.grasp_failure_seed, a.noise_seed, a.out)
