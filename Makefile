@@ -19,10 +19,12 @@ setup:
 
 build: setup
 
-test: setup
+test:
+	@scripts/setup.sh --with-tests
 	@scripts/run_tests.sh
 
-test-unit: setup
+test-unit:
+	@scripts/setup.sh --with-tests
 	@scripts/run_tests.sh -m "not integration and not e2e"
 
 demo: setup

@@ -20,4 +20,16 @@ print(f"wall time {s['wall_time_s']:.1f} s  sim time {s['sim_time_s']:.1f} s")
 print(f"outputs: {s.get('model_ply')}  {s.get('mesh_ply')}  {s.get('bag')}")
 PY
 fi
+# The executive writes the session report at the end; a session that ended before writing
+# one (the graph stopped) gets it here from whatever its directory holds.
+if [ -f "$OUT/summary.json" ] && [ ! -f "$OUT/report.html" ]; then
+  # shellcheck disable=SC1091
+  (set +u; source "$ROOT/scripts/env.sh" >/dev/null; \
+   "${REGRASP_VENV:-$ROOT/.venv}/bin/python" -m regrasp_executive.tools.make_report "$OUT" >/dev/null) || true
+fi
+if [ -f "$OUT/report.html" ]; then
+  echo "report: $(cd "$OUT" && pwd)/report.html"
+else
+  echo "no report: $OUT has no summary.json (see the node logs)" >&2
+fi
 exit $rc

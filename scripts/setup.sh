@@ -5,7 +5,8 @@
 # step's stamp is written only after it succeeded, so a half-built venv or build
 # is never trusted by the next run.
 #
-# Usage: scripts/setup.sh [--force] [--relock] [--no-build]
+# Usage: scripts/setup.sh [--force] [--relock] [--no-build] [--with-tests]
+#   --with-tests          also the Debian packages the tests need (chromium: the report's browser test)
 #   REGRASP_USE_WHEELS=1  use PyPI wheels even when /opt/ros/jazzy exists
 #   REGRASP_PYTHON=PATH   Python 3.11 for the wheel venv (default /usr/bin/python3)
 #   REGRASP_VENV=DIR      where the venv lives (default .venv)
@@ -16,13 +17,14 @@ cd "$ROOT"
 VENV="${REGRASP_VENV:-$ROOT/.venv}"
 STAMPS="$ROOT/.setup-stamps"
 REQ="$ROOT/scripts/requirements"
-FORCE=0; RELOCK=0; BUILD=1
+FORCE=0; RELOCK=0; BUILD=1; TESTS=0
 for a in "$@"; do
   case "$a" in
+    --with-tests) TESTS=1 ;;
     --force) FORCE=1 ;;
     --relock) RELOCK=1; FORCE=1 ;;
     --no-build) BUILD=0 ;;
-    -h|--help) sed -n '2,12p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,13p' "$0"; exit 0 ;;
     *) echo "setup.sh: unknown option '$a' (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -43,6 +45,8 @@ fi
 
 # ---------------------------------------------------------------- system packages
 APT_PKGS=(python3-dev python3-venv cmake g++ make libegl1 libgl1 libegl-mesa0 libgl1-mesa-dri libusb-1.0-0 libgomp1)
+# The tests open a session report in headless Chromium (test_report.py, test_in_process.py).
+[ $TESTS = 1 ] && APT_PKGS+=(chromium)
 # shellcheck disable=SC2206
 [ -n "${REGRASP_REQUIRED_APT:-}" ] && APT_PKGS=(${REGRASP_REQUIRED_APT})  # tests of the error path
 missing=()

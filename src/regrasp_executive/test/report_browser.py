@@ -58,12 +58,13 @@ def check_pictures(html: Path, shot: np.ndarray, names: list[str]) -> dict:
         x, y, w, h = layout[name]
         m = re.search(rf"<img id='{re.escape(name)}' src='([^']+)'", page)
         assert m, f"no <img> {name}"
+        region = shot[y:y + h, x:x + w].astype(float)
+        assert region.shape == (h, w, 3), f"{name}: region {region.shape} off the screenshot"
+        # A picture that did not load leaves the page's white with at most a small icon.
+        inked = np.abs(region - 255.0).max(axis=2) > 24
+        assert inked.mean() > 0.02 and region.std() > 8, f"{name}: blank on the screenshot"
         expected = np.asarray(Image.open(html.parent / m.group(1)).convert("RGB").resize((w, h), Image.BILINEAR),
                               float)
-        region = shot[y:y + h, x:x + w].astype(float)
-        assert region.shape == expected.shape, f"{name}: region {region.shape} off the screenshot"
-        white = np.abs(region - 255.0).max(axis=2) > 24
-        assert white.mean() > 0.05 and region.std() > 8, f"{name}: blank on the screenshot"
         diff = float(np.abs(region - expected).mean())
         assert diff < 12.0, f"{name}: the screenshot does not show its picture (mean difference {diff:.1f})"
         out[name] = diff

@@ -152,6 +152,18 @@ def test_models_an_object_through_a_handover_and_rejects_bad_requests(graph, tmp
     # The object frame tracked through the handover: views land a few mm from the truth.
     assert row["tracking"]["median_mm"] < 5.0, row["tracking"]
     assert row["tracking"]["surface_median_mm"] < 5.0, row["tracking"]
+    # The executive wrote the session report; opened in headless Chromium (screenshot kept
+    # under tmp_path) it shows the model from six directions, the heat map, the mesh, the
+    # sim's picture of the start and of every handover, and the plots.
+    import sys
+    from pathlib import Path
+    sys.path.insert(0, str(Path(__file__).parent))
+    import report_browser
+    pictures = [f"{kind}_{d}" for kind in ("model", "heat", "mesh") for d in ("+x", "-x", "+y", "-y", "+z", "-z")]
+    pictures += ["heat_scale", "plot_views", "plot_coverage", "plot_timeline"]
+    pictures += [f"grasp_{k}" for k in range(len(summary["grasp_sequence"]))]
+    shot = report_browser.screenshot(out / "report.html", tmp_path / "report.png")
+    report_browser.check_pictures(out / "report.html", shot, pictures)
     # Status was published on every transition, in order.
     names = [s.state_name for s in c.statuses if s.session_id == first.session_id]
     for state in ("RESETTING", "OBSERVE", "CHECK_FINISH", "PLAN_NEXT_GRASP", "HANDOVER", "DONE"):

@@ -444,3 +444,33 @@ def test_a_prediction_never_finishes_when_it_should_not(case):
     assert stats.state == State.DONE
     assert stats.regrasps == (1 if case == "first grasp" else 2)
     assert "update ratio" in stats.transitions[-1]["detail"]
+
+
+def test_the_report_trace_and_the_observer_pictures_of_every_grasp(tmp_path):
+    """Pictures at the start and after each handover (written beside the model, named in
+    the grasp sequence); every view, finish check, grasp failure and port call recorded; a
+    picture the sim cannot take costs that picture, not the session."""
+    ports = ScriptedPorts([1.0, 0.01], [[plan("right", 1), plan("right", 2)]], [-0.96, -0.6])
+    shots = iter([np.full((6, 8, 3), 10, np.uint8), PortError("observer picture: sim busy")])
+
+    def render_observer():
+        shot = next(shots)
+        if isinstance(shot, Exception):
+            raise shot
+        return shot
+    ports.render_observer = render_observer
+    logged = []
+    s = ModelingSession(SessionConfig("mug", output_dir=str(tmp_path)), ports, log=logged.append)
+    stats = s.run()
+    assert stats.state == State.DONE and stats.grasp_failures == 1
+    assert stats.grasp_sequence[0]["picture"] == "grasps/grasp_0.png" and (tmp_path / "grasps" / "grasp_0.png").is_file()
+    assert "picture" not in stats.grasp_sequence[1] and any("no observer picture of grasp 1" in m for m in logged)
+    assert [v["grasp"] for v in stats.views] == [0, 0, 0, 1, 1, 1]
+    assert [v["points_in_model"] for v in stats.views] == [100, 200, 300, 400, 500, 600]
+    assert [(c["grasp"], c["views"]) for c in stats.finish_checks] == [(0, 3), (1, 6)]
+    assert len(stats.failures) == 1 and stats.failures[0]["arm"] == "right" and "nothing" in stats.failures[0]["why"]
+    # Every port call, in order, with its activity and a non-negative interval.
+    names = [c[0] for c in ports.calls]
+    assert [c[1] for c in stats.port_calls if c[1] != "render_observer"] == names
+    assert {c[0] for c in stats.port_calls} == {"planning", "motion", "perception", "report"}
+    assert all(0.0 <= c[2] <= c[3] for c in stats.port_calls)

@@ -34,6 +34,10 @@ BACKGROUND = (72, 80, 92)        # of the model pictures: light and dark objects
 HEAT_MAX_MM = 5.0                # heat map scale: 0 .. the F-score's tau
 UNSEEN = (200, 200, 200)         # true surface with no model point within tau (heat map)
 ACTIVITY_COLORS = {"planning": "#4c72b0", "motion": "#dd8452", "perception": "#55a868", "report": "#bbbbbb"}
+STATE_COLORS = {"IDLE": "#ffffff", "RESETTING": "#999999", "OBSERVE": "#8da0cb", "CHECK_FINISH": "#e5c494",
+                "PLAN_NEXT_GRASP": "#a6d854", "HANDOVER": "#ffd92f", "DONE": "#66c2a5", "GAVE_UP": "#b3b3b3",
+                "ABORTED": "#e78ac3"}
+FAILURE_COLOR = "#ff0000"        # grasp failures on the timeline: no other mark is pure red
 
 
 # -- the model after every view ----------------------------------------------------------
@@ -310,19 +314,17 @@ def plot_timeline(path: Path, transitions: list, port_calls: list, failures: lis
     plt = _plt()
     fig, ax = _figure(plt)
     states = list(dict.fromkeys(t["to"] for t in transitions))
-    cmap = plt.get_cmap("tab10")
     for a, b in zip(transitions, transitions[1:] + [{"t": end}]):
-        k = states.index(a["to"])
-        ax.broken_barh([(a["t"], max(b["t"] - a["t"], 1e-3))], (1.1, 0.8), color=cmap(k % 10))
+        ax.broken_barh([(a["t"], max(b["t"] - a["t"], 1e-3))], (1.1, 0.8), color=STATE_COLORS.get(a["to"], "#dddddd"))
     totals = activity_totals(port_calls)
     for activity, color in ACTIVITY_COLORS.items():
         spans = [(t0, max(t1 - t0, 1e-3)) for a, _n, t0, t1 in port_calls if a == activity]
         if spans:
             ax.broken_barh(spans, (0.1, 0.8), color=color, label=f"{activity} {totals[activity]:.1f} s")
-    for k, s in enumerate(states):
-        ax.broken_barh([(0, 0)], (1.1, 0.8), color=cmap(k % 10), label=s)
+    for s in states:
+        ax.broken_barh([(0, 0)], (1.1, 0.8), color=STATE_COLORS.get(s, "#dddddd"), label=s)
     for i, f in enumerate(failures):
-        ax.axvline(f["t"], color="red", lw=1.5, label="grasp failure" if i == 0 else None)
+        ax.axvline(f["t"], color=FAILURE_COLOR, lw=2, label="grasp failure" if i == 0 else None)
     ax.set_yticks([0.5, 1.5], ["activity", "state"])
     ax.set_xlim(0, max(end, 1e-3))
     ax.set_ylim(0, 2.0)
@@ -353,11 +355,12 @@ def board_layout(n_grasps: int) -> dict:
     """Every picture's place on the page: name -> (x, y, w, h) in CSS px from the page's top
     left. Rows: the model in color, the heat map (with its scale), the mesh, the grasps, the plots."""
     rects, y = {}, HEADER
+    row_pitch = 18 + TILE + 16 + GAP      # the row's label, the pictures, their directions
     for row in ("model", "heat", "mesh"):
         for k, (name, _d, _u) in enumerate(DIRECTIONS):
             rects[f"{row}_{name}"] = (GAP + k * (TILE + GAP), y + 18, TILE, TILE)
-        y += TILE + 18 + GAP
-    rects["heat_scale"] = (GAP + 6 * (TILE + GAP), HEADER + TILE + 18 + GAP + 18, 80, TILE)
+        y += row_pitch
+    rects["heat_scale"] = (GAP + 6 * (TILE + GAP), HEADER + row_pitch + 18, 80, TILE)
     per_row = 4
     for k in range(n_grasps):
         rects[f"grasp_{k}"] = (GAP + (k % per_row) * (GRASP_SIZE[0] + GAP),
@@ -535,7 +538,8 @@ def _html(summary, out, layout, src, grasp_pics, mesh_info, notes, params, end) 
     parts = [f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>regrasp session — {e(title)}</title>",
              "<style>body{margin:0;font-family:sans-serif;background:#fff;color:#222}"
              f"#head{{height:{HEADER}px;box-sizing:border-box;padding:10px {GAP}px;background:#f2f2f2;"
-             "overflow:hidden}#head h1{font-size:20px;margin:0}#head p{margin:4px 0 0;font-size:13px}"
+             "overflow:hidden}#head h1{font-size:20px;margin:0}#head p{margin:4px 0 0;font-size:13px;white-space:nowrap;"
+             "overflow:hidden;text-overflow:ellipsis}"
              f"#board{{position:relative;height:{layout['_height'][3] - HEADER}px}}"
              "#board img{position:absolute;display:block}#board .cap{position:absolute;font-size:12px;color:#444;"
              "white-space:nowrap}table{border-collapse:collapse;margin:8px}td,th{border:1px solid #ccc;"
