@@ -85,8 +85,9 @@ class InProcessPorts:
         cap = self.world.capture()
         if object_may_have_moved:
             self.model.suspect_object_moved()
-        r = self.model.add_view(cap.points, cap.colors, "rgbd_optical_frame", cap.joint_names, cap.joint_positions,
-                                cap.camera_pose)
+        # Colors 0..1, as perception receives them from a PointCloud2 (conversions.cloud_to_arrays).
+        r = self.model.add_view(cap.points, cap.colors.astype(float) / 255.0, "rgbd_optical_frame", cap.joint_names,
+                                cap.joint_positions, cap.camera_pose)
         from regrasp_executive.core.report import Snapshot
         self.snapshots.append(Snapshot(self._grasp, bool(r.accepted), self._model_points()))
         return ViewAdded(int(r.points_in_model), bool(r.accepted), self.model.hand_in_object())
