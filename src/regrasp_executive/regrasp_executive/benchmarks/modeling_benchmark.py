@@ -4,7 +4,8 @@
 
 Starts the graph once with scripts/run_nodes.sh, runs one session per object through
 /regrasp/start_modeling, and writes modeling.json and modeling.md (coverage,
-Chamfer-L1, F@5 mm, re-grasps, grasp failures, wall time) in DIR.
+Chamfer-L1, F@5 mm, re-grasps, grasp failures, wall time) in DIR, and index.html linking
+each object's session report (DIR/<object>/report.html).
 """
 from __future__ import annotations
 
@@ -118,6 +119,11 @@ def main(argv=None):
     md = markdown(rows, meta)
     (out / "modeling.md").write_text(md)
     print(md)
+    # Each session wrote its report.html (the executive): one index links them.
+    from regrasp_executive.core.report import build_index
+    reports = [out / r["object"] for r in rows if (out / r["object"] / "report.html").exists()]
+    if reports:
+        print(f"reports: {build_index(out, reports)}")
     return 0 if meta["aggregate"]["done"] == len(objects) else 1
 
 
