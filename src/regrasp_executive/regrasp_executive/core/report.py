@@ -447,7 +447,8 @@ def build_session_report(out_dir: str | Path) -> Path:
         model_pts, model_col = np.asarray(pc.points), np.asarray(pc.colors)
         if len(model_col) != len(model_pts):
             model_col = np.full((len(model_pts), 3), 0.6)
-    truth = _truth(summary)
+    # The truth only serves a model: none saved, none regenerated (a sim world for a built-in).
+    truth = _truth(summary) if len(model_pts) else None
     samples = None
     if truth is not None:
         from regrasp_perception.core import evaluation
@@ -484,7 +485,7 @@ def build_session_report(out_dir: str | Path) -> Path:
         src["heat_scale"] = "heat_scale.png"
         summary.setdefault("_heat", {})["median_mm"] = float(np.median(dist_mm))
         summary["_heat"]["p90_mm"] = float(np.percentile(dist_mm, 90))
-    elif truth is None:
+    elif len(model_pts):
         notes.append("no ground truth (no true mesh recorded, not a built-in object): no heat map or coverage")
     mesh_info = ""
     mesh_path = out / "mesh.ply"
