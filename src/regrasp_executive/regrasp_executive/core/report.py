@@ -418,8 +418,9 @@ def changed_parameters(summary: dict, perception: dict, perception_defaults: dic
         out["request.initial_arm"] = seq[0]["arm"]
     for k, v in (summary.get("parameters_changed") or {}).items():
         out[k if "." in k else f"executive.{k}"] = v
+    as_json = lambda v: json.loads(json.dumps(v))   # noqa: E731 (tuples as the recording's lists)
     for k, v in perception.items():
-        if k in perception_defaults and perception_defaults[k] != v:
+        if k in perception_defaults and as_json(perception_defaults[k]) != as_json(v):
             out[f"perception.{k}"] = v
     return out
 
