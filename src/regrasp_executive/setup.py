@@ -28,6 +28,7 @@ setup(
             'replay_benchmark = regrasp_executive.benchmarks.replay_benchmark:main',
             'in_process = regrasp_executive.tools.in_process:main',
             'write_parameters = regrasp_executive.tools.write_parameters:main',
+            'make_report = regrasp_executive.tools.make_report:main',
         ],
     },
 )

@@ -59,3 +59,7 @@ regrasp_executive:
     gripper_open_position: 0.0
     # Gripper joint command that closes the fingers fully. (rad; range [-1.5, 1.5]; can change at run time)
     gripper_closed_position: -0.959931088597
+    # Write <output_dir>/report.html (pictures, plots, the summary) when a session ends. (can change at run time)
+    write_report: true
+    # Ask the sim for an observer's picture of each grasp (at the start and after each handover) for the report. (can change at run time)
+    grasp_pictures: true

@@ -82,6 +82,11 @@ class ExecutiveParams:
     gripper_closed_position: float = param(C.gripper_closed, "Gripper joint command that closes the fingers "
                                            "fully.", "rad", (-1.5, 1.5), dynamic=True, core="gripper_closed")
 
+    write_report: bool = param(True, "Write <output_dir>/report.html (pictures, plots, the summary) when a "
+                               "session ends.", dynamic=True)
+    grasp_pictures: bool = param(True, "Ask the sim for an observer's picture of each grasp (at the start and "
+                                 "after each handover) for the report.", dynamic=True)
+
     def session(self, **request) -> SessionConfig:
         """The session's config: these defaults, then what the request sets."""
         rest = {"left": [float(v) for v in self.rest_posture_left],

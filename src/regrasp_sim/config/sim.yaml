@@ -67,3 +67,13 @@ regrasp_sim:
     initial_seed: 0
     # Where the true mesh of the loaded object is written. (read-only)
     ground_truth_dir: "/tmp/regrasp_sim_ground_truth"
+    # render_observer picture width when the request gives 0. (px; range [16, 1280]; can change at run time)
+    observer_width: 640
+    # render_observer picture height when the request gives 0. (px; range [16, 960]; can change at run time)
+    observer_height: 480
+    # Default observer camera azimuth (base_link; 180 = in front of the robot looking back at it). (deg; range [-360.0, 360.0]; can change at run time)
+    observer_azimuth: 200.0
+    # Default observer camera elevation (< 0 = from above). (deg; range [-90.0, 90.0]; can change at run time)
+    observer_elevation: -15.0
+    # Default observer camera distance from its aim point. (m; range [0.1, 20.0]; can change at run time)
+    observer_distance: 1.2

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 
 from .core.model_builder import PhysicsConfig
 from .core.sensors import SensorConfig
+from .core.world import OBSERVER_VIEW
 from .parameter_spec import param, params_of, render_yaml, to_core
 
 NODE_NAME = "regrasp_sim"
@@ -69,6 +70,16 @@ class SimParams:
     initial_seed: int = param(0, "Grasp seed for initial_object.", "", (0, 2**31 - 1))
     ground_truth_dir: str = param("/tmp/regrasp_sim_ground_truth", "Where the true mesh of the loaded object is "
                                   "written.")
+    observer_width: int = param(640, "render_observer picture width when the request gives 0.", "px",
+                                (16, MAX_W), dynamic=True)
+    observer_height: int = param(480, "render_observer picture height when the request gives 0.", "px",
+                                 (16, MAX_H), dynamic=True)
+    observer_azimuth: float = param(OBSERVER_VIEW[0], "Default observer camera azimuth (base_link; 180 = in "
+                                    "front of the robot looking back at it).", "deg", (-360.0, 360.0), dynamic=True)
+    observer_elevation: float = param(OBSERVER_VIEW[1], "Default observer camera elevation (< 0 = from above).",
+                                      "deg", (-90.0, 90.0), dynamic=True)
+    observer_distance: float = param(OBSERVER_VIEW[2], "Default observer camera distance from its aim point.", "m",
+                                     (0.1, 20.0), dynamic=True)
 
     def physics(self) -> PhysicsConfig:
         return to_core(self, PhysicsConfig, contact_solref=(2.0 * self.timestep, 1.0))

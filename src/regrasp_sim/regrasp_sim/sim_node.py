@@ -27,12 +27,12 @@ from sensor_msgs.msg import CameraInfo, Image, JointState  # noqa: E402
 from geometry_msgs.msg import PoseStamped  # noqa: E402
 
 from regrasp_interfaces.action import ExecuteTrajectory  # noqa: E402
-from regrasp_interfaces.srv import Capture, Gripper, ResetSim  # noqa: E402
+from regrasp_interfaces.srv import Capture, Gripper, RenderObserver, ResetSim  # noqa: E402
 from regrasp_sim import conversions as conv  # noqa: E402
 from regrasp_sim.core import robot_description as rd  # noqa: E402
 from regrasp_sim.core.objects import ObjectError  # noqa: E402
 from regrasp_sim.core.trajectory import TrajectoryError, TrajectoryStatus  # noqa: E402
-from regrasp_sim.core.world import SimError, TalosWorld  # noqa: E402
+from regrasp_sim.core.world import OBSERVER_VIEW, SimError, TalosWorld  # noqa: E402
 from regrasp_sim.parameter_spec import from_values  # noqa: E402
 from regrasp_sim.parameters import PARAMS, SimParams  # noqa: E402
 from regrasp_sim.ros_parameters import NodeParameters, node_or_exit  # noqa: E402
@@ -70,6 +70,8 @@ class SimNode(Node):
         self.create_service(ResetSim, "/regrasp/sim/reset", self.on_reset, callback_group=group)
         self.create_service(Capture, "/regrasp/sim/capture", self.on_capture, callback_group=group)
         self.create_service(Gripper, "/regrasp/sim/gripper", self.on_gripper, callback_group=group)
+        self.create_service(RenderObserver, "/regrasp/sim/render_observer", self.on_render_observer,
+                            callback_group=group)
         self.action = ActionServer(self, ExecuteTrajectory, "/regrasp/sim/execute_trajectory",
                                    execute_callback=self.on_execute, goal_callback=lambda _: GoalResponse.ACCEPT,
                                    cancel_callback=lambda _: CancelResponse.ACCEPT, callback_group=group)
@@ -230,6 +232,22 @@ class SimNode(Node):
         response.joint_state = conv.joint_state_msg(cap.joint_names, cap.joint_positions, seconds=cap.stamp)
         response.success = True
         response.message = f"{len(cap.points)} points"
+        return response
+
+    def on_render_observer(self, request: RenderObserver.Request, response: RenderObserver.Response):
+        p = self.p
+        view = ((request.azimuth, request.elevation, request.distance) if request.distance > 0 else
+                (float(p["observer_azimuth"]), float(p["observer_elevation"]), float(p["observer_distance"])))
+        try:
+            with self.lock:
+                rgb = self.world.render_observer(int(request.width or p["observer_width"]),
+                                                 int(request.height or p["observer_height"]), *view)
+                now = self.world.time
+        except SimError as exc:
+            response.success, response.message = False, f"observer picture refused: {exc}"
+            return response
+        response.image = conv.rgb_image_msg(rgb, rd.BASE_FRAME, now)
+        response.success, response.message = True, f"{rgb.shape[1]}x{rgb.shape[0]} observer picture"
         return response
 
     def on_gripper(self, request: Gripper.Request, response: Gripper.Response):

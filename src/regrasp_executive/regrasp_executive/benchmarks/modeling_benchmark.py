@@ -7,7 +7,8 @@ Starts the graph once with scripts/run_nodes.sh, runs one session per object thr
 /regrasp/start_modeling, and writes modeling.json, modeling.md and modeling.png
 (coverage, Chamfer-L1, F@5 mm, re-grasps, grasp failures, wall time, the failure's
 cause, plan_next_grasp call times) in DIR, after every object: an interrupted run
-leaves the objects done so far tabulated.
+leaves the objects done so far tabulated; and index.html linking each object's session
+report (DIR/<object>/report.html).
 """
 from __future__ import annotations
 
@@ -374,6 +375,11 @@ def main(argv=None):
         except (ProcessLookupError, subprocess.TimeoutExpired):
             os.killpg(graph.pid, signal.SIGKILL)
     print(write_outputs(out, rows, meta))
+    # Each session wrote its report.html (the executive): one index links them.
+    from regrasp_executive.core.report import build_index
+    reports = [out / r["object"] for r in rows if (out / r["object"] / "report.html").exists()]
+    if reports:
+        print(f"reports: {build_index(out, reports)}")
     return 0 if meta["aggregate"]["done"] == len(objects) else 1
 
 
