@@ -488,7 +488,7 @@ class ExecutiveNode(Node):
             "output_dir": cfg.output_dir, "model_ply": session.saved.get("model"),
             "mesh_ply": session.saved.get("mesh"), "grasp_sequence": stats.grasp_sequence,
             "transitions": stats.transitions, **results.session_trace(stats),
-            "parameters_changed": {n: self.p(n) for n, (default, _) in PARAMS.items() if self.p(n) != default},
+            "parameters_changed": {p.name: self.p(p.name) for p in PARAMS if self.p(p.name) != p.default},
         }
         if "error" in session.saved:
             summary["save_error"] = session.saved["error"]

@@ -119,7 +119,10 @@ def test_load_object_names_the_corpus_range():
 def test_sim_holds_corpus_objects_of_hard_kinds():
     """The sim loads corpus objects by name like built-ins: an open can and a cavity brick."""
     from regrasp_sim.core.world import TalosWorld
-    names = {corpus.corpus_kind(i): f"corpus:{i}" for i in range(corpus.CORPUS_SIZE)}
+    # The first object of each kind (corpus:12 is an open-topped can, corpus:6 a brick).
+    names = {}
+    for i in range(corpus.CORPUS_SIZE):
+        names.setdefault(corpus.corpus_kind(i), f"corpus:{i}")
     world = TalosWorld()
     try:
         for kind in ("open_mesh", "brick"):

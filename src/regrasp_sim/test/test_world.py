@@ -561,7 +561,9 @@ def test_open_can_is_held_at_a_real_width(world, tmp_path):
     trimesh.Trimesh(c.vertices, c.faces[~top], process=False).export(path)
     g = world.reset(str(path), "left", seed=0)
     assert 0.0 < g.width <= world.limits.max_opening
-    assert 0.06 < g.width < 0.07   # across the can (66 mm), not its rim
+    # Across the can's body (at most its 66 mm diameter; a chord where the draw held it
+    # off-center), not pinching the rim's zero-thickness sheet.
+    assert 0.03 < g.width < 0.068
 
 
 def test_pad_gap_of_fingers_closed_on_nothing_is_negative(world):

@@ -533,8 +533,8 @@ class TalosWorld:
         # Pads' squeeze, sliding and torsional friction: what a sampled grasp must hold with.
         grip = (self.limits.pinch_force, self.limits.friction, float(self.physics.friction[1]),
                 self._single_on_neg[arm])
-        if hand_in_object is None:
-            G, width = self.sample_grasp(model_obj, surface, rng, grip=grip)
+        if hand_in_object is None:   # first as a person would hand it over: any orientation
+            G, width = self.sample_grasp(model_obj, surface, rng)
         else:
             G = np.asarray(hand_in_object, float)
             if G.shape != (4, 4) or not np.all(np.isfinite(G)):
@@ -555,12 +555,15 @@ class TalosWorld:
             self.follower = None
             self.obj = model_obj
             why = ""
-            for attempt in range(1 if hand_in_object is not None else max_attempts):
+            for attempt in range(1 if hand_in_object is not None else 2 * max_attempts):
                 if attempt:   # the seeded sequence of candidates continues: still deterministic
-                    # In turn: pads flat on a hull face, held by the pinch (hold_margin), and
-                    # any orientation (a thin wall: a bowl is held across it, where the
-                    # margin's flat-patch model does not apply); the hold test judges both.
-                    G, width = self.sample_grasp(model_obj, surface, rng, grip=grip if attempt % 2 == 0 else None)
+                    # First any orientation, as a person handing it over would (a thin wall:
+                    # a bowl is held across it, where the pinch model's flat patch does not
+                    # apply); when none of those holds, pads flat on a hull face, held by the
+                    # pinch (hold_margin: a flat box across its thin side). The hold test
+                    # judges both.
+                    G, width = self.sample_grasp(model_obj, surface, rng,
+                                                 grip=grip if attempt >= max_attempts else None)
                 self.data = mujoco.MjData(model)
                 self.data.time = old[1].time   # sim time (/clock) never runs backwards
                 ok, why = self._place_and_close(model_obj, arm, G, close_time, settle_time)
