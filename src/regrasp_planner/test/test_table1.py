@@ -126,7 +126,8 @@ def test_the_prediction_finish_can_be_turned_off(box_graph):
 def test_table1_rejects_unknown_objects_and_selectors(tmp_path, capsys):
     from regrasp_planner.tools.table1 import main, parse_objects
     assert main(["--objects", "teapot", "--out", str(tmp_path)]) == 2
-    assert "unknown object(s) ['teapot']" in capsys.readouterr().err
+    assert "unknown object 'teapot'" in capsys.readouterr().err
+    assert main(["--objects", "corpus:9999", "--out", str(tmp_path)]) == 2
     assert main(["--objects", "box", "--selectors", "paper,oracle", "--out", str(tmp_path)]) == 2
     assert "unknown selector(s) ['oracle']" in capsys.readouterr().err
     assert main(["--objects", "box", "--starts", "0", "--out", str(tmp_path)]) == 2
