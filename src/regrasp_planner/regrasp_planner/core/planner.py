@@ -345,6 +345,15 @@ class Planner:
     # and an unseen sample is one 6 mm from every point.
     TOURED_HAND_MARGIN = 0.02
 
+    def _toured_see_once(self, hist: list[HeldGrasp], q, pts, hull, targets: np.ndarray) -> np.ndarray:
+        """_toured_see, computed once per plan_next_grasp call: every round ranks the same
+        unseen hull samples, and the ray casts (and any tour planned anew) are its costliest part."""
+        memo = self._per_call.setdefault("toured_see", {})
+        key = (np.asarray(targets, float).tobytes(), np.asarray(hull.points, float).tobytes())
+        if key not in memo:
+            memo[key] = self._toured_see(hist, q, pts, hull, targets)
+        return memo[key].copy()
+
     def _toured_see(self, hist: list[HeldGrasp], q, pts, hull, targets: np.ndarray) -> np.ndarray:
         """Which target points a view of a grasp held so far looked at past the hull and that
         grasp's hand (the views its tour took; planned anew, other arm parked, for a grasp
@@ -528,7 +537,7 @@ class Planner:
                                node_views=lambda i: self._node_views(graph, i, q, pts, hull),
                                model_points=pts, hull=hull, observed_points=observed,
                                views_see=lambda i, targets: self._views_see(graph, i, q, pts, hull, targets),
-                               toured_see=lambda targets: self._toured_see(hist, q, pts, hull, targets))
+                               toured_see=lambda targets: self._toured_see_once(hist, q, pts, hull, targets))
         ranked = sel.rank(ctx)
         if com_limit > c.max_com_offset:
             ranked = steadiest_first(ranked, graph.nodes, c.max_com_offset, c.relaxed_com_band)
