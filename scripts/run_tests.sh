@@ -15,4 +15,4 @@ targets=(src)
 for a in "$@"; do
   case "$a" in -*) ;; *) [ -e "$a" ] && targets=() ;; esac
 done
-python -m pytest "${targets[@]}" -ra "$@"
+python -m pytest "${targets[@]}" -ra --durations=20 "$@"

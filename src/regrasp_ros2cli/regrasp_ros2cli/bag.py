@@ -7,7 +7,8 @@ record  subscribes to each topic once a publisher of it is in the graph (without
         stores the publishers' offered QoS profiles with the topic, as rosbag2 does. The
         messages are stored as received (CDR), stamped with the receive time.
 info    prints what `ros2 bag info` prints, each topic's offered QoS appended to its line.
-play    publishes every message at its recorded pace (--rate), each topic with a QoS
+play    publishes every message at its recorded pace (--rate; again and again with
+        --loop), each topic with a QoS
         adapted to its recorded offers: a topic every recorded publisher latched is
         published transient-local again, so late subscribers still get it.
 """
@@ -29,7 +30,8 @@ from . import messages
 from .graph import CliError, adapted_qos
 
 INFINITE_NS = 9223372036854775807  # RMW_DURATION_INFINITE
-MATCH_TIMEOUT = 3.0  # s that play gives its publishers to match the subscriptions in the graph
+MATCH_TIMEOUT = 5.0  # s that play gives its publishers to match the subscriptions in the graph
+GRAPH_SETTLE = 0.5  # s the discovered subscriber counts must hold still before play starts
 
 
 # ------------------------------------------------------------------------------ types
@@ -267,14 +269,22 @@ def _remaps(items) -> dict:
 
 
 def _wait_for_matches(node, pubs: dict, timeout: float) -> None:
-    """Before the first message, let every publisher match the subscriptions already in
-    the graph (else a volatile topic's first messages go to no one)."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        pending = [t for t, p in pubs.items() if p.get_subscription_count() < node.count_subscribers(t)]
-        if not pending:
-            return
+    """Before the first message, let every publisher match the subscriptions in the graph
+    (else a volatile topic's first messages go to no one). A new participant learns the
+    graph over discovery, so a count of zero at start means "not known yet" as often as
+    "none": wait until the counts have held still for `GRAPH_SETTLE` s and every known
+    subscription is matched, or `timeout`."""
+    start = time.monotonic()
+    last, since = None, start
+    while time.monotonic() - start < timeout:
         rclpy.spin_once(node, timeout_sec=0.05)
+        now = time.monotonic()
+        counts = tuple(node.count_subscribers(t) for t in pubs)
+        if counts != last:
+            last, since = counts, now
+        matched = all(p.get_subscription_count() >= n for p, n in zip(pubs.values(), counts))
+        if matched and now - since >= GRAPH_SETTLE:
+            return
 
 
 def play(args) -> int:
@@ -303,16 +313,20 @@ def play(args) -> int:
         if args.delay > 0:
             time.sleep(args.delay)
         print(f"[INFO] [rosbag2_player]: Playing {path} ({len(conns)} topics) at rate {args.rate:g}", flush=True)
-        t0_wall, t0_bag, sent = time.monotonic(), None, 0
-        for conn, stamp, raw in reader.messages(connections=conns):
-            if stop:
+        sent = 0
+        while not stop:
+            t0_wall, t0_bag = time.monotonic(), None
+            for conn, stamp, raw in reader.messages(connections=conns):
+                if stop:
+                    break
+                t0_bag = stamp if t0_bag is None else t0_bag
+                due = t0_wall + (stamp - t0_bag) / 1e9 / args.rate
+                while not stop and time.monotonic() < due:
+                    rclpy.spin_once(node, timeout_sec=min(0.05, max(0.0, due - time.monotonic())))
+                pubs[remap.get(conn.topic, conn.topic)].publish(bytes(raw))
+                sent += 1
+            if not getattr(args, "loop", False) or t0_bag is None:
                 break
-            t0_bag = stamp if t0_bag is None else t0_bag
-            due = t0_wall + (stamp - t0_bag) / 1e9 / args.rate
-            while not stop and time.monotonic() < due:
-                rclpy.spin_once(node, timeout_sec=min(0.05, max(0.0, due - time.monotonic())))
-            pubs[remap.get(conn.topic, conn.topic)].publish(bytes(raw))
-            sent += 1
         # Reliable messages still in flight reach their subscribers before we leave.
         for p in pubs.values():
             p.wait_for_all_acked(Duration(seconds=5.0))

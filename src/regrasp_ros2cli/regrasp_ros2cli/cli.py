@@ -145,6 +145,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-r", "--rate", type=float, default=1.0, help="Rate at which to play back messages")
     p.add_argument("--topics", nargs="+", help="Topics to replay, separated by space (default: all)")
     p.add_argument("-d", "--delay", type=float, default=0.0, help="Sleep duration before play (s)")
+    p.add_argument("-l", "--loop", action="store_true", help="Enable loop playback when playing a bag file")
     p.add_argument("-m", "--remap", nargs="+", help="List of topics to be remapped: 'old:=new'")
     p.add_argument("-s", "--storage", default="", help="ignored: the storage is read from the bag")
     return ap
