@@ -17,12 +17,13 @@ RUN apt-get update && apt-get install -y --no-install-recommends \
 WORKDIR /ws
 # Dependencies first (cached layer): rosdep for the ROS packages named in package.xml.
 COPY src/regrasp_interfaces/package.xml src/regrasp_interfaces/package.xml
+COPY src/regrasp_common/package.xml src/regrasp_common/package.xml
 COPY src/regrasp_sim/package.xml src/regrasp_sim/package.xml
 COPY src/regrasp_perception/package.xml src/regrasp_perception/package.xml
 COPY src/regrasp_planner/package.xml src/regrasp_planner/package.xml
 COPY src/regrasp_executive/package.xml src/regrasp_executive/package.xml
 RUN apt-get update && (rosdep update || true) \
-    && rosdep install --from-paths src --ignore-src -y --skip-keys "regrasp_interfaces regrasp_sim regrasp_perception regrasp_planner regrasp_executive" \
+    && rosdep install --from-paths src --ignore-src -y --skip-keys "regrasp_interfaces regrasp_common regrasp_sim regrasp_perception regrasp_planner regrasp_executive" \
     && rm -rf /var/lib/apt/lists/*
 
 # The venv before the sources (cached layer while only code changes).

@@ -12,7 +12,7 @@ ONLY=""
 mkdir -p "$OUT"
 BENCHES=(
   "sim regrasp_sim sim_benchmark --out $OUT/sim"
-  "perception regrasp_perception perception_benchmark --out $OUT/perception"
+  "perception regrasp_executive perception_benchmark --out $OUT/perception"
   "table1 regrasp_planner table1 --objects all --starts 5 --out $OUT/table1"
   "modeling regrasp_executive modeling_benchmark --objects all --out $OUT/modeling"
 )

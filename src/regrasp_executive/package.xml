@@ -16,6 +16,7 @@
   <exec_depend>trajectory_msgs</exec_depend>
   <exec_depend>action_msgs</exec_depend>
   <exec_depend>regrasp_interfaces</exec_depend>
+  <exec_depend>regrasp_common</exec_depend>
   <exec_depend>regrasp_perception</exec_depend>
   <exec_depend>regrasp_planner</exec_depend>
   <exec_depend>regrasp_sim</exec_depend>

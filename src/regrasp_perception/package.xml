@@ -15,7 +15,8 @@
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>regrasp_interfaces</exec_depend>
-  <exec_depend>regrasp_planner</exec_depend>
+  <exec_depend>regrasp_common</exec_depend>
+  <!-- The parameter declarations (regrasp_sim.parameter_spec, ros_parameters). -->
   <exec_depend>regrasp_sim</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>

@@ -24,7 +24,6 @@ setup(
         'console_scripts': [
             'perception_node = regrasp_perception.perception_node:main',
             'rebuild_model = regrasp_perception.tools.rebuild_model:main',
-            'perception_benchmark = regrasp_perception.benchmarks.perception_benchmark:main',
         ],
     },
 )

@@ -17,9 +17,9 @@
   <exec_depend>regrasp_interfaces</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
-  <!-- Only the table1 benchmark tool: the true objects. It also imports
-       regrasp_perception's evaluation (the outer-surface samples), which cannot be
-       declared here: regrasp_perception depends on this package. -->
+  <exec_depend>regrasp_common</exec_depend>
+  <!-- The parameter declarations (regrasp_sim.parameter_spec, ros_parameters) and the
+       table1 benchmark tool's true objects. -->
   <exec_depend>regrasp_sim</exec_depend>
   <!-- Not in rosdep: installed from PyPI by scripts/setup.sh (scripts/requirements/python.txt):
        mujoco, open3d, python-fcl, pin, example-robot-data, rosbags, trimesh. -->

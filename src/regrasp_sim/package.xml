@@ -15,6 +15,7 @@
   <exec_depend>trajectory_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>regrasp_interfaces</exec_depend>
+  <exec_depend>regrasp_common</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <!-- Not in rosdep: installed from PyPI by scripts/setup.sh (scripts/requirements/python.txt):
        mujoco, open3d, python-fcl, pin, example-robot-data, rosbags, trimesh. -->

@@ -16,7 +16,7 @@
   <!-- The real tf2_msgs on a native install; compat/tf2_msgs (same definition) where the
        distribution lacks it (scripts/setup.sh decides). -->
   <exec_depend>tf2_msgs</exec_depend>
-  <exec_depend>regrasp_planner</exec_depend>
+  <exec_depend>regrasp_common</exec_depend>
   <exec_depend>regrasp_perception</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <!-- Optional, native installs only (not in the PyPI wheels): launch/regrasp.launch.py. -->
@@ -26,6 +26,7 @@
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>regrasp_sim</test_depend>
+  <test_depend>regrasp_planner</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -5,56 +5,10 @@ from typing import Optional
 
 import numpy as np
 from geometry_msgs.msg import Pose
+from regrasp_common.conversions import matrix_to_pose_msg, pose_msg_to_matrix
 from regrasp_interfaces.msg import Grasp, HandoverPlan, ModelingResult, ModelingStatus, ViewPoint
 
 from regrasp_executive.core.session import GraspSpec, Handover, SessionStats, View
-
-
-def quaternion_to_matrix(x: float, y: float, z: float, w: float) -> np.ndarray:
-    n = np.sqrt(x * x + y * y + z * z + w * w)
-    if n < 1e-12:
-        raise ValueError("zero quaternion")
-    x, y, z, w = x / n, y / n, z / n, w / n
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
-
-
-def matrix_to_quaternion(R: np.ndarray) -> tuple[float, float, float, float]:
-    """(x, y, z, w) of a rotation matrix (Shepperd's method, w >= 0)."""
-    m = np.asarray(R, dtype=float)
-    t = np.trace(m)
-    if t > 0:
-        s = np.sqrt(t + 1.0) * 2
-        w, x, y, z = 0.25 * s, (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s
-    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
-        s = np.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2]) * 2
-        w, x, y, z = (m[2, 1] - m[1, 2]) / s, 0.25 * s, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s
-    elif m[1, 1] > m[2, 2]:
-        s = np.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2]) * 2
-        w, x, y, z = (m[0, 2] - m[2, 0]) / s, (m[0, 1] + m[1, 0]) / s, 0.25 * s, (m[1, 2] + m[2, 1]) / s
-    else:
-        s = np.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1]) * 2
-        w, x, y, z = (m[1, 0] - m[0, 1]) / s, (m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s
-    if w < 0:
-        x, y, z, w = -x, -y, -z, -w
-    return float(x), float(y), float(z), float(w)
-
-
-def pose_to_matrix(p: Pose) -> np.ndarray:
-    T = np.eye(4)
-    q = p.orientation
-    T[:3, :3] = quaternion_to_matrix(q.x, q.y, q.z, q.w)
-    T[:3, 3] = (p.position.x, p.position.y, p.position.z)
-    return T
-
-
-def matrix_to_pose(T: np.ndarray) -> Pose:
-    p = Pose()
-    p.position.x, p.position.y, p.position.z = (float(v) for v in np.asarray(T)[:3, 3])
-    q = matrix_to_quaternion(np.asarray(T)[:3, :3])
-    p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = q
-    return p
 
 
 def hand_in_object_from_msg(p: Pose) -> Optional[np.ndarray]:
@@ -63,7 +17,7 @@ def hand_in_object_from_msg(p: Pose) -> Optional[np.ndarray]:
     if not all(np.isfinite([q.x, q.y, q.z, q.w, p.position.x, p.position.y, p.position.z])) \
             or q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w < 1e-12:
         return None
-    return pose_to_matrix(p)
+    return pose_msg_to_matrix(p)
 
 
 def rgb_from_image_msg(msg) -> np.ndarray:
@@ -77,11 +31,11 @@ def rgb_from_image_msg(msg) -> np.ndarray:
 
 
 def grasp_from_msg(g: Grasp) -> GraspSpec:
-    return GraspSpec(arm=g.arm, pose=pose_to_matrix(g.pose), width=g.width, score=g.score, id=g.id)
+    return GraspSpec(arm=g.arm, pose=pose_msg_to_matrix(g.pose), width=g.width, score=g.score, id=g.id)
 
 
 def grasp_to_msg(g: GraspSpec) -> Grasp:
-    return Grasp(id=int(g.id), arm=g.arm, pose=matrix_to_pose(g.pose), width=float(g.width),
+    return Grasp(id=int(g.id), arm=g.arm, pose=matrix_to_pose_msg(g.pose), width=float(g.width),
                  score=float(g.score))
 
 

@@ -113,7 +113,7 @@ class RosPorts:
         return conv.grasp_from_msg(r.grasp)
 
     def reset_model(self, arm):
-        req = ResetModel.Request(holding_arm=arm, hand_in_object=conv.matrix_to_pose(np.eye(4)))
+        req = ResetModel.Request(holding_arm=arm, hand_in_object=conv.matrix_to_pose_msg(np.eye(4)))
         r = self._call(self.n.cli_reset_model, req, self.quick, "perception reset")
         if not r.success:
             raise PortError(f"perception reset: {r.message}")

@@ -136,7 +136,7 @@ def test_bag_info_shows_clock_and_the_latched_qos(session):
 
 
 def test_bag_play_into_a_fresh_perception_node_rebuilds_the_model(session, tmp_path):
-    from regrasp_perception.core.evaluation import chamfer_l1
+    from regrasp_common.core.metrics import chamfer_l1
     from regrasp_perception.tools.rebuild_model import read_session
     import open3d as o3d
 

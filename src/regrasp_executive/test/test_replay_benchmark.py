@@ -2,8 +2,8 @@
 about an axis of symmetry, not through a shift or a turn the shape shows."""
 import numpy as np
 
+from regrasp_common.core.transforms import from_rotvec_translation
 from regrasp_executive.benchmarks.replay_benchmark import Surface, _placement_error
-from regrasp_perception.core.transforms import from_rotvec_translation
 
 
 def test_a_turn_about_the_axis_of_symmetry_lands_on_the_surface():

@@ -1,133 +1,15 @@
 """The package's one message <-> numpy module.
 
-PointCloud2 is packed and unpacked here by hand (sensor_msgs_py is not available as a
-wheel): fields x y z (float32/float64) and rgb or rgba (float32 or uint32 holding
-0x00RRGGBB, the PCL convention). The readers only use attribute access, so they work on
-rclpy messages and on rosbags' deserialized messages alike -- which is what lets the
-offline rebuild go through exactly the same conversion as the node.
+PointCloud2 and Pose go through the shared codec (regrasp_common.conversions), whose
+readers only use attribute access: they work on rclpy messages and on rosbags'
+deserialized messages alike -- which is what lets the offline rebuild go through
+exactly the same conversion as the node.
 """
 from __future__ import annotations
 
 import numpy as np
-
-from .core.transforms import matrix_to_pose, pose_to_matrix
-
-# sensor_msgs/PointField datatypes
-INT8, UINT8, INT16, UINT16, INT32, UINT32, FLOAT32, FLOAT64 = range(1, 9)
-_NP = {INT8: "i1", UINT8: "u1", INT16: "i2", UINT16: "u2", INT32: "i4", UINT32: "u4", FLOAT32: "f4", FLOAT64: "f8"}
-
-
-class ConversionError(ValueError):
-    """A message that cannot be turned into arrays (message says why)."""
-
-
-def _bytes(data) -> np.ndarray:
-    if isinstance(data, np.ndarray):
-        return data.view(np.uint8).reshape(-1)
-    return np.frombuffer(memoryview(data).cast("B"), dtype=np.uint8)
-
-
-def cloud_to_arrays(msg) -> tuple[np.ndarray, np.ndarray | None]:
-    """(points (N,3) float64, colors (N,3) float64 0..1 or None when there is no rgb field).
-
-    NaN points are kept (the core decides what to do with them); malformed layouts raise.
-    """
-    fields = {f.name: f for f in msg.fields}
-    n = int(msg.height) * int(msg.width)
-    for axis in "xyz":
-        if axis not in fields:
-            raise ConversionError(f"cloud has no '{axis}' field (fields: {', '.join(fields) or 'none'})")
-        if fields[axis].datatype not in (FLOAT32, FLOAT64):
-            raise ConversionError(f"cloud field '{axis}' is not float32/float64")
-    if n == 0:
-        return np.empty((0, 3)), (np.empty((0, 3)) if ("rgb" in fields or "rgba" in fields) else None)
-    step, row = int(msg.point_step), int(msg.row_step)
-    raw = _bytes(msg.data)
-    if step <= 0 or row < step * int(msg.width) or raw.size < row * int(msg.height):
-        raise ConversionError(f"cloud data too short or layout inconsistent: {raw.size} bytes for "
-                              f"{msg.height}x{msg.width} points, point_step {step}, row_step {row}")
-    endian = ">" if msg.is_bigendian else "<"
-    color = fields.get("rgb") or fields.get("rgba")
-    names, formats, offsets = [], [], []
-    for name in ("x", "y", "z"):
-        f = fields[name]
-        names.append(name); formats.append(endian + _NP[f.datatype]); offsets.append(int(f.offset))
-    if color is not None:
-        if color.datatype not in (FLOAT32, UINT32, INT32):
-            raise ConversionError(f"cloud field '{color.name}' must be float32 or uint32 packed 0x00RRGGBB")
-        names.append("rgb"); formats.append(endian + "u4"); offsets.append(int(color.offset))
-    for name, fmt, off in zip(names, formats, offsets):
-        if off + np.dtype(fmt).itemsize > step:
-            raise ConversionError(f"cloud field '{name}' at offset {off} lies outside point_step {step}")
-    dtype = np.dtype({"names": names, "formats": formats, "offsets": offsets, "itemsize": step})
-    rows = raw[: row * int(msg.height)].reshape(int(msg.height), row)[:, : step * int(msg.width)]
-    arr = np.ascontiguousarray(rows).reshape(-1).view(dtype)
-    pts = np.stack([arr["x"], arr["y"], arr["z"]], axis=1).astype(np.float64)
-    cols = None
-    if color is not None:
-        c = arr["rgb"].astype(np.uint32)
-        cols = np.stack([(c >> 16) & 0xFF, (c >> 8) & 0xFF, c & 0xFF], axis=1).astype(np.float64) / 255.0
-    return pts, cols
-
-
-def pack_rgb(colors: np.ndarray) -> np.ndarray:
-    """(N,3) 0..1 -> float32 whose bits are 0x00RRGGBB."""
-    c = np.clip(np.round(np.asarray(colors, float) * 255.0), 0, 255).astype(np.uint32)
-    return ((c[:, 0] << 16) | (c[:, 1] << 8) | c[:, 2]).view(np.float32)
-
-
-def cloud_layout(n: int, with_color: bool = True) -> tuple[list[tuple[str, int, int]], int]:
-    fields = [("x", 0, FLOAT32), ("y", 4, FLOAT32), ("z", 8, FLOAT32)]
-    if with_color:
-        fields.append(("rgb", 12, FLOAT32))
-    return fields, 16 if with_color else 12
-
-
-def arrays_to_cloud_bytes(points: np.ndarray, colors: np.ndarray | None) -> bytes:
-    """The data blob of an unorganized x y z [rgb] float32 cloud."""
-    pts = np.asarray(points, np.float32).reshape(-1, 3)
-    if colors is None:
-        return pts.tobytes()
-    rec = np.empty(len(pts), dtype=np.dtype([("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("rgb", "<f4")]))
-    rec["x"], rec["y"], rec["z"] = pts[:, 0], pts[:, 1], pts[:, 2]
-    rec["rgb"] = pack_rgb(colors)
-    return rec.tobytes()
-
-
-def arrays_to_cloud(points: np.ndarray, colors: np.ndarray | None, frame_id: str, stamp=None):
-    """sensor_msgs/PointCloud2 (unorganized, little-endian, dense when finite)."""
-    from sensor_msgs.msg import PointCloud2, PointField
-    pts = np.asarray(points, np.float32).reshape(-1, 3)
-    msg = PointCloud2()
-    msg.header.frame_id = frame_id
-    if stamp is not None:
-        msg.header.stamp = stamp
-    layout, step = cloud_layout(len(pts), colors is not None)
-    msg.fields = [PointField(name=n, offset=o, datatype=t, count=1) for n, o, t in layout]
-    msg.height, msg.width = 1, len(pts)
-    msg.is_bigendian = False
-    msg.point_step, msg.row_step = step, step * len(pts)
-    msg.is_dense = bool(np.all(np.isfinite(pts)))
-    msg.data = arrays_to_cloud_bytes(pts, colors)
-    return msg
-
-
-def pose_msg_to_matrix(pose) -> np.ndarray:
-    """geometry_msgs/Pose -> 4x4 (raises ConversionError on a zero/NaN quaternion)."""
-    p, o = pose.position, pose.orientation
-    try:
-        return pose_to_matrix([p.x, p.y, p.z], [o.x, o.y, o.z, o.w])
-    except ValueError as exc:
-        raise ConversionError(f"invalid pose: {exc}") from None
-
-
-def matrix_to_pose_msg(T: np.ndarray):
-    from geometry_msgs.msg import Pose
-    p, q = matrix_to_pose(T)
-    msg = Pose()
-    msg.position.x, msg.position.y, msg.position.z = map(float, p)
-    msg.orientation.x, msg.orientation.y, msg.orientation.z, msg.orientation.w = map(float, q)
-    return msg
+from regrasp_common.conversions import (ConversionError, arrays_to_cloud, cloud_to_arrays,  # noqa: F401
+                                        matrix_to_pose_msg, pose_msg_to_matrix)
 
 
 def joint_state_arrays(msg) -> tuple[list[str], np.ndarray]:

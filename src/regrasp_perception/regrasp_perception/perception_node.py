@@ -19,6 +19,7 @@ from sensor_msgs.msg import JointState, PointCloud2
 from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
+from regrasp_common.core.robot import CAMERA_FRAME, HAND_FRAME
 from regrasp_interfaces.srv import AddView, CheckFinish, CommitGrasp, ResetModel, SaveModel
 
 from regrasp_sim.ros_parameters import NodeParameters, node_or_exit
@@ -27,7 +28,6 @@ from . import conversions as conv
 from . import recording
 from .core.meshing import SaveError
 from .core.model_builder import FrameError, ModelBuilder, PerceptionConfig
-from regrasp_planner.core.robot_model import CAMERA_FRAME, HAND_FRAME
 from .parameters import PARAMS, relations
 
 OBJECT_FRAME = "object"

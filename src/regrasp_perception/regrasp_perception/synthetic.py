@@ -14,10 +14,11 @@ import numpy as np
 import open3d as o3d
 import pinocchio as pin
 
-from regrasp_planner.core.robot_model import ARM_JOINTS, CAMERA_FRAME, HAND_FRAME, RobotModel
+from regrasp_common.core.robot import ARM_JOINTS, HAND_FRAME
+from regrasp_common.core.robot_model import RobotModel
+from regrasp_common.core.transforms import from_rotvec_translation, invert, transform_points
 
 from .core.self_filter import RobotBody
-from .core.transforms import from_rotvec_translation, invert, transform_points
 
 LABEL_NONE, LABEL_OBJECT, LABEL_ROBOT = 0, 1, 2
 
@@ -167,7 +168,7 @@ def synthetic_handover(scene: SyntheticScene, names, q: np.ndarray, seed: int = 
     planner's dual-arm IK) with the new hand on the far end of the object, turned half a
     turn. Returns (q_handover, scene held by the other hand) or None when unreachable.
     Synthetic: no physics, the object simply follows the new hand afterwards."""
-    from regrasp_planner.core.kinematics import Kinematics
+    from regrasp_common.core.kinematics import Kinematics
     new_arm = "right" if scene.holding_arm == "left" else "left"
     rm = scene.robot
     kin = Kinematics(rm)

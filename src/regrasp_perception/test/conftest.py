@@ -13,7 +13,7 @@ def box_scene():
     (the robot's joint names)."""
     from regrasp_perception.synthetic import SyntheticScene
     from regrasp_sim.core.objects import load_object
-    from regrasp_sim.core.robot_description import talos_urdf
+    from regrasp_common.core.robot import talos_urdf
     urdf, box = talos_urdf(), load_object("box")
     left = SyntheticScene(urdf, box.vertices, box.faces, box.vertex_colors, "left")
     return SimpleNamespace(urdf=urdf, box=box, left=left, names=left.robot.joint_names)

@@ -1,8 +1,8 @@
 """Coverage, Chamfer-L1 and F-score against hand-computed values on simple shapes."""
 import numpy as np
 import pytest
+from regrasp_common.core import metrics as ev
 
-from regrasp_perception.core import evaluation as ev
 
 L = 0.1  # a 10 cm square in z = 0
 SQUARE_V = np.array([[0, 0, 0], [L, 0, 0], [L, L, 0], [0, L, 0]], float)

@@ -5,9 +5,9 @@ import os
 import numpy as np
 import pytest
 
-from regrasp_perception.core import evaluation as ev
+from regrasp_common.core import metrics as ev
+from regrasp_common.core.transforms import invert, transform_points
 from regrasp_perception.core.model_builder import FrameError, ModelBuilder, PerceptionConfig
-from regrasp_perception.core.transforms import invert, transform_points
 from regrasp_perception.synthetic import SyntheticScene, synthetic_handover, view_configurations, wrist_views
 
 CAM = "rgbd_optical_frame"
@@ -57,7 +57,7 @@ def test_views_build_an_accurate_model(world):
     m = ev.evaluate(p, box.vertices, box.faces, T_object_mesh=mb.test_mesh_in_object)
     assert m.precision > 0.99 and m.accuracy_mm < 1.0, m
     # No robot point made it into the model (it would be far from the true surface).
-    from regrasp_perception.core.transforms import transform_points
+    from regrasp_common.core.transforms import transform_points
     d = ev.point_to_mesh_distance(p, transform_points(mb.test_mesh_in_object, box.vertices), box.faces)
     assert np.max(d) < 0.006
 
@@ -204,7 +204,7 @@ def test_hand_remnants_after_a_handover_stay_out(world, radius):
     p, n = mb.body.surface_samples(names, pos, r"gripper_right_fingertip_\d_link", spacing=0.002)
     rem = p + 0.004 * n
     T_base_obj = mb.frame.object_in_base(mb.frame.configuration(names, pos, ("right",)))
-    from regrasp_perception.core.transforms import transform_points
+    from regrasp_common.core.transforms import transform_points
     from scipy.spatial import cKDTree
     far = cKDTree(transform_points(T_base_obj, mb.model.points())).query(rem)[0] > 0.02
     rem = rem[far]
@@ -235,7 +235,7 @@ def test_an_object_suspected_moved_in_the_hand_is_relocated(world):
     registers, and the hand's pose in the object frame follows the true motion (what the
     planner then plans from)."""
     from regrasp_perception.core.registration import RegistrationParams
-    from regrasp_perception.core.transforms import from_rotvec_translation, rotation_angle
+    from regrasp_common.core.transforms import from_rotvec_translation, rotation_angle
     left, names = world["left"], world["names"]
     from regrasp_perception.core.self_filter import RobotBody
     c = np.eye(4)                                                  # grasp center, hand frame
@@ -305,7 +305,7 @@ def test_views_refused_after_a_handover_relocate_the_object_together(world):
     register (as after a handover, until the next one). Off (relocate_after_views 0), the
     views stay refused."""
     from regrasp_perception.core.self_filter import RobotBody
-    from regrasp_perception.core.transforms import from_rotvec_translation, rotation_angle
+    from regrasp_common.core.transforms import from_rotvec_translation, rotation_angle
     left, names, box = world["left"], world["names"], world["box"]
     c = np.eye(4)
     c[:3, 3] = RobotBody(world["urdf"]).grasp_center_in_hand("left")
@@ -355,7 +355,7 @@ def test_within_a_grasp_the_hand_follows_a_fraction_of_each_correction(world):
     following each correction whole, the hand's pose carries one view's error to the next.
     hand_follow_fraction 0: the hand stays where the reset put it while the views are
     corrected; 1: it moves; 0.5 (the default): in between."""
-    from regrasp_perception.core.transforms import rotation_angle
+    from regrasp_common.core.transforms import rotation_angle
 
     def build(fraction):
         mb = ModelBuilder(world["urdf"], PerceptionConfig(hand_follow_fraction=fraction))

@@ -172,7 +172,7 @@ def test_services_over_dds(run_node, ros_node, captures, tmp_path):
     assert p.returncode == 0, p.stderr
     assert "warning" not in p.stderr, p.stderr
     import open3d as o3d
-    from regrasp_perception.core.evaluation import chamfer_l1
+    from regrasp_common.core.metrics import chamfer_l1
     a = np.asarray(o3d.io.read_point_cloud(str(online)).points)
     b = np.asarray(o3d.io.read_point_cloud(str(out)).points)
     assert len(a) == r.points and chamfer_l1(a, b) < 0.0005

@@ -6,11 +6,11 @@ the integration test (test_node_integration.py) records the live node instead.
 import numpy as np
 import pytest
 
+from regrasp_common.core.metrics import chamfer_l1
+from regrasp_common.core.pointcloud import arrays_to_cloud_bytes, cloud_layout
+from regrasp_common.core.transforms import invert
 from regrasp_perception import recording
-from regrasp_perception.conversions import arrays_to_cloud_bytes, cloud_layout
-from regrasp_perception.core.evaluation import chamfer_l1
 from regrasp_perception.core.model_builder import ModelBuilder, PerceptionConfig
-from regrasp_perception.core.transforms import invert
 from regrasp_perception.tools.rebuild_model import BagError, main as rebuild_main, rebuild
 
 CAM = "rgbd_optical_frame"

@@ -2,15 +2,15 @@
 import numpy as np
 import pytest
 
+from regrasp_common.core.transforms import from_rotvec_translation, rotation_angle, transform_points
+from regrasp_common.core.voxel_map import voxel_downsample
 from regrasp_perception.core.registration import Registrar, RegistrationParams
-from regrasp_perception.core.transforms import from_rotvec_translation, rotation_angle, transform_points
-from regrasp_perception.core.voxel_map import voxel_downsample
 
 
 def _object_surface(name):
     """Points, colors and normals sampled densely on a built-in object's true surface."""
     from regrasp_sim.core.objects import load_object
-    from regrasp_perception.core import evaluation as ev
+    from regrasp_common.core import metrics as ev
     obj = load_object(name)
     pts, fi = ev.sample_surface(obj.vertices, obj.faces, 0.0012, seed=0, return_faces=True)
     tri = obj.vertices[obj.faces[fi]]
@@ -132,7 +132,6 @@ def test_within_a_grasp_a_clear_fit_past_the_bounds_is_a_slip(box_views):
     assert "not 0.90 above the kinematic pose's" in strict.message, strict.message
 
 
-
 def test_a_large_turn_after_a_handover_needs_a_clearly_better_fit(box_views):
     """Regression (mug, CI): the object turned 50 deg in the taking hand. Beyond the 40 deg
     handover bound a turn is accepted only when it fits clearly better than the kinematic
@@ -170,7 +169,7 @@ def test_relocate_finds_a_turn_from_any_start_and_refuses_a_stranger(box_views):
     assert res.accepted and res.method == "relocate", res.message
     residual = res.transformation @ E
     assert np.sqrt(np.mean(np.sum((transform_points(residual, sp) - sp) ** 2, axis=1))) < 0.001
-    from regrasp_perception.core import evaluation as ev
+    from regrasp_common.core import metrics as ev
     from regrasp_sim.core.objects import load_object
     mug = load_object("mug")                       # another object's surface, in the box's place
     mp, fi = ev.sample_surface(mug.vertices, mug.faces, 0.0012, seed=0, return_faces=True)

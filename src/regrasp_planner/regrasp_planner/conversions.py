@@ -1,127 +1,37 @@
-"""The planner's only message <-> numpy module.
-
-PointCloud2 packing is written here (sensor_msgs_py is not available as a wheel):
-fields x y z as float32 and rgb as the float32 whose bits are 0x00RRGGBB, the
-PCL/RViz convention.
-"""
+"""The planner's only message <-> numpy module (poses and clouds through the shared
+codec, regrasp_common.conversions)."""
 from __future__ import annotations
 
 import numpy as np
-from geometry_msgs.msg import Point, Pose, Quaternion, Vector3
-from sensor_msgs.msg import JointState, PointCloud2, PointField
+from geometry_msgs.msg import Point, Vector3
+from sensor_msgs.msg import JointState, PointCloud2
 from std_msgs.msg import Header
 
+from regrasp_common.conversions import cloud_to_arrays, matrix_to_pose_msg, pose_msg_to_matrix
+from regrasp_common.core.pointcloud import finite_points
+from regrasp_common.core.robot_model import RobotModel
 from regrasp_interfaces.msg import Grasp, HandoverPlan, ObservationGraph, ViewPoint
 
 from .core.graph import Node
 from .core.graph import ObservationGraph as CoreGraph
 from .core.planner import HandoverPlanData
-from .core.robot_model import RobotModel
 from .core.selectors import HeldGrasp
 from .core.view_sphere import ViewSolution
 
-_NP = {PointField.FLOAT32: "f4", PointField.FLOAT64: "f8", PointField.UINT32: "u4", PointField.INT32: "i4",
-       PointField.UINT8: "u1", PointField.INT8: "i1", PointField.UINT16: "u2", PointField.INT16: "i2"}
 
-
-# -- point clouds ---------------------------------------------------------------------------
-def cloud_to_numpy(msg: PointCloud2) -> tuple[np.ndarray, np.ndarray | None]:
-    """(N, 3) float64 xyz (non-finite points dropped) and (N, 3) uint8 rgb or None."""
-    n = msg.width * msg.height
-    if n == 0 or not msg.data:
-        return np.zeros((0, 3)), None
-    fields = {f.name: f for f in msg.fields}
-    missing = [k for k in "xyz" if k not in fields]
-    if missing:
-        raise ValueError(f"PointCloud2 has no field(s) {missing} (fields: {list(fields)})")
-    endian = ">" if msg.is_bigendian else "<"
-    names, formats, offsets = [], [], []
-    for k in ("x", "y", "z", "rgb"):
-        if k in fields:
-            f = fields[k]
-            names.append(k)
-            formats.append(endian + _NP[f.datatype])
-            offsets.append(f.offset)
-    dt = np.dtype({"names": names, "formats": formats, "offsets": offsets, "itemsize": msg.point_step})
-    buf = np.frombuffer(bytes(msg.data), dtype=np.uint8)
-    rows = buf.reshape(msg.height, msg.row_step)[:, :msg.width * msg.point_step].reshape(-1)
-    arr = np.frombuffer(rows.tobytes(), dtype=dt, count=n)
-    xyz = np.stack([arr["x"], arr["y"], arr["z"]], axis=1).astype(np.float64)
-    ok = np.all(np.isfinite(xyz), axis=1)
-    rgb = None
-    if "rgb" in names:
-        packed = np.ascontiguousarray(arr["rgb"]).view(np.uint32) if arr["rgb"].dtype.kind == "f" \
-            else arr["rgb"].astype(np.uint32)
-        rgb = np.stack([(packed >> 16) & 255, (packed >> 8) & 255, packed & 255], axis=1).astype(np.uint8)[ok]
-    return xyz[ok], rgb
-
-
-def numpy_to_cloud(xyz: np.ndarray, rgb: np.ndarray | None = None, frame_id: str = "object",
-                   stamp=None) -> PointCloud2:
-    """x y z rgb float32 cloud (rgb: (N, 3) uint8 or floats in 0..1; gray when None)."""
-    xyz = np.asarray(xyz, np.float32).reshape(-1, 3)
-    n = len(xyz)
-    if rgb is None:
-        rgb = np.full((n, 3), 200, np.uint8)
-    rgb = np.asarray(rgb)
-    if rgb.dtype.kind == "f":
-        rgb = np.clip(rgb * 255.0 + 0.5, 0, 255).astype(np.uint8)
-    rgb = rgb.astype(np.uint32)
-    packed = ((rgb[:, 0] << 16) | (rgb[:, 1] << 8) | rgb[:, 2]).astype(np.uint32)
-    data = np.empty(n, dtype=[("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("rgb", "<u4")])
-    data["x"], data["y"], data["z"], data["rgb"] = xyz[:, 0], xyz[:, 1], xyz[:, 2], packed
-    msg = PointCloud2()
-    msg.header = Header(frame_id=frame_id)
-    if stamp is not None:
-        msg.header.stamp = stamp
-    msg.height, msg.width = 1, n
-    msg.fields = [PointField(name=k, offset=4 * i, datatype=PointField.FLOAT32, count=1)
-                  for i, k in enumerate(("x", "y", "z", "rgb"))]
-    msg.is_bigendian = False
-    msg.point_step, msg.row_step = 16, 16 * n
-    msg.is_dense = True
-    msg.data = data.tobytes()
-    return msg
-
-
-# -- poses ------------------------------------------------------------------------------------
-def quat_to_matrix(x, y, z, w) -> np.ndarray:
-    n = np.sqrt(x * x + y * y + z * z + w * w)
-    if not np.isfinite(n) or n < 1e-9:
-        return np.full((3, 3), np.nan)
-    x, y, z, w = x / n, y / n, z / n, w / n
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
-
-
-def matrix_to_quat(R: np.ndarray) -> tuple[float, float, float, float]:
-    from scipy.spatial.transform import Rotation
-    x, y, z, w = Rotation.from_matrix(R).as_quat()
-    return float(x), float(y), float(z), float(w)
-
-
-def pose_to_matrix(p: Pose) -> np.ndarray:
-    T = np.eye(4)
-    T[:3, :3] = quat_to_matrix(p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w)
-    T[:3, 3] = [p.position.x, p.position.y, p.position.z]
-    return T
-
-
-def matrix_to_pose(T: np.ndarray) -> Pose:
-    x, y, z, w = matrix_to_quat(T[:3, :3])
-    return Pose(position=Point(x=float(T[0, 3]), y=float(T[1, 3]), z=float(T[2, 3])),
-                orientation=Quaternion(x=x, y=y, z=z, w=w))
+def model_points(msg: PointCloud2) -> np.ndarray:
+    """(N, 3) float64 points of a model cloud, non-finite points dropped."""
+    return finite_points(cloud_to_arrays(msg)[0])[0]
 
 
 # -- grasps, joints ------------------------------------------------------------------------------
 def grasp_to_held(g: Grasp) -> HeldGrasp:
-    return HeldGrasp(pose_to_matrix(g.pose), g.arm, float(g.width), int(g.id))
+    return HeldGrasp(pose_msg_to_matrix(g.pose), g.arm, float(g.width), int(g.id))
 
 
 def node_to_grasp(n: Node, id_override: int | None = None) -> Grasp:
     return Grasp(id=int(n.grasp_id if id_override is None else id_override), arm=n.arm,
-                 pose=matrix_to_pose(n.pose), width=float(n.width), score=float(max(n.score, 0.0)))
+                 pose=matrix_to_pose_msg(n.pose), width=float(n.width), score=float(max(n.score, 0.0)))
 
 
 def joint_state_to_q(model: RobotModel, js: JointState, base: np.ndarray) -> np.ndarray:

@@ -17,6 +17,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
+from regrasp_common.core.robot import mesh_path
 from regrasp_interfaces.msg import ObservationGraph
 from regrasp_interfaces.srv import PlanNextGrasp, PlanViews
 
@@ -25,8 +26,8 @@ from regrasp_sim.parameter_spec import from_values
 from regrasp_sim.ros_parameters import NodeParameters, node_or_exit
 
 from .core.planner import Planner, PlannerConfig, PlannerInputError
+
 from .parameters import PARAMS, PlannerParams, relations
-from .core.urdf_geometry import mesh_path
 
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
 
@@ -112,7 +113,7 @@ class PlannerNode(Node):
         try:
             g = cv.grasp_to_held(req.grasp)
             q = cv.joint_state_to_q(self.planner.robot, req.joint_state, self.planner.rest_configuration())
-            pts, _ = cv.cloud_to_numpy(req.model)
+            pts = cv.model_points(req.model)
             nv = self.planner.plan_views(g, q, pts if len(pts) else None)
             names = self.planner.view_joint_names[g.arm]
             res.views = [cv.view_to_msg(self.planner.robot, v, names) for v in nv.reachable]
@@ -135,7 +136,7 @@ class PlannerNode(Node):
             res.success, res.message = False, "robot model not received yet (/robot_description)"
             return res
         try:
-            pts, _ = cv.cloud_to_numpy(req.model)
+            pts = cv.model_points(req.model)
             cur = cv.grasp_to_held(req.current)
             hist = [cv.grasp_to_held(h) for h in req.history]
             q = cv.joint_state_to_q(self.planner.robot, req.joint_state, self.planner.rest_configuration())

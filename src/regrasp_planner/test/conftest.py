@@ -5,13 +5,13 @@ import pytest
 
 @pytest.fixture(scope="session")
 def urdf():
-    from regrasp_sim.core.robot_description import talos_urdf
+    from regrasp_common.core.robot import talos_urdf
     return talos_urdf()
 
 
 @pytest.fixture(scope="session")
 def srdf():
-    from regrasp_sim.core.robot_description import talos_srdf
+    from regrasp_common.core.robot import talos_srdf
     return talos_srdf()
 
 

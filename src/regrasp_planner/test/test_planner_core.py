@@ -108,7 +108,7 @@ def test_graph_views_are_the_views_after_the_handover(planner, scene):
     plan_views sees after the handover (receiver at the handover posture holding at the
     grasp width, giver open and parked), not for the posture before it."""
     from regrasp_planner.core.grasps import Hull
-    from regrasp_planner.core.planner import PARKED
+    from regrasp_common.core.robot import PARKED
     cloud, cur = scene
     robot = planner.robot
     q = planner.rest_configuration()

@@ -23,7 +23,7 @@ def test_planner_services_over_dds(run_node, ros_node):
     from regrasp_interfaces.msg import Grasp
     from regrasp_interfaces.srv import PlanNextGrasp, PlanViews
     from regrasp_planner import conversions as cv
-    from regrasp_sim.core.robot_description import talos_urdf
+    from regrasp_common.core.robot import talos_urdf
 
     node = run_node("regrasp_planner", "planner_node",
                     params_file=package_config("regrasp_planner", "planner.yaml"))
@@ -36,7 +36,7 @@ def test_planner_services_over_dds(run_node, ros_node):
     # The object frame is the hand frame at the initial grasp (CONVENTIONS.md): a box
     # held between the pads, centered on the grasp center.
     from regrasp_planner.core.gripper import GripperModel
-    from regrasp_planner.core.robot_model import RobotModel
+    from regrasp_common.core.robot_model import RobotModel
     gm = GripperModel(RobotModel(talos_urdf()), "left")
     center = gm.grasp_center_for_width(0.05)
     cloud = _box_cloud((0.10, 0.05, 0.14)) + center

@@ -76,7 +76,7 @@ def box_graph():
     from regrasp_planner.core.planner import Planner, PlannerConfig
     from regrasp_planner.tools.table1 import ObjectBench, build_known_graph
     from regrasp_sim.core.objects import load_object
-    from regrasp_sim.core.robot_description import talos_srdf, talos_urdf
+    from regrasp_common.core.robot import talos_srdf, talos_urdf
     small = Planner(talos_urdf(), talos_srdf(), PlannerConfig(max_candidates=12))
     bench = ObjectBench(small, load_object("box"), 0.006, 0.005, 0)
     return small, bench, build_known_graph(small, bench, 0)

@@ -26,10 +26,10 @@ from std_msgs.msg import String  # noqa: E402
 from sensor_msgs.msg import CameraInfo, Image, JointState  # noqa: E402
 from geometry_msgs.msg import PoseStamped  # noqa: E402
 
+from regrasp_common.core import robot as rd  # noqa: E402
 from regrasp_interfaces.action import ExecuteTrajectory  # noqa: E402
 from regrasp_interfaces.srv import Capture, Gripper, RenderObserver, ResetSim  # noqa: E402
 from regrasp_sim import conversions as conv  # noqa: E402
-from regrasp_sim.core import robot_description as rd  # noqa: E402
 from regrasp_sim.core.objects import ObjectError  # noqa: E402
 from regrasp_sim.core.trajectory import TrajectoryError, TrajectoryStatus  # noqa: E402
 from regrasp_sim.core.world import OBSERVER_VIEW, SimError, TalosWorld  # noqa: E402
@@ -227,7 +227,7 @@ class SimNode(Node):
         except SimError as exc:
             response.success, response.message = False, f"capture failed: {exc}"
             return response
-        response.cloud = conv.cloud_to_msg(cap.points, cap.colors, rd.CAMERA_FRAME, cap.stamp)
+        response.cloud = conv.arrays_to_cloud(cap.points, cap.colors, rd.CAMERA_FRAME, conv.time_msg(cap.stamp))
         response.camera_pose = conv.pose_stamped(cap.camera_pose, rd.BASE_FRAME, cap.stamp)
         response.joint_state = conv.joint_state_msg(cap.joint_names, cap.joint_positions, seconds=cap.stamp)
         response.success = True

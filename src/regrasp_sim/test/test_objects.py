@@ -90,7 +90,7 @@ def test_center_of_mass_is_the_solids_centroid():
     """Uniform density: a bottle's center of mass sits below its box center (thin neck), a
     can's at it; the physics model puts the object's mass there."""
     from regrasp_sim.core.model_builder import PhysicsConfig, compile_model
-    from regrasp_sim.core.robot_description import talos_urdf
+    from regrasp_common.core.robot import talos_urdf
     bottle, can = load_object("bottle"), load_object("can")
     assert bottle.center_of_mass[2] < -0.02 and abs(bottle.center_of_mass[:2]).max() < 1e-3
     np.testing.assert_allclose(can.center_of_mass, 0.0, atol=1e-3)

@@ -8,7 +8,7 @@ import pytest
 import trimesh
 from scipy.spatial import cKDTree
 
-from regrasp_sim.core import robot_description as rd
+from regrasp_common.core import robot as rd
 from regrasp_sim.core.objects import ObjectError, list_objects
 from regrasp_sim.core.sensors import SensorConfig, corrupt_depth
 from regrasp_sim.core.trajectory import TrajectoryError, TrajectoryStatus
@@ -38,7 +38,7 @@ def _object_points_base(world, spacing=0.003):
 
 # -- kinematics --------------------------------------------------------------------------
 def test_mujoco_and_pinocchio_forward_kinematics_agree(world):
-    from regrasp_planner.core.robot_model import RobotModel
+    from regrasp_common.core.robot_model import RobotModel
     model = RobotModel(rd.talos_urdf())
     rng = np.random.default_rng(0)
     frames = [rd.HAND_FRAME["left"], rd.HAND_FRAME["right"], rd.CAMERA_FRAME]
@@ -200,7 +200,7 @@ def test_noisy_capture_with_measured_camera_pose(world):
 @pytest.fixture(scope="module")
 def left_gripper(world):
     from regrasp_planner.core.gripper import GripperModel
-    from regrasp_planner.core.robot_model import RobotModel
+    from regrasp_common.core.robot_model import RobotModel
     return GripperModel(RobotModel(world.urdf), "left")
 
 
@@ -384,8 +384,8 @@ def _path_collides(world, names, target, n=25, start=None):
 
 def _both_hands_on_the_mug(world):
     """Left hand holds the mug; right hand brought to a handover grasp (planner's dual-arm IK)."""
-    from regrasp_planner.core.kinematics import Kinematics
-    from regrasp_planner.core.robot_model import RobotModel
+    from regrasp_common.core.kinematics import Kinematics
+    from regrasp_common.core.robot_model import RobotModel
     robot = RobotModel(world.urdf)
     ik = Kinematics(robot)
     # The left hand holds the mug where an any-orientation draw puts it (the scenario these

@@ -3,8 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 from geometry_msgs.msg import TransformStamped
-
-from regrasp_planner.conversions import matrix_to_quat, quat_to_matrix
+from regrasp_common.conversions import ConversionError, pose_msg_to_matrix
+from regrasp_common.core.transforms import matrix_to_quaternion, quaternion_to_matrix
 
 
 def transform_msg(parent: str, child: str, T: np.ndarray, stamp) -> TransformStamped:
@@ -13,7 +13,7 @@ def transform_msg(parent: str, child: str, T: np.ndarray, stamp) -> TransformSta
     t = m.transform.translation
     t.x, t.y, t.z = (float(v) for v in np.asarray(T)[:3, 3])
     r = m.transform.rotation
-    r.x, r.y, r.z, r.w = matrix_to_quat(np.asarray(T)[:3, :3])
+    r.x, r.y, r.z, r.w = (float(v) for v in matrix_to_quaternion(T))
     return m
 
 
@@ -25,16 +25,18 @@ def transform_to_matrix(m) -> np.ndarray:
     if not np.isfinite(n) or abs(n - 1.0) > 1e-3:
         raise ValueError(f"transform rotation is not a unit quaternion (norm {n:.4f})")
     T = np.eye(4)
-    T[:3, :3] = quat_to_matrix(q.x, q.y, q.z, q.w)
+    T[:3, :3] = quaternion_to_matrix([q.x, q.y, q.z, q.w])
     T[:3, 3] = [tf.translation.x, tf.translation.y, tf.translation.z]
     return T
 
 
 # -- markers -> primitives (the live viewer) ---------------------------------------------------
 def _pose_matrix(pose) -> np.ndarray:
-    from regrasp_planner.conversions import pose_to_matrix
-    T = pose_to_matrix(pose)
-    return np.eye(4) if not np.all(np.isfinite(T)) else T
+    """A marker's pose; identity for one without a rotation (an all-zero quaternion)."""
+    try:
+        return pose_msg_to_matrix(pose)
+    except ConversionError:
+        return np.eye(4)
 
 
 def markers_to_primitives(msg, source: str):

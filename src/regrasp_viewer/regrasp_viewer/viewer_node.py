@@ -23,9 +23,10 @@ from sensor_msgs.msg import JointState, PointCloud2
 from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
+from regrasp_common.conversions import ConversionError, cloud_to_arrays
+from regrasp_common.core.transforms import matrix_to_quaternion
 from regrasp_perception import conversions as pconv
 from regrasp_perception.recording import VIEW_CLOUD_TOPIC, VIEW_JOINT_STATE_TOPIC
-from regrasp_planner.conversions import matrix_to_quat
 
 from . import conversions as conv
 from .core.scene import SessionScene
@@ -51,7 +52,7 @@ LAYERS = {"robot": "robot", "model": "model", "view_cloud": "current view", "mar
 
 
 def _wxyz(T: np.ndarray) -> tuple:
-    x, y, z, w = matrix_to_quat(T[:3, :3])
+    x, y, z, w = (float(v) for v in matrix_to_quaternion(T))
     return (w, x, y, z)
 
 
@@ -126,8 +127,8 @@ class ViewerNode(Node):
 
     def _on_model(self, msg: PointCloud2) -> None:
         try:
-            pts, cols = pconv.cloud_to_arrays(msg)
-        except pconv.ConversionError as exc:
+            pts, cols = cloud_to_arrays(msg)
+        except ConversionError as exc:
             self.get_logger().warning(f"model cloud ignored: {exc}")
             return
         with self._lock:
@@ -136,8 +137,8 @@ class ViewerNode(Node):
 
     def _on_view_cloud(self, msg: PointCloud2) -> None:
         try:
-            pts, cols = pconv.cloud_to_arrays(msg)
-        except pconv.ConversionError as exc:
+            pts, cols = cloud_to_arrays(msg)
+        except ConversionError as exc:
             self.get_logger().warning(f"view cloud ignored: {exc}")
             return
         ok = np.all(np.isfinite(pts), axis=1)

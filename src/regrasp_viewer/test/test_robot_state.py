@@ -3,8 +3,9 @@ transforms, which compose to the kinematic model's frame poses; bad joint states
 import numpy as np
 import pytest
 
-from regrasp_planner.core.robot_model import CAMERA_FRAME, HAND_FRAME, RobotModel
-from regrasp_sim.core.robot_description import talos_urdf, with_file_uris
+from regrasp_common.core.robot import CAMERA_FRAME, HAND_FRAME
+from regrasp_common.core.robot import talos_urdf, with_file_uris
+from regrasp_common.core.robot_model import RobotModel
 from regrasp_viewer.core.robot_state import RobotState, compose
 
 

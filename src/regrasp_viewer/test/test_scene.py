@@ -4,8 +4,9 @@ joint state it was captured at, and the planner's / perception's markers as prim
 import numpy as np
 import pytest
 
-from regrasp_planner.core.robot_model import CAMERA_FRAME, HAND_FRAME, RobotModel
-from regrasp_sim.core.robot_description import talos_urdf, with_file_uris
+from regrasp_common.core.robot import CAMERA_FRAME, HAND_FRAME
+from regrasp_common.core.robot import talos_urdf, with_file_uris
+from regrasp_common.core.robot_model import RobotModel
 from regrasp_viewer.core.scene import SessionScene
 
 

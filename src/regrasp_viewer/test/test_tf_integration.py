@@ -23,7 +23,8 @@ ARM = "left"
 
 def test_tf_carries_the_robot_and_the_object_frame_perception_uses(run_node, ros_node):
     from regrasp_perception import conversions as pconv
-    from regrasp_planner.core.robot_model import HAND_FRAME, RobotModel
+    from regrasp_common.core.robot import HAND_FRAME
+    from regrasp_common.core.robot_model import RobotModel
     from regrasp_viewer import conversions as conv
     from regrasp_viewer.core.robot_state import compose, urdf_links
 

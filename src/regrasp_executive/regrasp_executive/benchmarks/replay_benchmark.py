@@ -34,11 +34,11 @@ from pathlib import Path
 
 import numpy as np
 
+from regrasp_common.core import metrics as evaluation
+from regrasp_common.core.transforms import invert, rotation_angle
 from regrasp_perception import conversions as conv
 from regrasp_perception import recording
-from regrasp_perception.core import evaluation
 from regrasp_perception.core.model_builder import PerceptionConfig
-from regrasp_perception.core.transforms import invert, rotation_angle
 from regrasp_perception.tools.rebuild_model import BagError, builder_factory, make_typestore, read_session
 
 TRUE_POSE_TOPIC = "/regrasp/sim/ground_truth/object_pose"
@@ -269,7 +269,7 @@ def main(argv=None) -> int:
         if a.urdf:
             urdf = Path(a.urdf).read_text()
         else:
-            from regrasp_sim.core.robot_description import talos_urdf
+            from regrasp_common.core.robot import talos_urdf
             urdf = talos_urdf()
     except (ValueError, KeyError, OSError) as exc:
         print(f"replay_benchmark: error: {exc}", file=sys.stderr)

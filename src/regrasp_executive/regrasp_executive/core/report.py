@@ -124,7 +124,7 @@ def update_ratios(snapshots: list[Snapshot], voxel: float = 0.003, radius_voxels
     within radius_voxels of P count as seen), from the models: P is the model when the
     view's grasp began (the last model of the grasp before), P + P_i the model now. The
     first grasp has no P: u = 1."""
-    from regrasp_perception.core.voxel_map import VoxelMap, update_ratio
+    from regrasp_common.core.voxel_map import VoxelMap, update_ratio
 
     def voxels(p):
         m = VoxelMap(voxel)
@@ -204,7 +204,7 @@ def mesh_surface(mesh_path: str | Path, spacing: float) -> tuple[np.ndarray, np.
     mesh's vertex and face counts (what a picture of the mesh is drawn from)."""
     import open3d as o3d
 
-    from regrasp_perception.core.evaluation import sample_surface
+    from regrasp_common.core.metrics import sample_surface
     m = o3d.io.read_triangle_mesh(str(mesh_path))
     v, f = np.asarray(m.vertices), np.asarray(m.triangles)
     if len(f) == 0:
@@ -452,7 +452,7 @@ def build_session_report(out_dir: str | Path) -> Path:
     truth = _truth(summary) if len(model_pts) else None
     samples = None
     if truth is not None:
-        from regrasp_perception.core import evaluation
+        from regrasp_common.core import metrics as evaluation
         v_obj = evaluation.mesh_in_object_frame(truth[0], truth[2])
         samples = evaluation.sample_surface(v_obj, truth[1], 0.002, outer_only=True)
 
@@ -470,7 +470,7 @@ def build_session_report(out_dir: str | Path) -> Path:
     else:
         notes.append("the session saved no model")
     if len(model_pts) and truth is not None:
-        from regrasp_perception.core import evaluation
+        from regrasp_common.core import metrics as evaluation
         from scipy.spatial import cKDTree
         v_obj = evaluation.mesh_in_object_frame(truth[0], truth[2])
         dist_mm = 1000.0 * evaluation.point_to_mesh_distance(model_pts, v_obj, truth[1])
@@ -515,7 +515,7 @@ def build_session_report(out_dir: str | Path) -> Path:
                                      float(summary.get("update_ratio_threshold", 0.1)))
         src["plot_views"] = "plot_views.png"
     if snaps and samples is not None:
-        from regrasp_perception.core import evaluation
+        from regrasp_common.core import metrics as evaluation
         cov = [evaluation.coverage(s.points, samples) for s in snaps]
         plot_coverage(pics / "plot_coverage.png", cov, grasps, summary.get("coverage"))
         src["plot_coverage"] = "plot_coverage.png"

@@ -26,7 +26,7 @@ def evaluate_model(model_ply: str, mesh_path: str, hand_in_mesh: np.ndarray, tau
     import open3d as o3d
     import trimesh
 
-    from regrasp_perception.core import evaluation
+    from regrasp_common.core import metrics as evaluation
 
     cloud = o3d.io.read_point_cloud(model_ply)
     points = np.asarray(cloud.points)

@@ -15,6 +15,8 @@ from typing import Callable, Optional, Protocol, Sequence
 
 import numpy as np
 
+from regrasp_common.core import robot as rd
+from regrasp_common.core.transforms import rotation_angle
 from regrasp_planner.core import finish
 
 
@@ -183,9 +185,9 @@ class SessionConfig:
     finish_rule: str = "auto"
     # Plans tried after every candidate of the previous one failed, before giving up.
     replans: int = 3
-    # TALOS: 0 rad = fingers open (92 mm), -0.96 rad = fully closed.
-    gripper_open: float = 0.0
-    gripper_closed: float = -0.959931088597
+    # The gripper joint's open and closed positions (rad; TALOS: the pads 92 mm apart, closed on nothing).
+    gripper_open: float = rd.GRIPPER_OPEN
+    gripper_closed: float = rd.GRIPPER_CLOSED
     # Fingers that end this close to the commanded closed position closed on nothing.
     grasp_failure_tolerance: float = 0.05
     # Fingers that close this much further than the grasp width allows missed the object
@@ -213,9 +215,9 @@ class SessionConfig:
     # re-locates the object in it (hand pose from perception), and the planner plans anew.
     relocalize_after_disturbance: bool = True
     min_views_per_grasp: int = 1
-    # Where a free arm waits (arm joints 1..7, rad): out of the way of the held object.
-    rest_postures: dict = field(default_factory=lambda: {
-        "left": [0.0, 0.45, 0.0, -0.6, 0.0, 0.0, 0.0], "right": [0.0, -0.45, 0.0, -0.6, 0.0, 0.0, 0.0]})
+    # Where a free arm waits (arm joints 1..7, rad): out of the way of the held object
+    # (the robot's parked posture, which the planner assumes for the giver after a handover).
+    rest_postures: dict = field(default_factory=lambda: {arm: rd.parked_posture(arm) for arm in rd.ARMS})
 
 
 @dataclass
@@ -447,7 +449,7 @@ class ModelingSession:
                      f"planning from its last pose")
             return grasp
         d = np.linalg.inv(np.asarray(grasp.pose, float)) @ pose
-        angle = np.degrees(np.arccos(np.clip((np.trace(d[:3, :3]) - 1.0) / 2.0, -1.0, 1.0)))
+        angle = np.degrees(rotation_angle(d))
         self._detail(f"object re-located in the {grasp.arm} hand: moved {np.linalg.norm(d[:3, 3]) * 1000:.1f} mm "
                      f"/ {angle:.1f} deg")
         return replace(grasp, pose=pose, id=0)     # id 0: a pose the planner did not issue

@@ -130,7 +130,7 @@ class InProcessPorts:
 
     def evaluate(self) -> dict:
         """The model against the true mesh (evaluation only: the sim's initial grasp)."""
-        from regrasp_perception.core import evaluation
+        from regrasp_common.core import metrics as evaluation
         pts = self.model.model_arrays()[0]
         if self.truth is None or len(pts) == 0:
             return {}

@@ -16,14 +16,15 @@ import numpy as np
 import open3d as o3d
 from scipy.spatial import cKDTree
 
-from regrasp_planner.core.robot_model import ARM_JOINTS, ARMS, CAMERA_FRAME, RobotModel
+from regrasp_common.core.robot import ARMS, ARM_JOINTS, CAMERA_FRAME
+from regrasp_common.core.robot_model import RobotModel
+from regrasp_common.core.transforms import fraction_of, invert, rotate_vectors, rotation_angle, transform_points
+from regrasp_common.core.voxel_map import VoxelMap, pack, update_ratio, voxel_coords, voxel_downsample
 
 from . import meshing
 from .object_frame import FrameError, ObjectFrame, check_arm
 from .registration import Registrar, RegistrationParams, make_cloud
 from .self_filter import CONTACT_LINKS, DEFAULT_LINKS, RobotBody, SelfFilter
-from .transforms import fraction_of, invert, rotate_vectors, rotation_angle, transform_points
-from .voxel_map import VoxelMap, pack, update_ratio, voxel_coords, voxel_downsample
 
 
 @dataclass

@@ -11,10 +11,9 @@ from __future__ import annotations
 from typing import Sequence
 
 import numpy as np
-
-from regrasp_planner.core.robot_model import ARM_JOINTS, ARMS, HAND_FRAME, HEAD_JOINTS, RobotModel
-
-from .transforms import invert, is_rigid
+from regrasp_common.core.robot import ARMS, ARM_JOINTS, HAND_FRAME, HEAD_JOINTS
+from regrasp_common.core.robot_model import RobotModel
+from regrasp_common.core.transforms import invert, is_rigid
 
 
 class FrameError(ValueError):

@@ -25,8 +25,8 @@ import open3d as o3d
 from scipy.optimize import minimize
 from scipy.spatial.transform import Rotation
 from scipy.spatial import cKDTree
+from regrasp_common.core.transforms import from_rotvec_translation, rotation_angle, transform_points
 
-from .transforms import from_rotvec_translation, rotation_angle, transform_points
 
 METHODS = ("colored_icp", "paper_icp", "point_to_plane", "kinematic")
 

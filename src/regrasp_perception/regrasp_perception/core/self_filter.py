@@ -30,9 +30,9 @@ from typing import Sequence
 import numpy as np
 import open3d as o3d
 import pinocchio as pin
-from scipy.spatial.transform import Rotation
+from regrasp_common.core.robot import mimic_joints, origin_matrix
+from regrasp_common.core.transforms import invert, rotation_angle, transform_points
 
-from .transforms import invert, rotation_angle, transform_points
 
 DEFAULT_LINKS = r".*"   # every link with collision geometry: grippers, forearms, torso, head
 # The fingers (fingertips and the phalanges carrying them) touch the object: its
@@ -148,17 +148,6 @@ def grid_step(threshold: float) -> float:
     return float(np.clip(threshold / 3.0, 0.002, 0.005))
 
 
-def _origin(elem) -> np.ndarray:
-    T = np.eye(4)
-    o = elem.find("origin") if elem is not None else None
-    if o is not None:
-        xyz = [float(v) for v in o.get("xyz", "0 0 0").split()]
-        rpy = [float(v) for v in o.get("rpy", "0 0 0").split()]
-        T[:3, :3] = Rotation.from_euler("xyz", rpy).as_matrix()
-        T[:3, 3] = xyz
-    return T
-
-
 def _primitive(geom) -> o3d.geometry.TriangleMesh | None:
     box, cyl, sph = geom.find("box"), geom.find("cylinder"), geom.find("sphere")
     if box is not None:
@@ -203,12 +192,7 @@ class RobotBody:
         self.model = pin.buildModelFromXML(urdf)
         self.data = self.model.createData()
         root = ET.fromstring(urdf)
-        self.mimic: dict[str, tuple[str, float, float]] = {}
-        for j in root.iter("joint"):
-            m = j.find("mimic")
-            if m is not None:
-                self.mimic[j.get("name")] = (m.get("joint"), float(m.get("multiplier", 1.0)),
-                                             float(m.get("offset", 0.0)))
+        self.mimic = mimic_joints(urdf)
         pattern = re.compile(links)
         visual = re.compile(visual_links) if visual_links else None
         hand = re.compile(hand_links)
@@ -259,7 +243,7 @@ class RobotBody:
             tri = np.asarray(mesh.triangles, dtype=np.uint32)
             if np.prod(np.sign(scale)) < 0:          # a mirrored mesh flips its winding
                 tri = tri[:, ::-1].copy()
-            out.append(_LinkGeometry(name, transform_points(_origin(col), v), tri))
+            out.append(_LinkGeometry(name, transform_points(origin_matrix(col), v), tri))
         return out
 
     @property
@@ -300,7 +284,7 @@ class RobotBody:
     def surface_samples(self, names: Sequence[str], positions: Sequence[float], links: str,
                         spacing: float = 0.002) -> tuple[np.ndarray, np.ndarray]:
         """Seeded surface samples (points, normals) of the selected links in the base frame."""
-        from .evaluation import sample_surface
+        from regrasp_common.core.metrics import sample_surface
         poses = self.link_poses(names, positions)
         pat = re.compile(links)
         pts, nrm = [], []

@@ -111,7 +111,7 @@ def builder_factory(urdf: str, overrides: dict | None = None):
             # them the self filter keeps the robot's points and the rebuild is another model.
             raise BagError(f"{len(builder.body.skipped)} meshes of the robot description are not on this machine "
                            f"(e.g. {builder.body.skipped[0]}); pass --urdf FILE with this machine's description "
-                           f"(the sim's: python3 -c 'from regrasp_sim.core.robot_description import "
+                           f"(the sim's: python3 -c 'from regrasp_common.core.robot import "
                            f"talos_urdf; print(talos_urdf())' > talos.urdf)")
         return builder
 

@@ -15,14 +15,15 @@
 from __future__ import annotations
 
 import dataclasses
-import re
 from typing import Iterable, Sequence
 
 import fcl
 import numpy as np
 import pinocchio as pin
 
-from .robot_model import HAND_FRAME, RobotModel
+from regrasp_common.core.robot import HAND_FRAME, disabled_collision_pairs
+from regrasp_common.core.robot_model import RobotModel
+
 from .urdf_geometry import LinkShape, link_tree, robot_shapes, subtree
 
 
@@ -60,15 +61,8 @@ def transform(T: np.ndarray) -> fcl.Transform:
 
 
 def disabled_pairs(srdf: str | None) -> set[frozenset]:
-    if not srdf:
-        return set()
-    out = set()
-    for m in re.finditer(r'<disable_collisions\s+([^>]*)/?>', srdf):
-        a = re.search(r'link1="([^"]+)"', m.group(1))
-        b = re.search(r'link2="([^"]+)"', m.group(1))
-        if a and b:
-            out.add(frozenset((a.group(1), b.group(1))))
-    return out
+    """The SRDF's disabled collision pairs as unordered link pairs."""
+    return {frozenset(p) for p in disabled_collision_pairs(srdf)}
 
 
 def _collide(o1, o2) -> bool:

@@ -18,8 +18,9 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
+from regrasp_common.core.kinematics import Kinematics
+
 from .collision import CollisionModel, PlacementChecker
-from .kinematics import Kinematics
 
 ARMS = ("left", "right")
 

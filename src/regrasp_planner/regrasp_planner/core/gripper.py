@@ -21,7 +21,9 @@ import dataclasses
 import numpy as np
 import pinocchio as pin
 
-from .robot_model import GRIPPER_JOINT, HAND_FRAME, RobotModel
+from regrasp_common.core.robot import GRIPPER_JOINT, HAND_FRAME
+from regrasp_common.core.robot_model import RobotModel
+
 from .urdf_geometry import LinkShape, joint_types, link_tree, robot_shapes, subtree
 
 

@@ -10,13 +10,15 @@ from typing import Sequence
 
 import numpy as np
 
+from regrasp_common.core.kinematics import Kinematics
+from regrasp_common.core.robot import ARM_JOINTS, HEAD_JOINTS, PARKED
+from regrasp_common.core.robot_model import RobotModel
+
 from .budget import HARD_STOP
 from .collision import CollisionModel, PlacementChecker, convex
 from .grasps import GraspError, Hull, grasp_candidates
 from .graph import ARMS, GraphBuilder, Node, ObservationGraph, other_arm
 from .gripper import gripper_models
-from .kinematics import Kinematics
-from .robot_model import ARM_JOINTS, HEAD_JOINTS, RobotModel
 from .selectors import HeldGrasp, SelectionContext, UnknownSelector, make_selector
 from .urdf_geometry import robot_shapes
 from .view_sphere import NodeViews, ViewPlanner
@@ -27,11 +29,6 @@ from .wall_grasps import WALL_DEPTH, is_wall_grasp, skin, wall_grasp_candidates
 # angles, not lengths; the hanging neutral posture touches the thighs).
 DEFAULT_REST = {"arm_left_2_joint": 0.35, "arm_left_4_joint": -1.3,
                 "arm_right_2_joint": -0.35, "arm_right_4_joint": -1.3}
-
-# Where the executive parks a free arm after a handover (its SessionConfig.rest_postures;
-# the other joints 0): the views of a new grasp are planned with the giver there.
-PARKED = {"arm_left_2_joint": 0.45, "arm_left_4_joint": -0.6,
-          "arm_right_2_joint": -0.45, "arm_right_4_joint": -0.6}
 
 
 @dataclasses.dataclass

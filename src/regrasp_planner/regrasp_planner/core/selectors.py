@@ -15,6 +15,8 @@ from typing import Callable, Protocol
 
 import numpy as np
 
+from regrasp_common.core.transforms import angle_between
+
 from .collision import PlacementChecker
 from .graph import ObservationGraph
 
@@ -84,11 +86,6 @@ def make_selector(name: str) -> Selector:
         raise UnknownSelector(f"unknown selector '{name}' (known: {', '.join(selector_names())})") from None
 
 
-def rotation_angle(Ra: np.ndarray, Rb: np.ndarray) -> float:
-    """Angle (rad) of the relative rotation between two grasp orientations."""
-    return float(np.arccos(np.clip((np.trace(Ra.T @ Rb) - 1.0) / 2.0, -1.0, 1.0)))
-
-
 @dataclasses.dataclass
 class PaperSplit:
     """Algorithm 2's three sets, kept for inspection and tests."""
@@ -106,7 +103,7 @@ def paper_split(ctx: SelectionContext, candidates: list[int]) -> PaperSplit:
         n = g.nodes[c]
         same = [h for h in ctx.history if h.arm == n.arm]
         other = [h for h in ctx.history if h.arm != n.arm]
-        angles = [rotation_angle(n.pose[:3, :3], h.pose[:3, :3]) for h in same
+        angles = [angle_between(n.pose, h.pose) for h in same
                   if ctx.placement.grippers_collide(n.arm, n.pose, n.width, h.arm, h.pose, h.width)]
         if angles:
             gcps.append((c, min(angles)))

@@ -14,6 +14,8 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 
+from regrasp_common.core.robot import mesh_path, origin_matrix
+
 
 @dataclasses.dataclass
 class LinkShape:
@@ -25,28 +27,6 @@ class LinkShape:
     params: tuple             # box size / (radius, length) / (radius,) / ()
     vertices: np.ndarray      # (N, 3) convex-hull vertices in the LINK frame (origin applied)
     faces: np.ndarray         # (M, 3) hull triangles (indices into vertices)
-
-
-def rpy_matrix(r: float, p: float, y: float) -> np.ndarray:
-    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
-    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-                     [-sp, cp * sr, cp * cr]])
-
-
-def _origin(el) -> np.ndarray:
-    T = np.eye(4)
-    o = el.find("origin") if el is not None else None
-    if o is not None:
-        T[:3, :3] = rpy_matrix(*[float(v) for v in o.get("rpy", "0 0 0").split()])
-        T[:3, 3] = [float(v) for v in o.get("xyz", "0 0 0").split()]
-    return T
-
-
-def mesh_path(filename: str) -> str:
-    """Local path of a URDF mesh reference: a file:// URI (what /robot_description carries)
-    or a plain path."""
-    return filename[len("file://"):] if filename.startswith("file://") else filename
 
 
 @functools.lru_cache(maxsize=64)
@@ -114,7 +94,7 @@ def link_shapes(urdf: str, decompose: frozenset = frozenset(), slabs: int = 4) -
             if geom is None or len(geom) == 0:
                 continue
             g = geom[0]
-            T = _origin(col)
+            T = origin_matrix(col)
             if g.tag == "mesh":
                 scale = tuple(float(s) for s in g.get("scale", "1 1 1").split())
                 try:
@@ -178,5 +158,5 @@ def hand_links(urdf: str, hand_frames) -> frozenset:
 
 def robot_shapes(urdf: str) -> list[LinkShape]:
     """The shapes the planner uses: hands decomposed, every other link one hull each."""
-    from .robot_model import HAND_FRAME
+    from regrasp_common.core.robot import HAND_FRAME
     return link_shapes(urdf, decompose=hand_links(urdf, HAND_FRAME.values()))

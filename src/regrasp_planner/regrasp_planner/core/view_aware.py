@@ -27,24 +27,16 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
+from regrasp_common.core.metrics import sample_surface
+
 from .selectors import PaperSelector, SelectionContext, register_selector
 
 
 def hull_surface_samples(points: np.ndarray, faces: np.ndarray, spacing: float,
                          seed: int = 0) -> np.ndarray:
-    """Roughly uniform samples on a triangle mesh (about one per spacing^2 of area)."""
-    tri = np.asarray(points, float)[np.asarray(faces, np.int64)]
-    if len(tri) == 0:
-        return np.zeros((0, 3))
-    area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
-    n = int(np.clip(area.sum() / spacing ** 2, 1, 20000))
-    rng = np.random.default_rng(seed)
-    idx = rng.choice(len(tri), n, p=area / area.sum())
-    u, v = rng.random(n), rng.random(n)
-    flip = u + v > 1
-    u[flip], v[flip] = 1 - u[flip], 1 - v[flip]
-    t = tri[idx]
-    return t[:, 0] + u[:, None] * (t[:, 1] - t[:, 0]) + v[:, None] * (t[:, 2] - t[:, 0])
+    """Roughly uniform samples on a triangle mesh (about one per spacing^2 of area, at
+    most 20000: the finish rule's ray casts grow with them)."""
+    return sample_surface(points, faces, spacing, seed, max_count=20000)
 
 
 def unseen_targets(hull_points: np.ndarray, hull_faces: np.ndarray, observed: np.ndarray,

@@ -16,10 +16,11 @@ import time
 
 import numpy as np
 
+from regrasp_common.core.kinematics import Kinematics
+from regrasp_common.core.robot import ARM_JOINTS, HEAD_JOINTS
+
 from .collision import CollisionModel
 from .icosahedron import view_directions, view_neighbors
-from .kinematics import Kinematics
-from .robot_model import ARM_JOINTS, HEAD_JOINTS
 from .visibility import OcclusionScene, hand_meshes
 
 

@@ -20,8 +20,10 @@ import fcl
 import numpy as np
 from scipy.spatial import ConvexHull, cKDTree
 
+from regrasp_common.core.transforms import angle_between
+
 from .collision import convex
-from .grasps import GraspCandidate, _rotation_angle, contact_support
+from .grasps import GraspCandidate, contact_support
 
 
 # How deep inside the hull (m) a fingertip of a wall grasp reaches, at least: the hull's own
@@ -219,7 +221,7 @@ def wall_grasp_candidates(cloud: np.ndarray, gripper, hull, placement, seed: int
         if any(placement.grippers_collide("left", T, w, arm, P, pw) for arm, P, pw in avoid):
             continue
         if any(np.linalg.norm(g.pose[:3, 3] - T[:3, 3]) < dedup_distance
-               and _rotation_angle(g.pose[:3, :3], T[:3, :3]) < dedup_angle for g in out):
+               and angle_between(g.pose, T) < dedup_angle for g in out):
             continue
         quality = (1.0 - 0.5 * com_offset / max(max_com_offset, 1e-6)) if np.isfinite(max_com_offset) else 0.5
         score = quality * (1.0 - 0.5 * w / gm.max_width) * min(1.0, support / 0.4) ** 0.5

@@ -69,7 +69,7 @@ class ObjectBench:
 
     def __init__(self, planner: Planner, obj, spacing: float, thr: float, seed: int):
         self.planner, self.obj, self.thr = planner, obj, thr
-        from regrasp_perception.core.evaluation import sample_surface
+        from regrasp_common.core.metrics import sample_surface
         # Outer surface only: faces buried inside other parts (a wing through a fuselage)
         # are no surface any view could see.
         self.samples = sample_surface(obj.vertices, obj.faces, spacing, seed, outer_only=True)
@@ -159,7 +159,7 @@ def walk_graph(planner: Planner, bench: ObjectBench, kg: KnownShapeGraph, start:
     samples carry no registration noise. With `finish_by_prediction` (the executive's
     default) a selector that predicts the next update ratio (view_aware) also finishes
     when its best candidate would add less than r, as the executive does."""
-    from regrasp_perception.core.voxel_map import VoxelMap, update_ratio as algorithm3_ratio
+    from regrasp_common.core.voxel_map import VoxelMap, update_ratio as algorithm3_ratio
     t0 = time.perf_counter()
     g = kg.graph
     sel = make_selector(selector)
@@ -336,7 +336,7 @@ def run_online_table(planner: Planner, bench: ObjectBench, kg: KnownShapeGraph, 
 def run_online(planner: Planner, bench: ObjectBench, start, seed: int, update_ratio: float, voxel: float,
                max_regrasps: int, q: np.ndarray, selector: str = "paper") -> dict:
     """Algorithm 1 in simulation with the robot's on-line knowledge only."""
-    from regrasp_perception.core.voxel_map import VoxelMap, update_ratio as algorithm3_ratio
+    from regrasp_common.core.voxel_map import VoxelMap, update_ratio as algorithm3_ratio
     t0 = time.perf_counter()
     held = HeldGrasp(start.pose, start.arm, start.width)
     history = [held]
@@ -554,7 +554,7 @@ def main(argv=None) -> int:
     except ValueError as e:
         print(f"table1: {e}", file=sys.stderr)
         return 2
-    from regrasp_sim.core.robot_description import talos_srdf, talos_urdf
+    from regrasp_common.core.robot import talos_srdf, talos_urdf
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     planner = Planner(talos_urdf(), talos_srdf(), PlannerConfig(max_candidates=args.max_candidates))

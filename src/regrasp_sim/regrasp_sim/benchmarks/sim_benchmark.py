@@ -24,7 +24,7 @@ TARGET_CAPTURE_MS_320 = 30.0
 
 def arm_motion(world, arm: str, duration: float = 2.0):
     """A 2 s swing of shoulder, elbow and wrist around the presentation posture."""
-    from regrasp_sim.core import robot_description as rd
+    from regrasp_common.core import robot as rd
     from regrasp_sim.core.world import JOINT_NAMES
     names = list(rd.ARM_JOINTS[arm])
     q0 = world.true_positions()[[JOINT_NAMES.index(n) for n in names]]

@@ -8,44 +8,26 @@ from __future__ import annotations
 
 import mujoco
 import numpy as np
+from scipy.spatial.transform import Rotation
 
-
-def pose_matrix(pos: np.ndarray, mat: np.ndarray) -> np.ndarray:
-    T = np.eye(4)
-    T[:3, :3] = np.asarray(mat).reshape(3, 3)
-    T[:3, 3] = pos
-    return T
-
-
-def quat_to_matrix(q_wxyz: np.ndarray) -> np.ndarray:
-    m = np.zeros(9)
-    mujoco.mju_quat2Mat(m, np.asarray(q_wxyz, float))
-    return m.reshape(3, 3)
-
-
-def matrix_to_quat(R: np.ndarray) -> np.ndarray:
-    q = np.zeros(4)
-    mujoco.mju_mat2Quat(q, np.asarray(R, float).ravel())
-    return q
-
-
-def inv(T: np.ndarray) -> np.ndarray:
-    out = np.eye(4)
-    out[:3, :3] = T[:3, :3].T
-    out[:3, 3] = -T[:3, :3].T @ T[:3, 3]
-    return out
+from regrasp_common.core.transforms import homogeneous
 
 
 def rotation_log(R: np.ndarray) -> np.ndarray:
     """Axis-angle vector of a rotation matrix."""
-    q = matrix_to_quat(R)
-    v = np.zeros(3)
-    mujoco.mju_quat2Vel(v, q, 1.0)
-    return v
+    return Rotation.from_matrix(R).as_rotvec()
+
+
+def mimic_equalities(model: mujoco.MjModel) -> list[tuple[int, int, float, float]]:
+    """(follower qpos address, leader qpos address, multiplier, offset) of every joint
+    equality: the URDF's mimic finger joints as MuJoCo compiled them."""
+    return [(int(model.jnt_qposadr[model.eq_obj1id[e]]), int(model.jnt_qposadr[model.eq_obj2id[e]]),
+             float(model.eq_data[e][1]), float(model.eq_data[e][0]))
+            for e in range(model.neq) if model.eq_type[e] == mujoco.mjtEq.mjEQ_JOINT]
 
 
 def body_pose(model: mujoco.MjModel, data: mujoco.MjData, body: int) -> np.ndarray:
-    return pose_matrix(data.xpos[body], data.xmat[body])
+    return homogeneous(np.asarray(data.xmat[body]).reshape(3, 3), data.xpos[body])
 
 
 def solve_body_pose(model: mujoco.MjModel, data: mujoco.MjData, body: int, target: np.ndarray,

@@ -24,8 +24,8 @@ import math
 import mujoco
 import numpy as np
 
+from regrasp_common.core import robot as rd
 from regrasp_sim.core import kinematics as kin
-from regrasp_sim.core import robot_description as rd
 from regrasp_sim.core.objects import MAX_DIAGONAL, MAX_GRASP_WIDTH, ObjectError, ObjectModel, maximum_width
 
 GRAVITY = 9.81   # m/s^2, as in the MuJoCo model
@@ -84,9 +84,7 @@ def measure(model: mujoco.MjModel, physics, arm: str = "left", samples: int = 25
     gj = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, rd.GRIPPER_JOINT[arm])
     pads = [g for g in range(model.ngeom) if model.geom_group[g] == 0 and mujoco.mj_id2name(
         model, mujoco.mjtObj.mjOBJ_BODY, model.geom_bodyid[g]).startswith(f"gripper_{arm}_fingertip")]
-    mimic = [(int(model.jnt_qposadr[model.eq_obj1id[e]]), int(model.jnt_qposadr[model.eq_obj2id[e]]),
-              float(model.eq_data[e][1]), float(model.eq_data[e][0]))
-             for e in range(model.neq) if model.eq_type[e] == mujoco.mjtEq.mjEQ_JOINT]
+    mimic = kin.mimic_equalities(model)
 
     def pad_vertices(q: float) -> list[np.ndarray]:
         data.qpos[:] = model.qpos0

@@ -9,12 +9,11 @@ from __future__ import annotations
 
 import dataclasses
 import re
-import xml.etree.ElementTree as ET
 
 import mujoco
 import numpy as np
 
-from regrasp_sim.core import robot_description as rd
+from regrasp_common.core import robot as rd
 from regrasp_sim.core.objects import ObjectModel
 
 CAMERA_NAME = "head_rgbd"
@@ -64,11 +63,6 @@ def _mujoco_urdf(urdf: str) -> str:
     return out
 
 
-def srdf_disabled_pairs(srdf: str) -> list[tuple[str, str]]:
-    root = ET.fromstring(srdf)
-    return [(e.get("link1"), e.get("link2")) for e in root.iter("disable_collisions")]
-
-
 def build_spec(urdf: str, obj: ObjectModel | None, physics: PhysicsConfig,
                srdf: str | None = None) -> mujoco.MjSpec:
     spec = mujoco.MjSpec.from_string(_mujoco_urdf(urdf))
@@ -106,7 +100,7 @@ def build_spec(urdf: str, obj: ObjectModel | None, physics: PhysicsConfig,
             g.contype = g.conaffinity = ROBOT_BIT
         g.group = 0
     if srdf:
-        for a, b in srdf_disabled_pairs(srdf):
+        for a, b in rd.disabled_collision_pairs(srdf):
             if a in body_names and b in body_names and a != b:
                 spec.add_exclude(bodyname1=a, bodyname2=b)
     for arm in rd.ARMS:

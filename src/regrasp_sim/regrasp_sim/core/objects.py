@@ -17,6 +17,8 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from regrasp_common.core.metrics import sample_surface
+
 # The gripper opens 92 mm; keep a margin for the fingertip pads.
 MAX_GRASP_WIDTH = 0.085
 # Paper: objects fit in the camera's field of view at 0.5 m.
@@ -87,17 +89,9 @@ class ObjectModel:
         return path
 
     def sample_surface(self, spacing: float = 0.002, seed: int = 0) -> np.ndarray:
-        """Points on the true surface at roughly constant density (evaluation)."""
-        tri = self.vertices[self.faces]
-        area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
-        n = max(int(area.sum() / spacing ** 2), 1)
-        rng = np.random.default_rng(seed)
-        idx = rng.choice(len(tri), size=n, p=area / area.sum())
-        u, v = rng.random((2, n))
-        flip = u + v > 1
-        u[flip], v[flip] = 1 - u[flip], 1 - v[flip]
-        t = tri[idx]
-        return t[:, 0] + u[:, None] * (t[:, 1] - t[:, 0]) + v[:, None] * (t[:, 2] - t[:, 0])
+        """Points on the true surface at roughly constant density (one per spacing² of
+        area), seeded."""
+        return sample_surface(self.vertices, self.faces, spacing, seed)
 
     def check_fits_robot(self, max_diagonal: float = MAX_DIAGONAL,
                          max_width: float = MAX_GRASP_WIDTH) -> None:

@@ -16,9 +16,11 @@ from typing import Callable, Sequence
 import mujoco
 import numpy as np
 
+from regrasp_common.core import robot as rd
+from regrasp_common.core.transforms import (homogeneous, invert, matrix_to_quaternion, quaternion_to_matrix,
+                                             rotation_angle)
 from regrasp_sim.core import kinematics as kin
 from regrasp_sim.core import limits
-from regrasp_sim.core import robot_description as rd
 from regrasp_sim.core.model_builder import (CAMERA_NAME, OBJECT_BODY, PAD_BIT, RENDER_GROUPS, PhysicsConfig,
                                             build_spec)
 from regrasp_sim.core.objects import MAX_GRASP_WIDTH, ObjectError, ObjectModel, load_object  # noqa: F401 (re-export)
@@ -215,12 +217,7 @@ class TalosWorld:
         self.camera_id = name(mujoco.mjtObj.mjOBJ_CAMERA, CAMERA_NAME)
         self.object_body = self.body[OBJECT_BODY]
         # Mimic equalities: follower joint <- (leader, multiplier, offset), to place fingers kinematically.
-        self.mimic = []
-        for e in range(model.neq):
-            if model.eq_type[e] == mujoco.mjtEq.mjEQ_JOINT:
-                self.mimic.append((int(model.jnt_qposadr[model.eq_obj1id[e]]),
-                                   int(model.jnt_qposadr[model.eq_obj2id[e]]),
-                                   float(model.eq_data[e][1]), float(model.eq_data[e][0])))
+        self.mimic = kin.mimic_equalities(model)
         self.pad_geoms = {arm: np.array([g for g in range(model.ngeom) if model.geom_group[g] == 0 and
                                          mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, model.geom_bodyid[g])
                                          .startswith(f"gripper_{arm}_fingertip")]) for arm in rd.ARMS}
@@ -274,7 +271,7 @@ class TalosWorld:
         if self.obj is None:
             raise SimError("no object loaded: call reset first")
         a = self.object_qadr
-        return kin.pose_matrix(self.data.qpos[a:a + 3], kin.quat_to_matrix(self.data.qpos[a + 3:a + 7]))
+        return homogeneous(quaternion_to_matrix(self.data.qpos[a + 3:a + 7], scalar_first=True), self.data.qpos[a:a + 3])
 
     def gripper_position(self, arm: str) -> float:
         return float(self.data.qpos[self.qadr[rd.GRIPPER_JOINT[arm]]])
@@ -570,7 +567,7 @@ class TalosWorld:
                 if ok and hand_in_object is None:
                     # The grasp reset reports must itself be a valid given grasp (the object
                     # may have settled towards the palm) ...
-                    settled = kin.inv(self.object_pose()) @ self.frame_pose(rd.HAND_FRAME[arm])
+                    settled = invert(self.object_pose()) @ self.frame_pose(rd.HAND_FRAME[arm])
                     probe = settled.copy()   # 2 mm of clearance to the palm, whatever the sampling
                     probe[:3, 3] -= 0.002 * settled[:3, 2]
                     width_ok, why_not = self.grasp_width(surface, probe)
@@ -593,7 +590,7 @@ class TalosWorld:
             if not 0.0 < width <= self.limits.max_opening:   # _place_and_close checked it: a bug
                 raise SimError(f"internal error: reset would report a {width * 1000:.1f} mm grasp width "
                                f"(the pads open {self.limits.max_opening * 1000:.0f} mm)")
-            self.grasp = HeldGrasp(arm, kin.inv(self.object_pose()) @ T_hand, width)
+            self.grasp = HeldGrasp(arm, invert(self.object_pose()) @ T_hand, width)
             self._fresh_grasp = set(rd.ARMS) - {arm}
             self.encoders.reseed(seed)
             self.image_rng = np.random.default_rng(seed + 1)
@@ -613,12 +610,12 @@ class TalosWorld:
         self._set_posture(self.data, q, open_grippers=True)
         mujoco.mj_kinematics(self.model, self.data)
         T_hand = kin.body_pose(self.model, self.data, self.body[rd.HAND_FRAME[arm]])
-        T_obj = T_hand @ kin.inv(G)
+        T_obj = T_hand @ invert(G)
         ih = [JOINT_NAMES.index(n) for n in rd.HEAD_JOINTS]
         q[ih] = self._look_at(q, T_obj[:3, 3])
         self._set_posture(self.data, q, open_grippers=True)
         a = self.object_qadr
-        placed = np.concatenate([T_obj[:3, 3], kin.matrix_to_quat(T_obj[:3, :3])])
+        placed = np.concatenate([T_obj[:3, 3], matrix_to_quaternion(T_obj, scalar_first=True)])
         self.data.qpos[a:a + 7] = placed
         mujoco.mj_forward(self.model, self.data)
         self._gripper_target = {a_: rd.GRIPPER_OPEN for a_ in rd.ARMS}
@@ -665,7 +662,7 @@ class TalosWorld:
         out = np.clip(q0 + self.HOLD_TEST_SWING, lo, hi)
         out = np.where(np.abs(out - q0) < 0.05, np.clip(q0 - self.HOLD_TEST_SWING, lo, hi), out)
         hand = rd.HAND_FRAME[arm]
-        before = kin.inv(self.frame_pose(hand)) @ self.object_pose()
+        before = invert(self.frame_pose(hand)) @ self.object_pose()
         # The test only probes the grasp: afterwards the state is put back as it was
         # (sim time excepted), so the grasp returned by reset is the one placed.
         saved = [a.copy() for a in (self.data.qpos, self.data.qvel, self.data.act, self.data.ctrl,
@@ -673,10 +670,10 @@ class TalosWorld:
         f = self.run_trajectory(names, [duration / 2, duration], [out.tolist(), q0.tolist()],
                                 abort_on_collision=False)
         self.step_for(0.2)
-        after = kin.inv(self.frame_pose(hand)) @ self.object_pose()
-        delta = kin.inv(before) @ after
+        after = invert(self.frame_pose(hand)) @ self.object_pose()
+        delta = invert(before) @ after
         slip = float(np.linalg.norm(after[:3, 3] - before[:3, 3]))
-        turn = math.degrees(math.acos(np.clip((np.trace(delta[:3, :3]) - 1) / 2, -1.0, 1.0)))
+        turn = math.degrees(rotation_angle(delta))
         held = self.object_in_hand(arm)
         if held and slip <= max_slip and turn <= max_turn_deg and self.hold_sweep:
             # The swing meets gravity from a few directions only: bowl seed 0's grasp passed
@@ -708,7 +705,7 @@ class TalosWorld:
         hand = rd.HAND_FRAME[arm]
         g0 = self.model.opt.gravity.copy()
         mag = float(np.linalg.norm(g0))
-        before = kin.inv(self.frame_pose(hand)) @ self.object_pose()
+        before = invert(self.frame_pose(hand)) @ self.object_pose()
         dt = self.model.opt.timestep
         worst_slip, worst_turn, held = 0.0, 0.0, True
         try:
@@ -721,11 +718,10 @@ class TalosWorld:
                     d = (np.sin((1 - t) * ang) * a + np.sin(t * ang) * b) / np.sin(ang)
                     self.model.opt.gravity[:] = mag * d
                     mujoco.mj_step(self.model, self.data)
-                after = kin.inv(self.frame_pose(hand)) @ self.object_pose()
-                delta = kin.inv(before) @ after
+                after = invert(self.frame_pose(hand)) @ self.object_pose()
+                delta = invert(before) @ after
                 worst_slip = max(worst_slip, float(np.linalg.norm(after[:3, 3] - before[:3, 3])))
-                worst_turn = max(worst_turn, math.degrees(math.acos(np.clip((np.trace(delta[:3, :3]) - 1) / 2,
-                                                                            -1.0, 1.0))))
+                worst_turn = max(worst_turn, math.degrees(rotation_angle(delta)))
                 held = held and self.object_in_hand(arm)
             self.step_for(settle)
         finally:

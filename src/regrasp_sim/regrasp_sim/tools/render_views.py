@@ -30,7 +30,7 @@ def main(argv: list[str] | None = None) -> int:
     from PIL import Image
 
     from regrasp_sim.core.objects import ObjectError, list_objects
-    from regrasp_sim.core.robot_description import HEAD_JOINTS
+    from regrasp_common.core.robot import HEAD_JOINTS
     from regrasp_sim.core.world import JOINT_NAMES, SimError, TalosWorld
 
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)

@@ -1,7 +1,7 @@
 """Link transforms of the robot from its URDF and a joint state (ROS-free).
 
-What robot_state_publisher does, with the project's Pinocchio model (regrasp_planner's
-RobotModel, shared by planner and perception): every URDF joint becomes one transform
+What robot_state_publisher does, with the project's Pinocchio model (regrasp_common's
+RobotModel, the one every node builds from /robot_description): every URDF joint becomes one transform
 parent link -> child link. Fixed joints (the URDF's own and the legs/torso the published
 description locks) never change: they go on /tf_static once; the others (revolute,
 continuous, prismatic, mimic finger joints included) are computed per joint state.
@@ -14,8 +14,8 @@ from typing import Sequence
 
 import numpy as np
 import pinocchio as pin
+from regrasp_common.core.robot_model import RobotModel
 
-from regrasp_planner.core.robot_model import RobotModel
 
 MOVING_TYPES = ("revolute", "continuous", "prismatic")
 

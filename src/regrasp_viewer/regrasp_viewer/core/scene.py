@@ -18,7 +18,7 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 
-from regrasp_planner.core.urdf_geometry import _origin, mesh_path
+from regrasp_common.core.robot import mesh_path, origin_matrix
 
 from .robot_state import RobotState
 
@@ -57,7 +57,7 @@ def urdf_visuals(urdf: str) -> tuple[list[Visual], list[str]]:
                 skipped.append(f"{link.get('name')}: {m.get('filename')}")
                 continue
             scale = tuple(float(v) for v in m.get("scale", "1 1 1").split())
-            out.append(Visual(link.get("name"), path, _origin(vis), scale))
+            out.append(Visual(link.get("name"), path, origin_matrix(vis), scale))
     return out, skipped
 
 

@@ -1,8 +1,9 @@
 """Views of a held object captured in the MuJoCo sim, with ground truth for evaluation.
 
-Test and benchmark data only: the sim (regrasp_sim) renders and measures, the planner's
-view IK (regrasp_planner) moves the camera around the held object along the icosahedron
-tour the executive would follow. Ground truth (true joints, object and camera poses) is
+Test and benchmark data only (kept in the executive, the one package that may use sim,
+planner and perception together): the sim (regrasp_sim) renders and measures, the
+planner's view IK (regrasp_planner) moves the camera around the held object along the
+icosahedron tour the executive would follow. Ground truth (true joints, object and camera poses) is
 kept beside each capture for scoring; perception itself only ever gets what a real
 robot reports (the cloud, the measured joints).
 """
@@ -59,7 +60,7 @@ def capture_views(object_name: str = "box", arm: str = "left", seed: int = 0, n_
     icosahedron tour (nearest view first, then neighbours), skipping unreachable ones."""
     from regrasp_planner.core.planner import Planner
     from regrasp_planner.core.selectors import HeldGrasp
-    from regrasp_sim.core import robot_description as rd
+    from regrasp_common.core import robot as rd
     from regrasp_sim.core.world import JOINT_NAMES, TRAJECTORY_JOINTS
 
     world = _world(seed, bias_std, noise, width, height)

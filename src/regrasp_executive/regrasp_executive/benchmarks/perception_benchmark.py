@@ -1,6 +1,9 @@
 """Perception benchmark: speed, registration accuracy and model accuracy on sim captures.
 
-    python -m regrasp_perception.benchmarks.perception_benchmark --out results/bench
+    ros2 run regrasp_executive perception_benchmark --out results/bench
+
+It lives beside the session benchmarks because its captures need the sim and the
+planner's view tour as well as perception (perception itself imports neither).
 
 The sim (default sensor noise on) holds the built-in box; its joint encoders carry a
 bias large enough to misplace the object by about 5 mm through kinematics. The same
@@ -25,9 +28,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core import evaluation as ev
-from ..core.model_builder import ModelBuilder, PerceptionConfig
-from ..core.transforms import invert, transform_points
+from regrasp_common.core import metrics as ev
+from regrasp_common.core.transforms import invert, transform_points
+from regrasp_perception.core.model_builder import ModelBuilder, PerceptionConfig
+
 from .sim_views import capture_views
 
 METHODS = ("kinematic", "colored_icp", "paper_icp")

@@ -1,4 +1,5 @@
-"""How good is the model? (docs/architecture.md; ROS-free, used by the executive and benchmarks.)
+"""How good is the model? (docs/architecture.md; ROS-free, used by the executive, the
+perception benchmark and the planner's Table I, and sampling for the planner's finish rule.)
 
 All metrics compare the observed cloud with the TRUE surface, both in the object frame
 (the true mesh mapped there with the sim's initial grasp -- evaluation only):
@@ -19,7 +20,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 import numpy as np
-import open3d as o3d
+import trimesh
 from scipy.spatial import cKDTree
 
 from .transforms import transform_points
@@ -43,26 +44,25 @@ class Metrics:
 
 
 def sample_surface(vertices: np.ndarray, faces: np.ndarray, spacing: float = 0.002, seed: int = 0,
-                   return_faces: bool = False, outer_only: bool = False):
-    """Points on a mesh at roughly constant density (one per spacing² of area), seeded.
+                   return_faces: bool = False, outer_only: bool = False, max_count: int | None = None):
+    """Points on a mesh at roughly constant density (one per spacing² of area, at most
+    max_count), seeded: trimesh's area-weighted sampling.
 
     outer_only drops samples on faces buried inside other parts of the mesh (see
     outer_surface_mask): a true surface made of overlapping parts has no outside there."""
+    v = np.asarray(vertices, float).reshape(-1, 3)
+    f = np.asarray(faces, np.int64).reshape(-1, 3)
+    if len(f) == 0:
+        return (np.zeros((0, 3)), np.zeros(0, np.int64)) if return_faces else np.zeros((0, 3))
+    mesh = trimesh.Trimesh(v, f, process=False)
+    n = max(int(round(mesh.area / spacing ** 2)), 1)
+    if max_count is not None:
+        n = min(n, int(max_count))
+    pts, idx = trimesh.sample.sample_surface(mesh, n, seed=seed)
+    pts, idx = np.asarray(pts, float), np.asarray(idx, np.int64)
     if outer_only:
-        pts, idx = sample_surface(vertices, faces, spacing, seed, return_faces=True)
-        keep = outer_surface_mask(vertices, faces, pts, idx)
-        return (pts[keep], idx[keep]) if return_faces else pts[keep]
-    v = np.asarray(vertices, float)
-    tri = v[np.asarray(faces, np.int64)]
-    area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
-    n = max(int(round(area.sum() / spacing ** 2)), 1)
-    rng = np.random.default_rng(seed)
-    idx = rng.choice(len(tri), size=n, p=area / area.sum())
-    a, b = rng.random((2, n))
-    flip = a + b > 1
-    a[flip], b[flip] = 1 - a[flip], 1 - b[flip]
-    t = tri[idx]
-    pts = t[:, 0] + a[:, None] * (t[:, 1] - t[:, 0]) + b[:, None] * (t[:, 2] - t[:, 0])
+        keep = outer_surface_mask(v, f, pts, idx)
+        pts, idx = pts[keep], idx[keep]
     return (pts, idx) if return_faces else pts
 
 
@@ -141,6 +141,7 @@ def point_to_mesh_distance(points: np.ndarray, vertices: np.ndarray, faces: np.n
     """Exact unsigned distance of each point to the triangle mesh (m)."""
     if len(points) == 0:
         return np.empty(0)
+    import open3d as o3d   # imported here: the users of sample_surface (sim, planner) need no Open3D
     scene = o3d.t.geometry.RaycastingScene()
     scene.add_triangles(o3d.core.Tensor(np.asarray(vertices, np.float32)),
                         o3d.core.Tensor(np.asarray(faces, np.uint32)))
@@ -228,6 +229,7 @@ def align_to_mesh(observed: np.ndarray, vertices: np.ndarray, faces: np.ndarray,
     Evaluation only: separates the model's internal quality from where the first view
     (which defines the object frame) happened to put it.
     """
+    import open3d as o3d
     v, f = np.asarray(vertices, float), np.asarray(faces, np.int64)
     pts, idx = sample_surface(v, f, spacing=0.0015, seed=0, return_faces=True)
     tri = v[f[idx]]

@@ -1,8 +1,8 @@
 """Voxel map and the update ratio of Algorithm 3, against hand-computed examples."""
 import numpy as np
 import pytest
+from regrasp_common.core.voxel_map import VoxelMap, new_voxels, update_ratio
 
-from regrasp_perception.core.voxel_map import VoxelMap, new_voxels, update_ratio
 
 V = 0.01  # 1 cm voxels keep the hand computation readable
 

@@ -21,7 +21,8 @@ from typing import Callable
 import numpy as np
 import pinocchio as pin
 
-from .robot_model import ARM_JOINTS, CAMERA_FRAME, HAND_FRAME, HEAD_JOINTS, RobotModel
+from .robot import ARM_JOINTS, CAMERA_FRAME, HAND_FRAME, HEAD_JOINTS
+from .robot_model import RobotModel
 
 LOCAL = pin.ReferenceFrame.LOCAL
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED

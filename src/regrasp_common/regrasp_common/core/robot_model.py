@@ -2,37 +2,16 @@
 
 Mimic finger joints are locked (their motion does not matter for hand poses), so
 the reduced model's configuration holds the 14 arm joints, the head and the two
-gripper joints only.  Planner and perception share this module.
+gripper joints only.  Every node that needs kinematics builds it from /robot_description.
 """
 from __future__ import annotations
 
-import re
 from typing import Mapping, Sequence
 
 import numpy as np
 import pinocchio as pin
 
-ARMS = ("left", "right")
-ARM_JOINTS = {arm: tuple(f"arm_{arm}_{i}_joint" for i in range(1, 8)) for arm in ARMS}
-GRIPPER_JOINT = {arm: f"gripper_{arm}_joint" for arm in ARMS}
-HEAD_JOINTS = ("head_1_joint", "head_2_joint")
-CAMERA_FRAME = "rgbd_optical_frame"
-HAND_FRAME = {arm: f"gripper_{arm}_base_link" for arm in ARMS}
-
-
-def _mimic_joint_names(urdf: str) -> list[str]:
-    return [m.group(1) for m in re.finditer(r'<joint name="([^"]+)"[^>]*>(?:(?!</joint>).)*<mimic ', urdf, re.S)]
-
-
-def _mimic_table(urdf: str) -> dict[str, tuple[str, float, float]]:
-    """joint -> (mimicked joint, multiplier, offset) from the URDF's mimic tags."""
-    import xml.etree.ElementTree as ET
-    out = {}
-    for j in ET.fromstring(urdf).findall("joint"):
-        m = j.find("mimic")
-        if m is not None:
-            out[j.get("name")] = (m.get("joint"), float(m.get("multiplier", 1.0)), float(m.get("offset", 0.0)))
-    return out
+from .robot import CAMERA_FRAME, HAND_FRAME, mimic_joints
 
 
 class RobotModel:
@@ -42,7 +21,8 @@ class RobotModel:
         if not urdf or "<robot" not in urdf:
             raise ValueError("robot description is empty or not a URDF")
         full = pin.buildModelFromXML(urdf)
-        lock = [n for n in _mimic_joint_names(urdf) if full.existJointName(n)]
+        self.mimic = mimic_joints(urdf)
+        lock = [n for n in self.mimic if full.existJointName(n)]
         lock_ids = [full.getJointId(n) for n in lock]
         self.model = pin.buildReducedModel(full, lock_ids, pin.neutral(full)) if lock_ids else full
         self.data = self.model.createData()
@@ -55,7 +35,6 @@ class RobotModel:
         # gripper model need the real finger placement for a gripper position.
         self.full_model = full
         self.full_data = full.createData()
-        self.mimic = _mimic_table(urdf)
         self._full_index = self._build_full_index()
 
     def _build_full_index(self):

@@ -1,0 +1,1 @@
+"""What every regrasp node shares (ROS-free core; conversions.py for messages)."""

@@ -1,0 +1,21 @@
+from setuptools import find_packages, setup
+
+package_name = 'regrasp_common'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='regrasp developers',
+    maintainer_email='regrasp@example.org',
+    description='What every regrasp node shares: robot description and model, transforms, '
+                'the PointCloud2 codec, model-quality metrics.',
+    license='Apache-2.0',
+    tests_require=['pytest'],
+)
