@@ -1,6 +1,7 @@
 import numpy as np
 import pytest
 
+from regrasp_common.core.transforms import quaternion_to_matrix
 from regrasp_executive import conversions as conv
 from regrasp_executive.core.session import GraspSpec, SessionStats, State
 
@@ -9,7 +10,7 @@ def _random_pose(rng):
     q = rng.normal(size=4)
     q /= np.linalg.norm(q)
     T = np.eye(4)
-    T[:3, :3] = conv.quaternion_to_matrix(*q)
+    T[:3, :3] = quaternion_to_matrix(q)
     T[:3, 3] = rng.normal(size=3)
     return T
 
@@ -18,14 +19,18 @@ def test_pose_roundtrip():
     rng = np.random.default_rng(0)
     for _ in range(200):
         T = _random_pose(rng)
-        assert np.allclose(conv.pose_to_matrix(conv.matrix_to_pose(T)), T, atol=1e-12)
+        assert np.allclose(conv.pose_msg_to_matrix(conv.matrix_to_pose_msg(T)), T, atol=1e-12)
         R = T[:3, :3]
         assert np.allclose(R @ R.T, np.eye(3), atol=1e-12)
 
 
 def test_zero_quaternion_rejected():
-    with pytest.raises(ValueError):
-        conv.quaternion_to_matrix(0, 0, 0, 0)
+    from geometry_msgs.msg import Pose
+    from regrasp_interfaces.msg import Grasp
+    g = Grasp(arm="left", pose=Pose())
+    g.pose.orientation.w = 0.0
+    with pytest.raises(ValueError, match="quaternion"):
+        conv.grasp_from_msg(g)
 
 
 def test_grasp_and_status_messages():
@@ -47,7 +52,7 @@ def test_hand_in_object_of_add_view():
     assert conv.hand_in_object_from_msg(none) is None
     T = np.eye(4)
     T[:3, 3] = [0.01, -0.02, 0.03]
-    np.testing.assert_allclose(conv.hand_in_object_from_msg(conv.matrix_to_pose(T)), T, atol=1e-12)
+    np.testing.assert_allclose(conv.hand_in_object_from_msg(conv.matrix_to_pose_msg(T)), T, atol=1e-12)
 
 
 def test_a_handover_plan_keeps_the_selectors_predictions():

@@ -1,96 +1,29 @@
-"""PointCloud2 packing/unpacking written by hand (no sensor_msgs_py), poses, joint states."""
-import struct
-
+"""Perception's own conversions (the cloud and pose codec is regrasp_common's, tested there)."""
 import numpy as np
 import pytest
 
 pytest.importorskip("sensor_msgs.msg", reason="needs the ROS message packages (source scripts/env.sh)")
-from sensor_msgs.msg import JointState, PointCloud2, PointField  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
 
 from regrasp_perception import conversions as conv  # noqa: E402
 
 
-def test_round_trip_keeps_points_and_8bit_colors():
-    rng = np.random.default_rng(0)
-    pts = rng.uniform(-1, 1, (500, 3)).astype(np.float32).astype(float)
-    cols = rng.integers(0, 256, (500, 3)) / 255.0
-    msg = conv.arrays_to_cloud(pts, cols, "rgbd_optical_frame")
-    assert [f.name for f in msg.fields] == ["x", "y", "z", "rgb"]
-    assert msg.point_step == 16 and msg.row_step == 16 * 500 and msg.is_dense
-    p, c = conv.cloud_to_arrays(msg)
-    np.testing.assert_array_equal(p, pts)
-    np.testing.assert_allclose(c, cols, atol=1e-12)
-
-
-def test_rgb_packing_is_the_pcl_convention():
-    msg = conv.arrays_to_cloud(np.zeros((1, 3)), np.array([[1.0, 0.5, 0.0]]), "f")
-    (bits,) = struct.unpack_from("<I", bytes(msg.data), 12)
-    assert bits == (255 << 16) | (128 << 8) | 0
-
-
-def handmade(big_endian=False, row_pad=0, color_type=PointField.UINT32, name="rgba"):
-    """An organized 2x2 cloud with float64 xyz, padding bytes and a uint32 rgba field."""
-    e = ">" if big_endian else "<"
-    msg = PointCloud2()
-    msg.height, msg.width, msg.point_step = 2, 2, 32
-    msg.row_step = 2 * 32 + row_pad
-    msg.is_bigendian = big_endian
-    msg.fields = [PointField(name="x", offset=0, datatype=PointField.FLOAT64, count=1),
-                  PointField(name="y", offset=8, datatype=PointField.FLOAT64, count=1),
-                  PointField(name="z", offset=16, datatype=PointField.FLOAT64, count=1),
-                  PointField(name=name, offset=28, datatype=color_type, count=1)]
-    data = bytearray()
-    for r in range(2):
-        for k in range(2):
-            i = 2 * r + k
-            data += struct.pack(e + "ddd", i, -i, 0.5 * i) + b"\0" * 4 + struct.pack(e + "I", 0xFF000000 | (i * 60) << 16 | 7 << 8 | 200)
-        data += b"\xAA" * row_pad
-    msg.data = bytes(data)
-    return msg
-
-
-@pytest.mark.parametrize("big_endian", [False, True])
-@pytest.mark.parametrize("row_pad", [0, 8])
-def test_reads_other_layouts(big_endian, row_pad):
-    p, c = conv.cloud_to_arrays(handmade(big_endian, row_pad))
-    np.testing.assert_allclose(p, [[0, 0, 0], [1, -1, 0.5], [2, -2, 1.0], [3, -3, 1.5]])
-    np.testing.assert_allclose(c[:, 0] * 255, [0, 60, 120, 180])
-    np.testing.assert_allclose(c[:, 1:] * 255, [[7, 200]] * 4)
-
-
-def test_colorless_cloud_gives_no_colors_and_bad_layouts_raise():
-    msg = conv.arrays_to_cloud(np.ones((3, 3)), None, "f")
-    p, c = conv.cloud_to_arrays(msg)
-    assert c is None and p.shape == (3, 3)
-    short = conv.arrays_to_cloud(np.ones((3, 3)), np.ones((3, 3)), "f")
-    short.data = bytes(short.data)[:20]
-    with pytest.raises(conv.ConversionError, match="too short"):
-        conv.cloud_to_arrays(short)
-    noz = handmade()
-    noz.fields = [f for f in noz.fields if f.name != "z"]
-    with pytest.raises(conv.ConversionError, match="no 'z' field"):
-        conv.cloud_to_arrays(noz)
-    with pytest.raises(conv.ConversionError, match="float32 or uint32"):
-        conv.cloud_to_arrays(handmade(color_type=PointField.FLOAT64))
-
-
-def test_empty_cloud():
-    p, c = conv.cloud_to_arrays(conv.arrays_to_cloud(np.empty((0, 3)), np.empty((0, 3)), "f"))
-    assert p.shape == (0, 3) and c.shape == (0, 3)
-
-
-def test_pose_and_joint_state():
-    T = np.eye(4)
-    T[:3, :3] = [[0, -1, 0], [1, 0, 0], [0, 0, 1]]
-    T[:3, 3] = [0.1, 0.2, 0.3]
-    np.testing.assert_allclose(conv.pose_msg_to_matrix(conv.matrix_to_pose_msg(T)), T, atol=1e-12)
-    bad = conv.matrix_to_pose_msg(T)
-    bad.orientation.x = bad.orientation.y = bad.orientation.z = bad.orientation.w = 0.0
-    with pytest.raises(conv.ConversionError):
-        conv.pose_msg_to_matrix(bad)
+def test_joint_state_arrays():
     js = JointState(name=["a", "b"], position=[1.0, 2.0])
     names, pos = conv.joint_state_arrays(js)
     assert names == ["a", "b"] and pos.tolist() == [1.0, 2.0]
     js.position = [1.0]
-    with pytest.raises(conv.ConversionError):
+    with pytest.raises(conv.ConversionError, match="2 names but 1 positions"):
         conv.joint_state_arrays(js)
+
+
+def test_object_frame_is_the_inverse_of_the_hand_pose():
+    T = np.eye(4)
+    T[:3, :3] = [[0, -1, 0], [1, 0, 0], [0, 0, 1]]
+    T[:3, 3] = [0.1, 0.2, 0.3]
+    from builtin_interfaces.msg import Time
+    m = conv.object_frame_msg("gripper_left_base_link", "object", T, Time(sec=3))
+    t, r = m.transform.translation, m.transform.rotation
+    from regrasp_common.core.transforms import pose_to_matrix
+    np.testing.assert_allclose(pose_to_matrix([t.x, t.y, t.z], [r.x, r.y, r.z, r.w]) @ T, np.eye(4), atol=1e-12)
+    assert m.header.frame_id == "gripper_left_base_link" and m.child_frame_id == "object"

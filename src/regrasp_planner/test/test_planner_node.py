@@ -22,7 +22,7 @@ def test_planner_services_over_dds(run_node, ros_node):
 
     from regrasp_interfaces.msg import Grasp
     from regrasp_interfaces.srv import PlanNextGrasp, PlanViews
-    from regrasp_planner import conversions as cv
+    from regrasp_common.conversions import arrays_to_cloud
     from regrasp_common.core.robot import talos_urdf
 
     node = run_node("regrasp_planner", "planner_node",
@@ -47,7 +47,7 @@ def test_planner_services_over_dds(run_node, ros_node):
 
     def robot_model_ready():   # the model is built when /robot_description arrives
         answer[:] = [call_service(ros_node, views_cli, PlanViews.Request(grasp=current,
-                                                                          model=cv.numpy_to_cloud(cloud)), timeout=60)]
+                                                                          model=arrays_to_cloud(cloud, None, "object")), timeout=60)]
         return "not received" not in answer[0].message
     wait_for(robot_model_ready, 60, interval=0.2, what="the planner's robot model")
     r = answer[0]
@@ -60,7 +60,7 @@ def test_planner_services_over_dds(run_node, ros_node):
         assert len(v.joint_names) == len(v.positions) == 9
         assert 0.0 <= v.visible_fraction <= 1.0
 
-    req = PlanNextGrasp.Request(model=cv.numpy_to_cloud(cloud), current=current, history=[current],
+    req = PlanNextGrasp.Request(model=arrays_to_cloud(cloud, None, "object"), current=current, history=[current],
                                 selector="paper", seed=3)
     r = call_service(ros_node, next_cli, req, timeout=120)
     assert r.success, r.message
@@ -74,15 +74,15 @@ def test_planner_services_over_dds(run_node, ros_node):
 
     # Bad input: every one answered, and the node keeps serving.
     bad = [
-        (PlanNextGrasp.Request(model=cv.numpy_to_cloud(np.zeros((0, 3))), current=current, history=[current],
+        (PlanNextGrasp.Request(model=arrays_to_cloud(np.zeros((0, 3)), None, "object"), current=current, history=[current],
                                selector="paper"), "no candidate"),
-        (PlanNextGrasp.Request(model=cv.numpy_to_cloud(cloud[:5]), current=current, history=[current],
+        (PlanNextGrasp.Request(model=arrays_to_cloud(cloud[:5], None, "object"), current=current, history=[current],
                                selector="paper"), "no candidate"),
-        (PlanNextGrasp.Request(model=cv.numpy_to_cloud(_box_cloud((0.3, 0.3, 0.3))), current=current,
+        (PlanNextGrasp.Request(model=arrays_to_cloud(_box_cloud((0.3, 0.3, 0.3)), None, "object"), current=current,
                                history=[current], selector="paper"), "too big"),
-        (PlanNextGrasp.Request(model=cv.numpy_to_cloud(cloud), current=current, history=[current],
+        (PlanNextGrasp.Request(model=arrays_to_cloud(cloud, None, "object"), current=current, history=[current],
                                selector="no_such_selector"), "unknown selector"),
-        (PlanNextGrasp.Request(model=cv.numpy_to_cloud(cloud), current=current,
+        (PlanNextGrasp.Request(model=arrays_to_cloud(cloud, None, "object"), current=current,
                                history=[Grasp(id=987654, arm="left", pose=current.pose)], selector="paper"),
          "unknown node"),
     ]
@@ -90,5 +90,5 @@ def test_planner_services_over_dds(run_node, ros_node):
         r = call_service(ros_node, next_cli, req, timeout=60)
         assert not r.success and expect in r.message, r.message
         assert node.alive()
-    r = call_service(ros_node, views_cli, PlanViews.Request(grasp=current, model=cv.numpy_to_cloud(cloud)))
+    r = call_service(ros_node, views_cli, PlanViews.Request(grasp=current, model=arrays_to_cloud(cloud, None, "object")))
     assert r.success

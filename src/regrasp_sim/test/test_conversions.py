@@ -8,48 +8,28 @@ pytest.importorskip("sensor_msgs.msg")
 from regrasp_sim import conversions as conv  # noqa: E402
 
 
-def test_point_cloud_round_trip_and_layout():
+def test_capture_cloud_layout_and_stamp():
+    """The sim's capture cloud: x y z rgb float32, its stamp from the sim clock, uint8 colors
+    (the codec itself is regrasp_common's, tested there)."""
+    from regrasp_common.conversions import cloud_to_arrays
     rng = np.random.default_rng(0)
     pts = rng.normal(0, 0.3, (1000, 3)).astype(np.float32)
     cols = rng.integers(0, 256, (1000, 3)).astype(np.uint8)
-    msg = conv.cloud_to_msg(pts, cols, "rgbd_optical_frame", 12.25)
+    msg = conv.arrays_to_cloud(pts, cols, "rgbd_optical_frame", conv.time_msg(12.25))
     assert [f.name for f in msg.fields] == ["x", "y", "z", "rgb"]
     assert all(f.datatype == 7 and f.count == 1 for f in msg.fields)   # FLOAT32
     assert msg.point_step == 16 and msg.row_step == 16000 and msg.width == 1000 and msg.height == 1
-    assert msg.is_dense and not msg.is_bigendian and len(msg.data) == 16000
-    assert msg.header.frame_id == "rgbd_optical_frame"
     assert msg.header.stamp.sec == 12 and msg.header.stamp.nanosec == 250_000_000
-    p, c = conv.msg_to_cloud(msg)
+    p, c = cloud_to_arrays(msg)
     np.testing.assert_array_equal(p, pts)
-    np.testing.assert_array_equal(c, cols)
-    # rgb is 0x00RRGGBB in the float's bits (PCL convention).
-    one = conv.cloud_to_msg(np.zeros((1, 3)), np.array([[0x12, 0x34, 0x56]]), "f", 0.0)
-    assert np.frombuffer(bytes(one.data)[12:16], "<u4")[0] == 0x123456
-
-
-def test_empty_cloud():
-    msg = conv.cloud_to_msg(np.zeros((0, 3)), np.zeros((0, 3), np.uint8), "f", 0.0)
-    p, c = conv.msg_to_cloud(msg)
-    assert p.shape == (0, 3) and c.shape == (0, 3)
-
-
-def test_pose_round_trip():
-    from scipy.spatial.transform import Rotation
-    rng = np.random.default_rng(1)
-    for _ in range(50):
-        T = np.eye(4)
-        T[:3, :3] = Rotation.random(random_state=int(rng.integers(1 << 30))).as_matrix()
-        T[:3, 3] = rng.normal(size=3)
-        np.testing.assert_allclose(conv.pose_to_matrix(conv.matrix_to_pose(T)), T, atol=1e-12)
-    # A 90 degree turn about z, in ROS' (x, y, z, w) order.
-    q = conv.matrix_to_quat_xyzw(np.array([[0, -1, 0], [1, 0, 0], [0, 0, 1.0]]))
-    np.testing.assert_allclose(q, [0, 0, np.sqrt(0.5), np.sqrt(0.5)], atol=1e-12)
+    np.testing.assert_allclose(c * 255.0, cols, atol=1e-9)
 
 
 def test_invalid_pose_is_rejected():
     from geometry_msgs.msg import Pose, Quaternion
+    from regrasp_interfaces.msg import Grasp
     with pytest.raises(ValueError, match="quaternion"):
-        conv.pose_to_matrix(Pose(orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=0.0)))
+        conv.grasp_from_msg(Grasp(arm="left", pose=Pose(orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=0.0))))
 
 
 def test_grasp_and_joint_state_and_trajectory():

@@ -45,6 +45,7 @@ def test_sim_node_over_dds(run_node, ros_node):
     from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
     from builtin_interfaces.msg import Duration
 
+    from regrasp_common.conversions import cloud_to_arrays
     from regrasp_sim import conversions as conv
 
     ExecuteTrajectory, Capture, Gripper, ResetSim = _client_types()
@@ -104,9 +105,9 @@ def test_sim_node_over_dds(run_node, ros_node):
 
     cap = call_service(node, capture, Capture.Request(max_range=0.0))
     assert cap.success, cap.message
-    pts, cols = conv.msg_to_cloud(cap.cloud)
+    pts, cols = cloud_to_arrays(cap.cloud)
     assert cap.cloud.header.frame_id == "rgbd_optical_frame" and cap.camera_pose.header.frame_id == "base_link"
-    assert len(pts) > 2000 and np.all(np.isfinite(pts)) and cols.std() > 5
+    assert len(pts) > 2000 and np.all(np.isfinite(pts)) and cols.std() * 255 > 5
     assert len(cap.joint_state.name) == 18
 
     # A 1 s move of the holding arm's wrist, then an invalid goal naming its joint.
@@ -154,7 +155,7 @@ def test_sim_node_over_dds(run_node, ros_node):
 
     # Still holding after all that; the node is alive.
     cap2 = call_service(node, capture, Capture.Request(max_range=1.0))
-    assert cap2.success and len(conv.msg_to_cloud(cap2.cloud)[0]) > 2000
+    assert cap2.success and len(cloud_to_arrays(cap2.cloud)[0]) > 2000
     assert sim.alive()
 
 
