@@ -13,7 +13,7 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <!-- Not in rosdep: installed from PyPI by scripts/setup.sh (scripts/requirements/python.txt):
-       pin, example-robot-data, open3d, trimesh. -->
+       pin, example-robot-data, open3d (the metrics' point-to-mesh distances). -->
 
   <test_depend>python3-pytest</test_depend>
 

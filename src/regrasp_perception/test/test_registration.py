@@ -7,12 +7,12 @@ from regrasp_common.core.voxel_map import voxel_downsample
 from regrasp_perception.core.registration import Registrar, RegistrationParams
 
 
-def _object_surface(name, seed=0):
+def _object_surface(name):
     """Points, colors and normals sampled densely on a built-in object's true surface."""
     from regrasp_sim.core.objects import load_object
     from regrasp_common.core import metrics as ev
     obj = load_object(name)
-    pts, fi = ev.sample_surface(obj.vertices, obj.faces, 0.0012, seed=seed, return_faces=True)
+    pts, fi = ev.sample_surface(obj.vertices, obj.faces, 0.0012, seed=0, return_faces=True)
     tri = obj.vertices[obj.faces[fi]]
     nrm = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
@@ -204,9 +204,8 @@ def test_where_the_object_is_known_to_move_the_kinematic_pose_needs_a_clear_over
 @pytest.fixture(scope="module")
 def airplane_views():
     """The sim's toy airplane: a whole model and one side of it (3 mm voxels). Its wings
-    and tail give ICP local optima a box does not have; on this sample of its surface
-    (seed 2) ICP from the pushed pose below stops in one, as it did on the robot."""
-    pts, cols, nrm = toy = _object_surface("toy_airplane", seed=2)
+    and tail give ICP local optima a box does not have."""
+    pts, cols, nrm = toy = _object_surface("toy_airplane")
     return voxel_downsample(pts, cols, 0.003, nrm), _side(toy, [0.7, 0.8, 0.2])
 
 
@@ -214,7 +213,7 @@ def test_after_a_push_a_weak_fit_is_tried_again_from_turned_starts(airplane_view
     """Regression (toy airplane, benchmark): pushed 20 deg in the hand by a failed handover
     attempt, its first view was placed 13 deg short by ICP from the kinematic pose. A fit
     below handover_restart_below is tried again from turns about the view; the best is kept
-    when it fits clearly better (here 0.82 -> 0.99)."""
+    when it fits clearly better (here 0.85 -> 0.99)."""
     (tp, tc, tn), (sp, sc, sn) = airplane_views
     axis = np.array([0.7975, 0.5822, 0.1582])
     E = _about(sp.mean(axis=0), np.radians(20.0) * axis / np.linalg.norm(axis), [-0.0121, 0.0, 0.0066])

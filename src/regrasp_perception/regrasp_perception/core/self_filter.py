@@ -30,7 +30,7 @@ from typing import Sequence
 import numpy as np
 import open3d as o3d
 import pinocchio as pin
-from regrasp_common.core.robot import mimic_joints, origin_matrix
+from regrasp_common.core.robot import GRIPPER_CLOSED, GRIPPER_JOINT, GRIPPER_OPEN, HAND_FRAME, mimic_joints, origin_matrix
 from regrasp_common.core.transforms import invert, rotation_angle, transform_points
 
 
@@ -42,6 +42,9 @@ CONTACT_LINKS = r"gripper_(left|right)_(fingertip_\d|inner_(single|double))_link
 # The hands are modeled by their visual meshes: the collision hulls fill the pads'
 # concavities (where the object sits) and are too coarse to register the hand against.
 VISUAL_LINKS = r"gripper_(left|right)_.*"
+# The gripper halfway between open and closed: where the held object sits when no
+# measured position is given.
+HALF_CLOSED = 0.5 * (GRIPPER_OPEN + GRIPPER_CLOSED)
 
 
 @dataclass
@@ -471,12 +474,12 @@ class RobotBody:
             self._scene_cache[key] = scene
         return scene, T_anchor
 
-    def grasp_center_in_hand(self, arm: str, gripper_position: float = -0.48) -> np.ndarray:
+    def grasp_center_in_hand(self, arm: str, gripper_position: float = HALF_CLOSED) -> np.ndarray:
         """Point between the fingertips, in the hand frame: where the held object is
-        (default: gripper half closed -- 0 rad is open, -0.96 rad closed)."""
-        hand = f"gripper_{arm}_base_link"
+        (default: gripper half closed)."""
+        hand = HAND_FRAME[arm]
         tips = [g for g in self.geometry if re.fullmatch(rf"gripper_{arm}_fingertip_\d_link", g.link)]
-        names = [f"gripper_{arm}_joint"]
+        names = [GRIPPER_JOINT[arm]]
         if not tips or not self.model.existFrame(hand):
             return np.zeros(3)
         pin.framesForwardKinematics(self.model, self.data, self.configuration(names, [gripper_position]))
