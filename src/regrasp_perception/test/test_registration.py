@@ -12,7 +12,10 @@ def _object_surface(name):
     from regrasp_sim.core.objects import load_object
     from regrasp_common.core import metrics as ev
     obj = load_object(name)
-    pts, fi = ev.sample_surface(obj.vertices, obj.faces, 0.0012, seed=0, return_faces=True)
+    tri = obj.vertices[obj.faces]
+    area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1).sum()
+    # One sample per 1.2 mm² rounded to the nearest: the scenes below were built on it.
+    pts, fi = ev.sample_surface(obj.vertices, obj.faces, seed=0, return_faces=True, count=round(area / 0.0012 ** 2))
     tri = obj.vertices[obj.faces[fi]]
     nrm = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)

@@ -43,9 +43,10 @@ class Metrics:
 
 
 def sample_surface(vertices: np.ndarray, faces: np.ndarray, spacing: float = 0.002, seed: int = 0,
-                   return_faces: bool = False, outer_only: bool = False, max_count: int | None = None):
+                   return_faces: bool = False, outer_only: bool = False, max_count: int | None = None,
+                   count: int | None = None):
     """Points on a mesh at roughly constant density (one per spacing² of area, rounded
-    down, at most max_count), seeded: faces drawn by area, then uniform barycentric points.
+    down, at most max_count; exactly `count` when given), seeded: faces drawn by area, then uniform barycentric points.
 
     The one sampler of the workspace (the sim's reset grasps, the planner's finish rule, the
     metrics).  trimesh.sample.sample_surface does the same with another random stream:
@@ -60,7 +61,7 @@ def sample_surface(vertices: np.ndarray, faces: np.ndarray, spacing: float = 0.0
         return (np.zeros((0, 3)), np.zeros(0, np.int64)) if return_faces else np.zeros((0, 3))
     tri = v[f]
     area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
-    n = max(int(area.sum() / spacing ** 2), 1)
+    n = max(int(area.sum() / spacing ** 2), 1) if count is None else max(int(count), 1)
     if max_count is not None:
         n = min(n, int(max_count))
     rng = np.random.default_rng(seed)
