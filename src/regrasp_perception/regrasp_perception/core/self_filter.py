@@ -30,9 +30,9 @@ from typing import Sequence
 import numpy as np
 import open3d as o3d
 import pinocchio as pin
-from scipy.spatial.transform import Rotation
+from regrasp_common.core.robot import GRIPPER_CLOSED, GRIPPER_JOINT, GRIPPER_OPEN, HAND_FRAME, mimic_joints, origin_matrix
+from regrasp_common.core.transforms import invert, rotation_angle, transform_points
 
-from .transforms import invert, rotation_angle, transform_points
 
 DEFAULT_LINKS = r".*"   # every link with collision geometry: grippers, forearms, torso, head
 # The fingers (fingertips and the phalanges carrying them) touch the object: its
@@ -42,6 +42,9 @@ CONTACT_LINKS = r"gripper_(left|right)_(fingertip_\d|inner_(single|double))_link
 # The hands are modeled by their visual meshes: the collision hulls fill the pads'
 # concavities (where the object sits) and are too coarse to register the hand against.
 VISUAL_LINKS = r"gripper_(left|right)_.*"
+# The gripper halfway between open and closed: where the held object sits when no
+# measured position is given.
+HALF_CLOSED = 0.5 * (GRIPPER_OPEN + GRIPPER_CLOSED)
 
 
 @dataclass
@@ -148,17 +151,6 @@ def grid_step(threshold: float) -> float:
     return float(np.clip(threshold / 3.0, 0.002, 0.005))
 
 
-def _origin(elem) -> np.ndarray:
-    T = np.eye(4)
-    o = elem.find("origin") if elem is not None else None
-    if o is not None:
-        xyz = [float(v) for v in o.get("xyz", "0 0 0").split()]
-        rpy = [float(v) for v in o.get("rpy", "0 0 0").split()]
-        T[:3, :3] = Rotation.from_euler("xyz", rpy).as_matrix()
-        T[:3, 3] = xyz
-    return T
-
-
 def _primitive(geom) -> o3d.geometry.TriangleMesh | None:
     box, cyl, sph = geom.find("box"), geom.find("cylinder"), geom.find("sphere")
     if box is not None:
@@ -203,12 +195,7 @@ class RobotBody:
         self.model = pin.buildModelFromXML(urdf)
         self.data = self.model.createData()
         root = ET.fromstring(urdf)
-        self.mimic: dict[str, tuple[str, float, float]] = {}
-        for j in root.iter("joint"):
-            m = j.find("mimic")
-            if m is not None:
-                self.mimic[j.get("name")] = (m.get("joint"), float(m.get("multiplier", 1.0)),
-                                             float(m.get("offset", 0.0)))
+        self.mimic = mimic_joints(urdf)
         pattern = re.compile(links)
         visual = re.compile(visual_links) if visual_links else None
         hand = re.compile(hand_links)
@@ -259,7 +246,7 @@ class RobotBody:
             tri = np.asarray(mesh.triangles, dtype=np.uint32)
             if np.prod(np.sign(scale)) < 0:          # a mirrored mesh flips its winding
                 tri = tri[:, ::-1].copy()
-            out.append(_LinkGeometry(name, transform_points(_origin(col), v), tri))
+            out.append(_LinkGeometry(name, transform_points(origin_matrix(col), v), tri))
         return out
 
     @property
@@ -300,7 +287,7 @@ class RobotBody:
     def surface_samples(self, names: Sequence[str], positions: Sequence[float], links: str,
                         spacing: float = 0.002) -> tuple[np.ndarray, np.ndarray]:
         """Seeded surface samples (points, normals) of the selected links in the base frame."""
-        from .evaluation import sample_surface
+        from regrasp_common.core.metrics import sample_surface
         poses = self.link_poses(names, positions)
         pat = re.compile(links)
         pts, nrm = [], []
@@ -487,12 +474,12 @@ class RobotBody:
             self._scene_cache[key] = scene
         return scene, T_anchor
 
-    def grasp_center_in_hand(self, arm: str, gripper_position: float = -0.48) -> np.ndarray:
+    def grasp_center_in_hand(self, arm: str, gripper_position: float = HALF_CLOSED) -> np.ndarray:
         """Point between the fingertips, in the hand frame: where the held object is
-        (default: gripper half closed -- 0 rad is open, -0.96 rad closed)."""
-        hand = f"gripper_{arm}_base_link"
+        (default: gripper half closed)."""
+        hand = HAND_FRAME[arm]
         tips = [g for g in self.geometry if re.fullmatch(rf"gripper_{arm}_fingertip_\d_link", g.link)]
-        names = [f"gripper_{arm}_joint"]
+        names = [GRIPPER_JOINT[arm]]
         if not tips or not self.model.existFrame(hand):
             return np.zeros(3)
         pin.framesForwardKinematics(self.model, self.data, self.configuration(names, [gripper_position]))

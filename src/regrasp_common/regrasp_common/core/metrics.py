@@ -1,4 +1,5 @@
-"""How good is the model? (docs/architecture.md; ROS-free, used by the executive and benchmarks.)
+"""How good is the model? (docs/architecture.md; ROS-free, used by the executive, the
+perception benchmark and the planner's Table I, and sampling for the planner's finish rule.)
 
 All metrics compare the observed cloud with the TRUE surface, both in the object frame
 (the true mesh mapped there with the sim's initial grasp -- evaluation only):
@@ -19,7 +20,6 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 import numpy as np
-import open3d as o3d
 from scipy.spatial import cKDTree
 
 from .transforms import transform_points
@@ -43,19 +43,27 @@ class Metrics:
 
 
 def sample_surface(vertices: np.ndarray, faces: np.ndarray, spacing: float = 0.002, seed: int = 0,
-                   return_faces: bool = False, outer_only: bool = False):
-    """Points on a mesh at roughly constant density (one per spacing² of area), seeded.
+                   return_faces: bool = False, outer_only: bool = False, max_count: int | None = None,
+                   count: int | None = None):
+    """Points on a mesh at roughly constant density (one per spacing² of area, rounded
+    down, at most max_count; exactly `count` when given), seeded: faces drawn by area, then uniform barycentric points.
+
+    The one sampler of the workspace (the sim's reset grasps, the planner's finish rule, the
+    metrics).  trimesh.sample.sample_surface does the same with another random stream:
+    switching to it would change every seeded reset grasp of the benchmark objects, so it
+    waits for a change that re-runs the benchmark.
 
     outer_only drops samples on faces buried inside other parts of the mesh (see
     outer_surface_mask): a true surface made of overlapping parts has no outside there."""
-    if outer_only:
-        pts, idx = sample_surface(vertices, faces, spacing, seed, return_faces=True)
-        keep = outer_surface_mask(vertices, faces, pts, idx)
-        return (pts[keep], idx[keep]) if return_faces else pts[keep]
-    v = np.asarray(vertices, float)
-    tri = v[np.asarray(faces, np.int64)]
+    v = np.asarray(vertices, float).reshape(-1, 3)
+    f = np.asarray(faces, np.int64).reshape(-1, 3)
+    if len(f) == 0:
+        return (np.zeros((0, 3)), np.zeros(0, np.int64)) if return_faces else np.zeros((0, 3))
+    tri = v[f]
     area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
-    n = max(int(round(area.sum() / spacing ** 2)), 1)
+    n = max(int(area.sum() / spacing ** 2), 1) if count is None else max(int(count), 1)
+    if max_count is not None:
+        n = min(n, int(max_count))
     rng = np.random.default_rng(seed)
     idx = rng.choice(len(tri), size=n, p=area / area.sum())
     a, b = rng.random((2, n))
@@ -63,6 +71,9 @@ def sample_surface(vertices: np.ndarray, faces: np.ndarray, spacing: float = 0.0
     a[flip], b[flip] = 1 - a[flip], 1 - b[flip]
     t = tri[idx]
     pts = t[:, 0] + a[:, None] * (t[:, 1] - t[:, 0]) + b[:, None] * (t[:, 2] - t[:, 0])
+    if outer_only:
+        keep = outer_surface_mask(v, f, pts, idx)
+        pts, idx = pts[keep], idx[keep]
     return (pts, idx) if return_faces else pts
 
 
@@ -141,6 +152,7 @@ def point_to_mesh_distance(points: np.ndarray, vertices: np.ndarray, faces: np.n
     """Exact unsigned distance of each point to the triangle mesh (m)."""
     if len(points) == 0:
         return np.empty(0)
+    import open3d as o3d   # imported here: the users of sample_surface (sim, planner) need no Open3D
     scene = o3d.t.geometry.RaycastingScene()
     scene.add_triangles(o3d.core.Tensor(np.asarray(vertices, np.float32)),
                         o3d.core.Tensor(np.asarray(faces, np.uint32)))
@@ -228,6 +240,7 @@ def align_to_mesh(observed: np.ndarray, vertices: np.ndarray, faces: np.ndarray,
     Evaluation only: separates the model's internal quality from where the first view
     (which defines the object frame) happened to put it.
     """
+    import open3d as o3d
     v, f = np.asarray(vertices, float), np.asarray(faces, np.int64)
     pts, idx = sample_surface(v, f, spacing=0.0015, seed=0, return_faces=True)
     tri = v[f[idx]]
