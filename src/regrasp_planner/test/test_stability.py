@@ -161,3 +161,15 @@ def test_release_is_refused_when_the_taker_would_not_hold_or_is_not_on_the_grasp
     assert not ok and "closed past" in why
     ok, why = st.taker_holds(0.5, 0.058, 0.050, 0.004)
     assert not ok and "short of" in why
+
+
+def test_surface_a_hand_covers_does_not_widen_the_center_of_mass_bound():
+    """The hand holding the object hides the surface under it (its self filter removes the
+    points there), but its pads bound the object: that is no part left unseen."""
+    full = box_surface()
+    under_hand = (np.abs(full[:, 1]) < 0.03) & (np.abs(full[:, 0]) > BOX[0] / 2 - 1e-6)
+    pts = full[~under_hand]
+    hull = Hull.of(pts)
+    _, e_open = st.com_estimate(hull, pts)
+    _, e_covered = st.com_estimate(hull, pts, covered=lambda x: np.abs(x[:, 1]) < 0.04)
+    assert e_open > 0.01 and e_covered == pytest.approx(0.005)

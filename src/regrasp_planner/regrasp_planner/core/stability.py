@@ -6,10 +6,11 @@ same fingertip windows the candidates are built with) and the hand orientations 
 grasp will take (the tour of views after the handover). The terms:
 
 - **contact patches**: per fingertip, the fraction of its face the model's points cover
-  within `tolerance` of the planned contact plane (a face under a pad covers much of it,
-  a rim or an edge little), and whether the pads' closing strokes are free of the object
-  until the contact (nothing in a stroke, something between the pads) -- a side whose
-  fingertips touch nothing closes on air;
+  within `tolerance` of where its side's pads stop along the closing stroke (the outermost
+  model point in their windows: a face under a pad covers much of it, a rim or an edge
+  little), and whether the object lies between the pads along the stroke -- a side whose
+  fingertips touch nothing closes on air, an object reaching the open pads is not between
+  them;
 - **friction**: every touching fingertip is one soft-finger contact, with the pinch force
   of its side shared by patch area. Its Coulomb friction carries the weight's component
   across the closing axis; the torque of the weight about the closing axis (the contact
@@ -105,15 +106,16 @@ class Patch:
     side: float               # +1: side A (on +closing axis), -1: side B
     fraction: float           # share of the fingertip's face the model covers (0..1)
     center: np.ndarray        # patch center (b, a): across the fingers, along the approach (hand frame)
-    blocked: bool             # model points inside its closing stroke, before the contact
+    blocked: bool             # the object reaches the open pad: it is not between the pads
 
 
 def pad_patches(points: np.ndarray, pose: np.ndarray, gripper, width: float, tolerance: float = 0.004,
                 cell: float = 0.004) -> list[Patch]:
-    """Per fingertip (gripper.fingertip_windows): the share of its face that model points within
-    `tolerance` of the planned contact plane cover on a `cell` grid, the patch's center, and
-    whether points lie in its closing stroke (between the open pad and the contact plane,
-    more than `tolerance` outside the contact): those would meet the pad first."""
+    """Per fingertip (gripper.fingertip_windows): the share of its face that model points cover
+    on a `cell` grid within `tolerance` of where its side's pads stop -- at the outermost
+    model point in that side's windows, the planned contact plane when none is farther (the
+    fingertips of one side move together) -- and the patch's center. `blocked`: that point is
+    no nearer than the open pad, so the pads do not close around the object."""
     pts = np.asarray(points, float).reshape(-1, 3)
     R, t = np.asarray(pose, float)[:3, :3], np.asarray(pose, float)[:3, 3]
     c = gripper.grasp_center_for_width(width)
@@ -123,12 +125,17 @@ def pad_patches(points: np.ndarray, pose: np.ndarray, gripper, width: float, tol
     p = (pts[near] - t) @ R - c                       # hand frame, origin at the grasp center
     y, xb, za = p @ ca, p @ ba, p @ aa + c @ aa
     half_open = 0.5 * gripper.max_width
+    windows = gripper.fingertip_windows(width)
+    wins = [(xb > b_lo) & (xb < b_hi) & (za > a_lo) & (za < a_hi) for _, b_lo, b_hi, a_lo, a_hi in windows]
+    stop = {}
+    for side in (1.0, -1.0):
+        s = np.concatenate([side * y[w] for (sd, *_), w in zip(windows, wins) if sd == side] or [np.zeros(0)])
+        s = s[s < half_open + tolerance]  # past the open pad: another part of the object, outside the hand
+        stop[side] = max(0.5 * width, float(s.max())) if len(s) else 0.5 * width
     out = []
-    for side, b_lo, b_hi, a_lo, a_hi in gripper.fingertip_windows(width):
-        win = (xb > b_lo) & (xb < b_hi) & (za > a_lo) & (za < a_hi)
-        s = side * y                                  # along this pad's outward direction
-        m = win & (np.abs(s - 0.5 * width) < tolerance)
-        blocked = bool(np.any(win & (s > 0.5 * width + tolerance) & (s < half_open)))
+    for (side, b_lo, b_hi, a_lo, a_hi), win in zip(windows, wins):
+        m = win & (np.abs(side * y - stop[side]) < tolerance)
+        blocked = stop[side] >= half_open - tolerance
         nb, na = max(int(np.ceil((b_hi - b_lo) / cell)), 1), max(int(np.ceil((a_hi - a_lo) / cell)), 1)
         if not m.any():
             out.append(Patch(side, 0.0, np.array([0.5 * (b_lo + b_hi), 0.5 * (a_lo + a_hi)]), blocked))
@@ -141,7 +148,7 @@ def pad_patches(points: np.ndarray, pose: np.ndarray, gripper, width: float, tol
 
 
 def com_estimate(hull, points: np.ndarray, unseen_distance: float = 0.006, floor: float = 0.005,
-                 samples: int = 2000, seed: int = 0) -> tuple[np.ndarray, float]:
+                 samples: int = 2000, seed: int = 0, covered=None) -> tuple[np.ndarray, float]:
     """Center of mass from the partial model, and a bound on its error (m).
 
     The estimate is the centroid of the solid the hull bounds (uniform density). The part of
@@ -150,7 +157,9 @@ def com_estimate(hull, points: np.ndarray, unseen_distance: float = 0.006, floor
     the unseen surface is wide (sqrt A_u), of the same density, and takes the centroid's
     shift by that missing volume V_m, V_m / (V + V_m) times its distance (the unseen samples'
     mean distance from the centroid plus half the depth). `floor` (m) is the least error kept
-    for a density that is not uniform (a vessel's walls and base, a filled bottle)."""
+    for a density that is not uniform (a vessel's walls and base, a filled bottle).
+    `covered`: a mask function of points, True where a hand holds or held the object -- its
+    pads bound the object there, which does not go on past the hull under them."""
     from scipy.spatial import cKDTree
     c = np.asarray(hull.centroid, float)
     rng = np.random.default_rng(seed)
@@ -162,6 +171,8 @@ def com_estimate(hull, points: np.ndarray, unseen_distance: float = 0.006, floor
     s = tri[:, 0] + u[:, None] * (tri[:, 1] - tri[:, 0]) + v[:, None] * (tri[:, 2] - tri[:, 0])
     d = cKDTree(np.asarray(points, float).reshape(-1, 3)).query(s)[0]
     unseen = d > unseen_distance
+    if covered is not None:
+        unseen &= ~np.asarray(covered(s), bool)
     if not unseen.any():
         return c, float(floor)
     a_u = float(unseen.mean() * hull.areas.sum())
@@ -215,7 +226,7 @@ def hold_margin(points: np.ndarray, pose: np.ndarray, gripper, width: float, gri
         return Hold(-1.0, "no contact", 0.0, -1, math.inf,
                     [f"the pad on side {', '.join(empty)} touches nothing in the model (it would close on air)"])
     if any(p.blocked for p in patches):
-        reasons.append("model points lie in a pad's closing stroke (it meets the object before the contact)")
+        reasons.append("the object reaches the open pads: they do not close around it")
         return Hold(-1.0, "blocked stroke", least, -1, math.inf, reasons)
     # One contact per touching fingertip, its side's force shared by patch area.
     F = grip.pinch_force
