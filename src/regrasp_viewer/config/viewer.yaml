@@ -7,6 +7,12 @@ regrasp_viewer:
     port: 8080
     # Hz (wall clock); robot pose updates sent to the browser at most this often
     robot_rate: 10.0
+    # triangles of the robot's meshes sent to the browser in all (each mesh decimated in
+    # proportion to its size; 0 = the full meshes, ~205k for TALOS): a browser without a GPU
+    # draws every frame in software
+    robot_max_triangles: 60000
+    # whether the robot casts shadows on the page (a shadow map draws the scene once more per frame)
+    shadows: false
     # m; drawn size of the model's points
     model_point_size: 0.004
     # m; drawn size of the current view's points

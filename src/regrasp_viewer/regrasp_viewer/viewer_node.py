@@ -28,7 +28,7 @@ from regrasp_perception.recording import VIEW_CLOUD_TOPIC, VIEW_JOINT_STATE_TOPI
 from regrasp_planner.conversions import matrix_to_quat
 
 from . import conversions as conv
-from .core.scene import SessionScene
+from .core.scene import SessionScene, display_meshes
 
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
@@ -37,6 +37,10 @@ PARAMS = {
     "host": ("127.0.0.1", "address the web server listens on (0.0.0.0 = every interface)"),
     "port": (8080, "TCP port of the web page (http://host:port)"),
     "robot_rate": (10.0, "Hz (wall clock); robot pose updates sent to the browser at most this often"),
+    "robot_max_triangles": (60000, "triangles of the robot's meshes sent to the browser in all (each mesh decimated "
+                                   "in proportion to its size; 0 = the full meshes, ~205k for TALOS): a browser "
+                                   "without a GPU draws every frame in software"),
+    "shadows": (False, "whether the robot casts shadows on the page (a shadow map draws the scene once more per frame)"),
     "model_point_size": (0.004, "m; drawn size of the model's points"),
     "view_point_size": (0.003, "m; drawn size of the current view's points"),
     "max_view_points": (20000, "points of the current view drawn at most (evenly subsampled)"),
@@ -70,6 +74,7 @@ class ViewerNode(Node):
         host, port = str(self.p("host")), int(self.p("port"))
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
         self.server.scene.set_up_direction("+z")
+        self.server.scene.configure_default_lights(cast_shadow=bool(self.p("shadows")))
         self.server.initial_camera.position = tuple(float(v) for v in self.p("camera_position"))
         self.server.initial_camera.look_at = tuple(float(v) for v in self.p("camera_look_at"))
         self._show = {}
@@ -83,7 +88,8 @@ class ViewerNode(Node):
         self.server.scene.add_grid("/grid", width=2.0, height=2.0, cell_size=0.1, plane="xy")
         self._object_handle = self.server.scene.add_frame("/object", show_axes=True, axes_length=0.05,
                                                           axes_radius=0.002, visible=False)
-        self.url = f"http://{'127.0.0.1' if host in ('0.0.0.0', '') else host}:{port}"
+        # The port bound: viser takes the next free one when `port` is in use (0: any free port).
+        self.url = f"http://{'127.0.0.1' if host in ('0.0.0.0', '') else host}:{self.server.get_port()}"
         self.create_subscription(String, "/robot_description", self._on_description, LATCHED)
         self.create_subscription(JointState, "/joint_states", self._on_joint_state, 10)
         self.create_subscription(TransformStamped, "/regrasp/perception/object_frame", self._on_object, LATCHED)
@@ -169,26 +175,27 @@ class ViewerNode(Node):
 
     # -- drawing ------------------------------------------------------------------------------
     def _load_robot(self) -> None:
-        import trimesh
         t0 = time.perf_counter()
         for h in self._link_handles.values():
             h.remove()
         self._link_handles = {}
-        for i, v in enumerate(self.scene.visuals):
+        visuals = self.scene.visuals
+        for v in visuals:
             if v.link not in self._link_handles:
                 self._link_handles[v.link] = self.server.scene.add_frame(f"/robot/{v.link}", show_axes=False,
                                                                          visible=False)
-            try:
-                mesh = trimesh.load(v.path, force="mesh")
-            except Exception as exc:  # one unreadable mesh: the rest of the robot is still drawn
-                self.get_logger().warning(f"cannot read mesh {v.path}: {exc}")
-                continue
-            mesh.apply_scale(v.scale)
-            mesh.visual = trimesh.visual.ColorVisuals(mesh, face_colors=(180, 180, 185, 255))
-            self.server.scene.add_mesh_trimesh(f"/robot/{v.link}/visual_{i}", mesh, position=v.origin[:3, 3],
-                                               wxyz=_wxyz(v.origin))
-        self.get_logger().info(f"robot drawn: {len(self.scene.visuals)} meshes of {len(self._link_handles)} links "
-                               f"({time.perf_counter() - t0:.1f} s)")
+        meshes, errors = display_meshes(visuals, int(self.p("robot_max_triangles")))
+        for e in errors:
+            self.get_logger().warning(e)
+        shadows = bool(self.p("shadows"))
+        for i, V, F in meshes:
+            v = visuals[i]
+            self.server.scene.add_mesh_simple(f"/robot/{v.link}/visual_{i}", V.astype(np.float32),
+                                              F.astype(np.uint32), color=(180, 180, 185),
+                                              position=v.origin[:3, 3], wxyz=_wxyz(v.origin),
+                                              cast_shadow=shadows, receive_shadow=shadows)
+        self.get_logger().info(f"robot drawn: {len(meshes)} meshes of {len(self._link_handles)} links, "
+                               f"{sum(len(F) for _, _, F in meshes)} triangles ({time.perf_counter() - t0:.1f} s)")
 
     def _draw(self) -> None:
         js = self._last_js

@@ -3,17 +3,20 @@ robot (against the same page before the robot was known) and a model that grows 
 two screenshots (pixel difference). Screenshots are kept under the test's temp dir.
 
 Chromium is driven over its DevTools protocol (Page.captureScreenshot) with websockets,
-which the viser wheel already needs; WebGL runs on SwiftShader (no GPU)."""
+which the viser wheel already needs; WebGL runs on SwiftShader (no GPU). One page stays
+open for the whole test, as a user's tab would: it receives the scene once and then only
+the changes. A capture returns once the page has drawn a frame; the viewer keeps that
+frame cheap enough for software GL on a loaded 2-core machine (robot_max_triangles,
+no shadows), so every wait below is on a condition of the page or of the session, each
+with its own timeout."""
 import base64
 import io
 import json
 import os
+import re
 import shutil
 import signal
-import socket
 import subprocess
-import tempfile
-import time
 import urllib.request
 from pathlib import Path
 
@@ -22,17 +25,14 @@ import pytest
 
 from regrasp_testing import call_service, package_config, wait_for
 
-# Opt-in: on this project's 2-core machines SwiftShader has not yet delivered a frame with
-# the growing model within the test's time (the page and the robot do draw), so the test
-# cannot pass here yet; it runs with REGRASP_VIEWER_BROWSER_TEST=1.
-pytestmark = [pytest.mark.e2e, pytest.mark.integration,
-              pytest.mark.skipif(os.environ.get("REGRASP_VIEWER_BROWSER_TEST") != "1",
-                                 reason="opt-in (REGRASP_VIEWER_BROWSER_TEST=1): the model's growth is not yet "
-                                        "seen on the page within the time on 2-core machines")]
+pytestmark = [pytest.mark.e2e, pytest.mark.integration]
 
 NODES = [("regrasp_sim", "sim_node", "sim.yaml"), ("regrasp_perception", "perception_node", "perception.yaml"),
          ("regrasp_planner", "planner_node", "planner.yaml"), ("regrasp_executive", "executive_node", "executive.yaml"),
          ("regrasp_viewer", "state_publisher_node", "state_publisher.yaml")]
+# One frame of the scene in software GL while the session runs beside it: measured at
+# 8-30 s on 2 cores under a load of 15 (the full 205k-triangle robot with shadows: 75-95 s).
+CAPTURE_TIMEOUT = 240.0
 
 
 class Browser:
@@ -43,6 +43,7 @@ class Browser:
         exe = shutil.which("chromium") or shutil.which("chromium-browser")
         if exe is None:
             pytest.skip("chromium is not installed (apt-get install chromium)")
+        profile.mkdir(parents=True, exist_ok=True)
         self.proc = subprocess.Popen(
             [exe, "--headless=new", "--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
              "--ignore-gpu-blocklist", "--in-process-gpu", f"--window-size={size[0]},{size[1]}", "--remote-debugging-port=0",
@@ -65,19 +66,52 @@ class Browser:
             raise
         self.n = 0
 
-    def call(self, method, **params):
+    def call(self, method, timeout=60.0, **params):
         self.n += 1
         self.ws.send(json.dumps({"id": self.n, "method": method, "params": params}))
         while True:
-            m = json.loads(self.ws.recv(timeout=120))   # a frame of ~200k triangles in software GL
+            m = json.loads(self.ws.recv(timeout=timeout))
             if m.get("id") == self.n:
                 return m.get("result", m)
 
+    def text(self) -> str:
+        r = self.call("Runtime.evaluate", expression="document.body ? document.body.innerText : ''",
+                      returnByValue=True)
+        return r.get("result", {}).get("value", "")
+
     def screenshot(self, path: Path) -> np.ndarray:
         from PIL import Image
-        data = base64.b64decode(self.call("Page.captureScreenshot", format="png")["data"])
+        data = base64.b64decode(self.call("Page.captureScreenshot", timeout=CAPTURE_TIMEOUT, format="png")["data"])
         path.write_bytes(data)
         return np.asarray(Image.open(io.BytesIO(data)).convert("RGB"), dtype=int)
+
+    def shoot_until(self, path: Path, measure, pred, timeout: float, what: str, spin=None) -> np.ndarray:
+        """Screenshots until pred(measure(image)) holds (the last one is kept at `path`);
+        a timeout names the last measures."""
+        seen, shot = [], {}
+
+        def ok():
+            if spin is not None:
+                spin()
+            shot["img"] = self.screenshot(path)
+            seen.append(measure(shot["img"]))
+            return pred(seen[-1])
+        try:
+            wait_for(ok, timeout, interval=0.5, what=what)
+        except TimeoutError as exc:
+            raise TimeoutError(f"{exc}; last measures {seen[-5:]} (last screenshot: {path})") from None
+        return shot["img"]
+
+    def set_checkbox(self, label: str, on: bool) -> None:
+        """Click the page's checkbox of that label if it is not already `on`."""
+        js = f"""(() => {{
+            const l = [...document.querySelectorAll('label')].find(e => e.textContent.trim() === {json.dumps(label)});
+            const box = l && document.getElementById(l.htmlFor);
+            if (!box) return 'missing';
+            if (box.checked !== {json.dumps(on)}) box.click();
+            return 'ok'; }})()"""
+        r = self.call("Runtime.evaluate", expression=js, returnByValue=True)
+        assert r.get("result", {}).get("value") == "ok", f"no checkbox '{label}' on the page: {r}"
 
     def close(self):
         try:
@@ -87,74 +121,61 @@ class Browser:
         self.proc.wait(timeout=10)
 
 
-def shoot_until(url: str, profile: Path, path: Path, pred, timeout: float, what: str) -> np.ndarray:
-    """Screenshots of a freshly opened page (the viewer sends a new page the whole scene)
-    until pred(image) holds; a page whose capture stalls (software GL under load) is closed
-    and a new one opened."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        profile.mkdir(parents=True, exist_ok=True)
-        browser = Browser(url, Path(tempfile.mkdtemp(dir=profile)))   # a fresh profile: no stale port file
-        try:
-            for _ in range(20):
-                try:
-                    img = browser.screenshot(path)
-                except TimeoutError:
-                    break
-                if pred(img):
-                    return img
-                if time.monotonic() > deadline:
-                    break
-                time.sleep(2.0)
-        finally:
-            browser.close()
-    raise TimeoutError(f"timed out after {timeout:.0f} s waiting for {what} (last screenshot: {path})")
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def _changed(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return np.abs(a - b).sum(axis=2) > 30
+@pytest.fixture
+def browser():
+    opened = []
+    yield lambda url, profile: opened.append(Browser(url, profile)) or opened[-1]
+    for b in opened:
+        b.close()
 
 
 def _surfaces(img: np.ndarray) -> float:
-    """Fraction of the scene (below the page's top panels) covered by shaded grey surfaces:
-    the robot's meshes; neither the white background, nor a blank page, nor colored."""
+    """Fraction of the scene (below the page's top panels) covered by solid grey surfaces:
+    the robot's meshes; neither the white background, nor a blank page, nor colored, nor the
+    grid's thin lines (a pixel counts when its whole 5x5 neighbourhood is grey)."""
     r = img[190:]
     m, c = r.mean(axis=2), r.max(axis=2) - r.min(axis=2)
-    return float(((m > 40) & (m < 245) & (c < 25)).mean())
+    grey = (m > 40) & (m < 245) & (c < 25)
+    solid = grey[2:-2, 2:-2].copy()
+    h, w = solid.shape
+    for dy in range(5):
+        for dx in range(5):
+            solid &= grey[dy:dy + h, dx:dx + w]
+    return float(solid.mean())
 
 
-def _colored(img: np.ndarray) -> np.ndarray:
-    """Saturated pixels: the mug's painted bands (markers and the view cloud are hidden)."""
-    return img.max(axis=2) - img.min(axis=2) > 60
+def _area(img: np.ndarray, bare: np.ndarray) -> int:
+    """Pixels of the scene (below the page's top panels) that differ from the bare page."""
+    return int((np.abs(img[190:] - bare[190:]).sum(axis=2) > 30).sum())
 
 
-def test_live_view_draws_the_robot_and_a_growing_model(run_node, ros_node, tmp_path):
+def test_live_view_draws_the_robot_and_a_growing_model(run_node, ros_node, browser, tmp_path):
     import rclpy
-    from sensor_msgs.msg import PointCloud2
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import PointCloud2
 
     from regrasp_interfaces.srv import StartModeling
 
-    port = _free_port()
+    # port 0: any free port; the node logs the one it bound.
     viewer = run_node("regrasp_viewer", "viewer_node", params_file=package_config("regrasp_viewer", "viewer.yaml"),
-                      params={"port": port, "show_markers": False, "show_view_cloud": False,
-                              "camera_position": [1.1, -0.8, 0.5], "camera_look_at": [0.3, 0.0, 0.0]})
+                      params={"port": 0, "show_markers": False, "show_view_cloud": False,
+                              "camera_position": [1.2, -0.8, 0.75], "camera_look_at": [0.4, 0.0, 0.2]})
     wait_for(lambda: "live view at" in viewer.log(), 60, what="the viewer's web server")
-    url, profile = f"http://127.0.0.1:{port}", tmp_path / "chromium"
+    url = re.search(r"live view at (http://\S+)", viewer.log()).group(1)
     shots = tmp_path / "screenshots"
     shots.mkdir()
-    empty = shoot_until(url, profile, shots / "0_empty.png", lambda img: img.std() > 0, 120, "the viewer page")
+    # fixedDpr: the page draws at one resolution throughout (viser otherwise lowers it while
+    # frames are slow, which would change every pixel between two screenshots).
+    page = browser(f"{url}/?fixedDpr=1", tmp_path / "chromium")
+    # Connected: the page shows the viewer's own layer checkboxes (sent by the server).
+    wait_for(lambda: "views and grasps" in page.text(), 120, interval=0.5, what="the page to connect to the viewer")
+    empty = page.screenshot(shots / "0_before_robot.png")
     for pkg, exe, cfg in NODES:
         # The property is the page, not the executive's patience: on a loaded machine a sim
         # reset or a view can take longer than the executive's default limits.
-        params = ({"results_root": str(tmp_path / "results"), "joint_states_timeout": 60.0,
-                   "service_timeout": 120.0} if pkg == "regrasp_executive" else None)
+        params = ({"results_root": str(tmp_path / "results"), "joint_states_timeout": 60.0, "ping_timeout": 30.0,
+                   "peer_wait": 120.0, "service_timeout": 120.0, "planning_timeout": 600.0}
+                  if pkg == "regrasp_executive" else None)
         run_node(pkg, exe, params_file=package_config(pkg, cfg), params=params)
     node = ros_node
     latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -163,25 +184,28 @@ def test_live_view_draws_the_robot_and_a_growing_model(run_node, ros_node, tmp_p
     node.create_subscription(PointCloud2, "/regrasp/perception/model",
                              lambda m: model.__setitem__("n", m.width * m.height), latched)
 
-    shoot_until(url, profile, shots / "1_robot.png", lambda img: _surfaces(img) > _surfaces(empty) + 0.03, 900,
-                "the robot on the page (3 % more of it covered by grey surfaces)")
+    def spin():
+        rclpy.spin_once(node, timeout_sec=0.05)
+
+    robot = page.shoot_until(shots / "1_robot.png", _surfaces, lambda f: f > _surfaces(empty) + 0.03, 300,
+                             "the robot on the page (3 % more of it covered by grey surfaces)")
+    # The model is measured with the robot hidden (its checkbox): the holding hand covers
+    # another part of the object in every view, the robot's own motion would count as change,
+    # and a frame without the robot's meshes is quick in software GL.
+    page.set_checkbox("robot", False)
+    bare = page.shoot_until(shots / "1_robot_hidden.png", _surfaces, lambda f: f < _surfaces(empty) + 0.01, 120,
+                            "the robot hidden by its checkbox")
     r = call_service(node, node.create_client(StartModeling, "/regrasp/start_modeling"),
                      StartModeling.Request(object="mug", output_dir=str(tmp_path / "mug"), seed=0), timeout=120)
     assert r.accepted, r.message
 
-    def spin_until(pred, timeout, what):
-        def step():
-            rclpy.spin_once(node, timeout_sec=0.1)
-            return pred()
-        wait_for(step, timeout, interval=0.0, what=what)
-
-    spin_until(lambda: model["n"] > 0, 600, "a first view merged")
+    wait_for(lambda: (spin(), model["n"] > 0)[1], 600, interval=0.0, what="a first view merged")
+    area = lambda img: _area(img, bare)  # noqa: E731
+    first = page.shoot_until(shots / "2_model_first.png", area, lambda a: a > 300, 300,
+                             "the model on the page (300 pixels)", spin=spin)
     n_first = model["n"]
-    first = shoot_until(url, profile, shots / "2_model_first.png", lambda img: _colored(img).sum() > 200, 600,
-                        "the model on the page")
-    spin_until(lambda: model["n"] > 1.5 * n_first, 900, "the model to grow by half")
-    later = shoot_until(url, profile, shots / "3_model_later.png",
-                        lambda img: _colored(img).sum() > 1.2 * _colored(first).sum(), 600,
-                        "the model to grow on the page")
-    changed = _changed(later, first).mean()
+    wait_for(lambda: (spin(), model["n"] > 2 * n_first)[1], 600, interval=0.0, what="the model to double")
+    later = page.shoot_until(shots / "3_model_later.png", area, lambda a: a > 1.3 * area(first), 300,
+                             "the model to grow on the page (30 % more pixels)", spin=spin)
+    changed = (np.abs(later - first).sum(axis=2) > 30).mean()
     assert changed > 0.002, f"only {changed:.4f} of the pixels changed"

@@ -61,6 +61,38 @@ def urdf_visuals(urdf: str) -> tuple[list[Visual], list[str]]:
     return out, skipped
 
 
+def display_meshes(visuals: list[Visual], max_triangles: int) -> tuple[list, list[str]]:
+    """The visuals' meshes as the browser draws them: (visual index, vertices (V, 3) in the
+    link's visual frame, scaled, faces (F, 3)) per readable mesh, and one message per mesh
+    that could not be read. With max_triangles > 0 the meshes together keep at most that
+    many triangles (4 per mesh at least), each decimated (quadric error) in proportion to its own count: a page
+    without a GPU draws every frame in software, and fewer triangles are also fewer bytes
+    to send to each new tab. 0 keeps the full meshes."""
+    import trimesh
+    loaded, errors = [], []
+    for i, v in enumerate(visuals):
+        try:
+            m = trimesh.load(v.path, force="mesh")
+        except Exception as exc:  # one unreadable mesh: the rest of the robot is still drawn
+            errors.append(f"cannot read mesh {v.path}: {exc}")
+            continue
+        loaded.append((i, np.asarray(m.vertices, float) * np.asarray(v.scale, float), np.asarray(m.faces)))
+    total = sum(len(f) for _, _, f in loaded)
+    if max_triangles <= 0 or total <= max_triangles:
+        return loaded, errors
+    import open3d as o3d
+    out = []
+    for i, V, F in loaded:
+        target = max(int(len(F) * max_triangles / total), 4)   # none vanishes: a tetrahedron at least
+        if target >= len(F):
+            out.append((i, V, F))
+            continue
+        m = o3d.geometry.TriangleMesh(o3d.utility.Vector3dVector(V), o3d.utility.Vector3iVector(F))
+        m = m.simplify_quadric_decimation(target_number_of_triangles=target)
+        out.append((i, np.asarray(m.vertices), np.asarray(m.triangles)))
+    return out, errors
+
+
 class SessionScene:
     """The state the viewer draws; every update returns what changed."""
 
