@@ -116,3 +116,37 @@ def test_grasp_markers_sketch_each_candidate_with_its_pads_at_the_contacts(urdf)
     assert np.allclose(chosen.points, cand.points[8:])          # the chosen one is the right-arm node
     draw, deleted = markers_to_primitives(plconv.grasp_markers(nodes, None, grippers), "planner")
     assert ("planner", "handover", 0) in deleted                # no choice: the old one is removed
+
+
+def test_display_meshes_keep_the_triangle_budget_and_the_robots_shape(scene, tmp_path):
+    """The robot as the browser draws it at the default budget: about that many triangles,
+    and every mesh within a few mm of its full-resolution surface both ways (no holes, no
+    spikes); an unreadable mesh is reported and the others are still drawn."""
+    import dataclasses
+
+    import open3d as o3d
+    import trimesh
+
+    from regrasp_viewer.core.scene import display_meshes
+    from regrasp_viewer.viewer_node import PARAMS
+    budget = PARAMS["robot_max_triangles"][0]
+    visuals = scene.visuals + [dataclasses.replace(scene.visuals[0], path=str(tmp_path / "missing.stl"))]
+    meshes, errors = display_meshes(visuals, budget)
+    assert len(errors) == 1 and "missing.stl" in errors[0]
+    assert sorted(i for i, _, _ in meshes) == list(range(len(scene.visuals)))
+    full = [trimesh.load(v.path, force="mesh") for v in scene.visuals]
+    assert sum(len(m.faces) for m in full) > 3 * budget          # the budget does decimate
+    assert sum(len(F) for _, _, F in meshes) <= 1.02 * budget
+
+    def distance(V, F, points):
+        s = o3d.t.geometry.RaycastingScene()
+        s.add_triangles(o3d.core.Tensor(np.asarray(V, np.float32)), o3d.core.Tensor(np.asarray(F, np.uint32)))
+        return s.compute_distance(o3d.core.Tensor(points.astype(np.float32))).numpy()
+    for (i, V, F), m in zip(meshes, full):
+        V0 = np.asarray(m.vertices) * np.asarray(scene.visuals[i].scale)
+        a = trimesh.sample.sample_surface(trimesh.Trimesh(V, F, process=False), 2000, seed=0)[0]
+        b = trimesh.sample.sample_surface(trimesh.Trimesh(V0, m.faces, process=False), 2000, seed=0)[0]
+        far = max(np.percentile(distance(V0, m.faces, a), 99), np.percentile(distance(V, F, b), 99))
+        assert far < 0.008, f"{scene.visuals[i].link}: decimated mesh {1000 * far:.1f} mm off (99th percentile)"
+    meshes, _ = display_meshes(scene.visuals[:3], 0)                 # 0: the full meshes
+    assert [len(F) for _, _, F in meshes] == [len(m.faces) for m in full[:3]]
