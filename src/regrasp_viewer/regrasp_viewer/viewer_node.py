@@ -51,6 +51,9 @@ PARAMS = {
     "show_view_cloud": (True, "initial state of the page's 'current view' checkbox"),
     "show_markers": (True, "initial state of the page's 'views and grasps' checkbox"),
 }
+# A link (or the object) that moved less than this since the pose last sent is not sent again:
+# 0.5 mm, and 0.5 mrad in each rotation matrix entry, are below what a page shows.
+SAME_POSE = 5e-4
 LAYERS = {"robot": "robot", "model": "model", "view_cloud": "current view", "markers": "views and grasps"}
 
 
@@ -69,7 +72,9 @@ class ViewerNode(Node):
         self._lock = threading.Lock()
         self._dirty: set[str] = set()
         self._last_js: JointState | None = None
+        self._last_drawn_js: tuple | None = None
         self._link_handles: dict = {}
+        self._sent_poses: dict = {}     # link -> the pose the pages were last sent
         self._marker_handles: dict = {}
         host, port = str(self.p("host")), int(self.p("port"))
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
@@ -179,6 +184,7 @@ class ViewerNode(Node):
         for h in self._link_handles.values():
             h.remove()
         self._link_handles = {}
+        self._sent_poses, self._last_drawn_js = {}, None    # the new robot's links get their poses
         visuals = self.scene.visuals
         for v in visuals:
             if v.link not in self._link_handles:
@@ -200,7 +206,10 @@ class ViewerNode(Node):
     def _draw(self) -> None:
         js = self._last_js
         with self._lock:
+            if js is not None and (js.name, tuple(js.position)) == self._last_drawn_js:
+                js = None               # the robot stands still: nothing to compute or send
             if js is not None:
+                self._last_drawn_js = (js.name, tuple(js.position))
                 try:
                     self.scene.set_joint_state(js.name, js.position)
                 except ValueError as exc:
@@ -215,13 +224,22 @@ class ViewerNode(Node):
         srv = self.server.scene
         with self.server.atomic():
             if js is not None:
+                # Only links that moved: every change is a message to every open page, and
+                # while one arm moves most links (legs, torso, the other arm) stand still.
                 for link, h in self._link_handles.items():
-                    T = poses.get(link)
-                    if T is not None:
-                        h.position, h.wxyz, h.visible = T[:3, 3], _wxyz(T), True
-            if T_obj is not None:
+                    T, sent = poses.get(link), self._sent_poses.get(link)
+                    if T is None or (sent is not None and np.allclose(T, sent, atol=SAME_POSE)):
+                        continue
+                    h.position, h.wxyz = T[:3, 3], _wxyz(T)
+                    if sent is None:
+                        h.visible = True
+                    self._sent_poses[link] = T
+            sent = self._sent_poses.get("/object")
+            if T_obj is not None and (sent is None or not np.allclose(T_obj, sent, atol=SAME_POSE)):
                 self._object_handle.position, self._object_handle.wxyz = T_obj[:3, 3], _wxyz(T_obj)
-                self._object_handle.visible = True
+                if sent is None:
+                    self._object_handle.visible = True
+                self._sent_poses["/object"] = T_obj
             if model is not None:
                 self._model_handle = srv.add_point_cloud(
                     "/object/model", model[0].astype(np.float32), model[1],
