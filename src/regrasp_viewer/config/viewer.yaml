@@ -11,6 +11,9 @@ regrasp_viewer:
     # proportion to its size; 0 = the full meshes, ~205k for TALOS): a browser without a GPU
     # draws every frame in software
     robot_max_triangles: 60000
+    # scheduling niceness of the viewer's threads (0 = as the other nodes, 19 = the lowest): on
+    # a busy machine the session's nodes get the CPU first and the page updates later
+    niceness: 10
     # whether the robot casts shadows on the page (a shadow map draws the scene once more per frame)
     shadows: false
     # m; drawn size of the model's points

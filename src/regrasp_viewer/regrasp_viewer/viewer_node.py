@@ -9,6 +9,7 @@ client comes with the viser wheel: nothing is fetched from the internet. Session
 """
 from __future__ import annotations
 
+import os
 import threading
 import time
 
@@ -40,6 +41,8 @@ PARAMS = {
     "robot_max_triangles": (60000, "triangles of the robot's meshes sent to the browser in all (each mesh decimated "
                                    "in proportion to its size; 0 = the full meshes, ~205k for TALOS): a browser "
                                    "without a GPU draws every frame in software"),
+    "niceness": (10, "scheduling niceness of the viewer's threads (0 = as the other nodes, 19 = the lowest): "
+                     "on a busy machine the session's nodes get the CPU first and the page updates later"),
     "shadows": (False, "whether the robot casts shadows on the page (a shadow map draws the scene once more per frame)"),
     "model_point_size": (0.004, "m; drawn size of the model's points"),
     "view_point_size": (0.003, "m; drawn size of the current view's points"),
@@ -60,6 +63,23 @@ LAYERS = {"robot": "robot", "model": "model", "view_cloud": "current view", "mar
 def _wxyz(T: np.ndarray) -> tuple:
     x, y, z, w = matrix_to_quat(T[:3, :3])
     return (w, x, y, z)
+
+
+def _lower_priority(niceness: int, log) -> None:
+    """Every thread of this process (DDS, executor, web server) to `niceness`; threads
+    started later inherit it. Linux keeps a niceness per thread, hence /proc/self/task."""
+    if niceness <= 0:
+        return
+    try:
+        tids = [int(t) for t in os.listdir("/proc/self/task")]
+    except OSError:
+        tids = [0]
+    for tid in tids:
+        try:
+            os.setpriority(os.PRIO_PROCESS, tid, max(niceness, os.getpriority(os.PRIO_PROCESS, tid)))
+        except OSError as exc:
+            log.warning(f"cannot lower the viewer's priority: {exc}")
+            return
 
 
 class ViewerNode(Node):
@@ -106,6 +126,7 @@ class ViewerNode(Node):
         self.create_subscription(MarkerArray, "/regrasp/perception/markers",
                                  lambda m: self._on_markers(m, "perception"), LATCHED)
         self.create_timer(1.0 / max(float(self.p("robot_rate")), 0.1), self._draw)
+        _lower_priority(int(self.p("niceness")), self.get_logger())
         self.get_logger().info(f"live view at {self.url}")
 
     def p(self, name):
