@@ -34,3 +34,5 @@ regrasp_viewer:
     show_view_cloud: true
     # initial state of the page's 'views and grasps' checkbox
     show_markers: true
+    # whether the object frame's axes (5 cm) are drawn
+    show_object_axes: true

@@ -53,6 +53,7 @@ PARAMS = {
     "show_model": (True, "initial state of the page's 'model' checkbox"),
     "show_view_cloud": (True, "initial state of the page's 'current view' checkbox"),
     "show_markers": (True, "initial state of the page's 'views and grasps' checkbox"),
+    "show_object_axes": (True, "whether the object frame's axes (5 cm) are drawn"),
 }
 # A link (or the object) that moved less than this since the pose last sent is not sent again:
 # 0.5 mm, and 0.5 mrad in each rotation matrix entry, are below what a page shows.
@@ -111,7 +112,8 @@ class ViewerNode(Node):
         self._model_handle = None
         self._view_handle = None
         self.server.scene.add_grid("/grid", width=2.0, height=2.0, cell_size=0.1, plane="xy")
-        self._object_handle = self.server.scene.add_frame("/object", show_axes=True, axes_length=0.05,
+        self._object_handle = self.server.scene.add_frame("/object", show_axes=bool(self.p("show_object_axes")),
+                                                          axes_length=0.05,
                                                           axes_radius=0.002, visible=False)
         # The port bound: viser takes the next free one when `port` is in use (0: any free port).
         self.url = f"http://{'127.0.0.1' if host in ('0.0.0.0', '') else host}:{self.server.get_port()}"

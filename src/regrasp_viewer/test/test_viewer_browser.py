@@ -17,6 +17,7 @@ import re
 import shutil
 import signal
 import subprocess
+import time
 import urllib.request
 from pathlib import Path
 
@@ -69,8 +70,9 @@ class Browser:
     def call(self, method, timeout=60.0, **params):
         self.n += 1
         self.ws.send(json.dumps({"id": self.n, "method": method, "params": params}))
+        deadline = time.monotonic() + timeout      # other messages must not extend the wait
         while True:
-            m = json.loads(self.ws.recv(timeout=timeout))
+            m = json.loads(self.ws.recv(timeout=max(deadline - time.monotonic(), 0.0)))
             if m.get("id") == self.n:
                 return m.get("result", m)
 
@@ -158,7 +160,7 @@ def test_live_view_draws_the_robot_and_a_growing_model(run_node, ros_node, brows
 
     # port 0: any free port; the node logs the one it bound.
     viewer = run_node("regrasp_viewer", "viewer_node", params_file=package_config("regrasp_viewer", "viewer.yaml"),
-                      params={"port": 0, "show_markers": False, "show_view_cloud": False,
+                      params={"port": 0, "show_markers": False, "show_view_cloud": False, "show_object_axes": False,
                               "camera_position": [1.2, -0.8, 0.75], "camera_look_at": [0.4, 0.0, 0.2]})
     wait_for(lambda: "live view at" in viewer.log(), 60, what="the viewer's web server")
     url = re.search(r"live view at (http://\S+)", viewer.log()).group(1)
