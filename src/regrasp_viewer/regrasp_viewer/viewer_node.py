@@ -9,6 +9,7 @@ client comes with the viser wheel: nothing is fetched from the internet. Session
 """
 from __future__ import annotations
 
+import os
 import threading
 import time
 
@@ -29,7 +30,7 @@ from regrasp_perception import conversions as pconv
 from regrasp_perception.recording import VIEW_CLOUD_TOPIC, VIEW_JOINT_STATE_TOPIC
 
 from . import conversions as conv
-from .core.scene import SessionScene
+from .core.scene import SessionScene, display_meshes
 
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
@@ -38,6 +39,12 @@ PARAMS = {
     "host": ("127.0.0.1", "address the web server listens on (0.0.0.0 = every interface)"),
     "port": (8080, "TCP port of the web page (http://host:port)"),
     "robot_rate": (10.0, "Hz (wall clock); robot pose updates sent to the browser at most this often"),
+    "robot_max_triangles": (60000, "triangles of the robot's meshes sent to the browser in all (each mesh decimated "
+                                   "in proportion to its size; 0 = the full meshes, ~205k for TALOS): a browser "
+                                   "without a GPU draws every frame in software"),
+    "niceness": (10, "scheduling niceness of the viewer's threads (0 = as the other nodes, 19 = the lowest): "
+                     "on a busy machine the session's nodes get the CPU first and the page updates later"),
+    "shadows": (False, "whether the robot casts shadows on the page (a shadow map draws the scene once more per frame)"),
     "model_point_size": (0.004, "m; drawn size of the model's points"),
     "view_point_size": (0.003, "m; drawn size of the current view's points"),
     "max_view_points": (20000, "points of the current view drawn at most (evenly subsampled)"),
@@ -47,13 +54,34 @@ PARAMS = {
     "show_model": (True, "initial state of the page's 'model' checkbox"),
     "show_view_cloud": (True, "initial state of the page's 'current view' checkbox"),
     "show_markers": (True, "initial state of the page's 'views and grasps' checkbox"),
+    "show_object_axes": (True, "whether the object frame's axes (5 cm) are drawn"),
 }
+# A link (or the object) that moved less than this since the pose last sent is not sent again:
+# 0.5 mm, and 0.5 mrad in each rotation matrix entry, are below what a page shows.
+SAME_POSE = 5e-4
 LAYERS = {"robot": "robot", "model": "model", "view_cloud": "current view", "markers": "views and grasps"}
 
 
 def _wxyz(T: np.ndarray) -> tuple:
     x, y, z, w = (float(v) for v in matrix_to_quaternion(T))
     return (w, x, y, z)
+
+
+def _lower_priority(niceness: int, log) -> None:
+    """Every thread of this process (DDS, executor, web server) to `niceness`; threads
+    started later inherit it. Linux keeps a niceness per thread, hence /proc/self/task."""
+    if niceness <= 0:
+        return
+    try:
+        tids = [int(t) for t in os.listdir("/proc/self/task")]
+    except OSError:
+        tids = [0]
+    for tid in tids:
+        try:
+            os.setpriority(os.PRIO_PROCESS, tid, max(niceness, os.getpriority(os.PRIO_PROCESS, tid)))
+        except OSError as exc:
+            log.warning(f"cannot lower the viewer's priority: {exc}")
+            return
 
 
 class ViewerNode(Node):
@@ -66,11 +94,14 @@ class ViewerNode(Node):
         self._lock = threading.Lock()
         self._dirty: set[str] = set()
         self._last_js: JointState | None = None
+        self._last_drawn_js: tuple | None = None
         self._link_handles: dict = {}
+        self._sent_poses: dict = {}     # link -> the pose the pages were last sent
         self._marker_handles: dict = {}
         host, port = str(self.p("host")), int(self.p("port"))
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
         self.server.scene.set_up_direction("+z")
+        self.server.scene.configure_default_lights(cast_shadow=bool(self.p("shadows")))
         self.server.initial_camera.position = tuple(float(v) for v in self.p("camera_position"))
         self.server.initial_camera.look_at = tuple(float(v) for v in self.p("camera_look_at"))
         self._show = {}
@@ -82,9 +113,11 @@ class ViewerNode(Node):
         self._model_handle = None
         self._view_handle = None
         self.server.scene.add_grid("/grid", width=2.0, height=2.0, cell_size=0.1, plane="xy")
-        self._object_handle = self.server.scene.add_frame("/object", show_axes=True, axes_length=0.05,
+        self._object_handle = self.server.scene.add_frame("/object", show_axes=bool(self.p("show_object_axes")),
+                                                          axes_length=0.05,
                                                           axes_radius=0.002, visible=False)
-        self.url = f"http://{'127.0.0.1' if host in ('0.0.0.0', '') else host}:{port}"
+        # The port bound: viser takes the next free one when `port` is in use (0: any free port).
+        self.url = f"http://{'127.0.0.1' if host in ('0.0.0.0', '') else host}:{self.server.get_port()}"
         self.create_subscription(String, "/robot_description", self._on_description, LATCHED)
         self.create_subscription(JointState, "/joint_states", self._on_joint_state, 10)
         self.create_subscription(TransformStamped, "/regrasp/perception/object_frame", self._on_object, LATCHED)
@@ -96,6 +129,7 @@ class ViewerNode(Node):
         self.create_subscription(MarkerArray, "/regrasp/perception/markers",
                                  lambda m: self._on_markers(m, "perception"), LATCHED)
         self.create_timer(1.0 / max(float(self.p("robot_rate")), 0.1), self._draw)
+        _lower_priority(int(self.p("niceness")), self.get_logger())
         self.get_logger().info(f"live view at {self.url}")
 
     def p(self, name):
@@ -170,31 +204,36 @@ class ViewerNode(Node):
 
     # -- drawing ------------------------------------------------------------------------------
     def _load_robot(self) -> None:
-        import trimesh
         t0 = time.perf_counter()
         for h in self._link_handles.values():
             h.remove()
         self._link_handles = {}
-        for i, v in enumerate(self.scene.visuals):
+        self._sent_poses, self._last_drawn_js = {}, None    # the new robot's links get their poses
+        visuals = self.scene.visuals
+        for v in visuals:
             if v.link not in self._link_handles:
                 self._link_handles[v.link] = self.server.scene.add_frame(f"/robot/{v.link}", show_axes=False,
                                                                          visible=False)
-            try:
-                mesh = trimesh.load(v.path, force="mesh")
-            except Exception as exc:  # one unreadable mesh: the rest of the robot is still drawn
-                self.get_logger().warning(f"cannot read mesh {v.path}: {exc}")
-                continue
-            mesh.apply_scale(v.scale)
-            mesh.visual = trimesh.visual.ColorVisuals(mesh, face_colors=(180, 180, 185, 255))
-            self.server.scene.add_mesh_trimesh(f"/robot/{v.link}/visual_{i}", mesh, position=v.origin[:3, 3],
-                                               wxyz=_wxyz(v.origin))
-        self.get_logger().info(f"robot drawn: {len(self.scene.visuals)} meshes of {len(self._link_handles)} links "
-                               f"({time.perf_counter() - t0:.1f} s)")
+        meshes, errors = display_meshes(visuals, int(self.p("robot_max_triangles")))
+        for e in errors:
+            self.get_logger().warning(e)
+        shadows = bool(self.p("shadows"))
+        for i, V, F in meshes:
+            v = visuals[i]
+            self.server.scene.add_mesh_simple(f"/robot/{v.link}/visual_{i}", V.astype(np.float32),
+                                              F.astype(np.uint32), color=(180, 180, 185),
+                                              position=v.origin[:3, 3], wxyz=_wxyz(v.origin),
+                                              cast_shadow=shadows, receive_shadow=shadows)
+        self.get_logger().info(f"robot drawn: {len(meshes)} meshes of {len(self._link_handles)} links, "
+                               f"{sum(len(F) for _, _, F in meshes)} triangles ({time.perf_counter() - t0:.1f} s)")
 
     def _draw(self) -> None:
         js = self._last_js
         with self._lock:
+            if js is not None and (js.name, tuple(js.position)) == self._last_drawn_js:
+                js = None               # the robot stands still: nothing to compute or send
             if js is not None:
+                self._last_drawn_js = (js.name, tuple(js.position))
                 try:
                     self.scene.set_joint_state(js.name, js.position)
                 except ValueError as exc:
@@ -209,13 +248,22 @@ class ViewerNode(Node):
         srv = self.server.scene
         with self.server.atomic():
             if js is not None:
+                # Only links that moved: every change is a message to every open page, and
+                # while one arm moves most links (legs, torso, the other arm) stand still.
                 for link, h in self._link_handles.items():
-                    T = poses.get(link)
-                    if T is not None:
-                        h.position, h.wxyz, h.visible = T[:3, 3], _wxyz(T), True
-            if T_obj is not None:
+                    T, sent = poses.get(link), self._sent_poses.get(link)
+                    if T is None or (sent is not None and np.allclose(T, sent, atol=SAME_POSE)):
+                        continue
+                    h.position, h.wxyz = T[:3, 3], _wxyz(T)
+                    if sent is None:
+                        h.visible = True
+                    self._sent_poses[link] = T
+            sent = self._sent_poses.get("/object")
+            if T_obj is not None and (sent is None or not np.allclose(T_obj, sent, atol=SAME_POSE)):
                 self._object_handle.position, self._object_handle.wxyz = T_obj[:3, 3], _wxyz(T_obj)
-                self._object_handle.visible = True
+                if sent is None:
+                    self._object_handle.visible = True
+                self._sent_poses["/object"] = T_obj
             if model is not None:
                 self._model_handle = srv.add_point_cloud(
                     "/object/model", model[0].astype(np.float32), model[1],
