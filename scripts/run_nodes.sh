@@ -3,8 +3,9 @@
 #
 #   scripts/run_nodes.sh [--log-dir DIR] [--only pkg/exe[,pkg/exe...]] [--viewer] [--list]
 #
-# --viewer adds the live 3D view in the browser (regrasp_viewer viewer_node; it prints
-# its URL); --list prints the node table (package executable config) and exits.
+# --viewer adds the live 3D view in the browser (regrasp_viewer viewer_node; its URL,
+# "live view at http://...", is in the log dir's viewer_node.log); --list prints the node
+# table (package executable config) and exits.
 #
 # Each node runs as `ros2 run <pkg> <exe> --ros-args --params-file <its config>` (the
 # real ros2cli, or the project's stand-in where it is absent); --only may also name any
