@@ -162,13 +162,8 @@ def com_estimate(hull, points: np.ndarray, unseen_distance: float = 0.006, floor
     pads bound the object there, which does not go on past the hull under them."""
     from scipy.spatial import cKDTree
     c = np.asarray(hull.centroid, float)
-    rng = np.random.default_rng(seed)
-    idx = rng.choice(len(hull.faces), size=samples, p=hull.areas / hull.areas.sum())
-    u, v = rng.random((2, samples))
-    flip = u + v > 1
-    u[flip], v[flip] = 1 - u[flip], 1 - v[flip]
-    tri = hull.points[hull.faces[idx]]
-    s = tri[:, 0] + u[:, None] * (tri[:, 1] - tri[:, 0]) + v[:, None] * (tri[:, 2] - tri[:, 0])
+    from regrasp_common.core.metrics import sample_surface
+    s = sample_surface(hull.points, hull.faces, seed=seed, count=samples)
     d = cKDTree(np.asarray(points, float).reshape(-1, 3)).query(s)[0]
     unseen = d > unseen_distance
     if covered is not None:
