@@ -316,3 +316,70 @@ def test_the_hand_follows_only_the_observed_part_of_a_correction(box_views):
     off = Registrar(RegistrationParams(min_observability=0.0)).register(
         transform_points(T_ERR, sp), sc, sn @ T_ERR[:3, :3].T, tp, tc, tn)
     np.testing.assert_array_equal(off.observed, off.transformation)
+
+
+def test_a_registration_nested_in_another_leaves_it_unchanged(box_views):
+    """register keeps no per-call state on the Registrar: a registration of another view
+    against another model run in the middle of one (from a callback, or another thread)
+    does not change its result."""
+    from regrasp_perception.core import registration as reg
+    (tp, tc, tn), (sp, sc, sn) = box_views
+    rng = np.random.default_rng(0)
+    a_args = (transform_points(T_ERR, sp + rng.normal(0, 0.0005, sp.shape)), sc, sn @ T_ERR[:3, :3].T, tp, tc, tn)
+    # B: the roles swapped and 5 cm off: another view, another model, refused.
+    shift = from_rotvec_translation([0, 0, 0], [0.05, 0.0, 0.0])
+    b_args = (transform_points(shift, tp), tc, tn, sp, sc, sn)
+    fresh = Registrar(RegistrationParams()).register(*a_args)
+    registrar = Registrar(RegistrationParams())
+    inner = []
+
+    def icp_then_register_b(src, tgt, colored, init=None):
+        T = Registrar.multiscale_icp(registrar, src, tgt, colored, init)
+        if not inner:
+            inner.append(None)                      # B's own ICP runs plain
+            inner[0] = registrar.register(*b_args)
+        return T
+
+    registrar.multiscale_icp = icp_then_register_b
+    nested = registrar.register(*a_args)
+    assert len(inner) == 1 and not inner[0].accepted and inner[0].decision == reg.DISAGREES, inner[0].message
+    assert nested.accepted and fresh.accepted, (nested.message, fresh.message)
+    assert (nested.method, nested.decision, nested.tier) == (fresh.method, fresh.decision, fresh.tier)
+    # Open3D's parallel reductions may differ in the last bits from run to run.
+    np.testing.assert_allclose(nested.transformation, fresh.transformation, atol=1e-9)
+    assert nested.fitness == pytest.approx(fresh.fitness, abs=1e-9)
+    assert vars(registrar).keys() == {"params", "multiscale_icp"}
+
+
+def test_the_result_says_its_decision_and_the_criteria_behind_it(box_views):
+    """Accepted: which bounds held the correction (normal, handover, turn, slip) and what
+    was refused before; refused: every attempt's failed criteria, as data."""
+    from regrasp_perception.core import registration as reg
+    (tp, tc, tn), (sp, sc, sn) = box_views
+    ok = Registrar(RegistrationParams()).register(transform_points(T_ERR, sp), sc, sn @ T_ERR[:3, :3].T, tp, tc, tn)
+    assert ok.decision == reg.ACCEPTED and ok.tier == "normal", ok.message
+    assert ok.reasons[0].criterion == "bounds" and ok.reasons[0].method == "colored_icp"
+    assert "within the normal bounds" in ok.reasons[0].text, ok.reasons
+    # 5 cm off: refused; colored ICP for its correction's size, the kinematic pose for its overlap.
+    far = Registrar(RegistrationParams()).register(
+        transform_points(from_rotvec_translation([0, 0, 0], [0.05, 0, 0]), sp), sc, sn, tp, tc, tn)
+    assert not far.accepted and far.decision == reg.DISAGREES and far.tier == ""
+    by_method = {}
+    for r in far.reasons:
+        by_method.setdefault(r.method, set()).add(r.criterion)
+    assert set(by_method) == {"colored_icp", "point_to_plane", "kinematic"}, far.reasons
+    assert "fitness" in by_method["kinematic"], far.reasons
+    assert [r.text for r in far.reasons if r.method == "kinematic"] == [
+        a.reason for a in far.attempts if a.method == "kinematic"]
+    # A 50 deg turn right after a handover: accepted in the turn tier, and refused with the
+    # gain criterion when the turn tier asks for more than it brings.
+    E = _about(sp.mean(axis=0), [np.radians(50.0), 0, 0])
+    src, srn = transform_points(E, sp), sn @ E[:3, :3].T
+    turn = Registrar(RegistrationParams()).register(src, sc, srn, tp, tc, tn, unverified_handover=True)
+    assert turn.decision == reg.ACCEPTED and turn.tier == "turn", turn.message
+    strict = Registrar(RegistrationParams(handover_turn_min_gain=0.5)).register(
+        src, sc, srn, tp, tc, tn, unverified_handover=True)
+    assert any(r.criterion == "gain" and r.method == "colored_icp" for r in strict.reasons), strict.reasons
+    # Nothing of the model near the view: refused for the overlap.
+    none = Registrar(RegistrationParams()).register(sp + [1.0, 0, 0], sc, sn, tp, tc, tn)
+    assert none.decision == reg.NO_OVERLAP and [r.criterion for r in none.reasons] == ["overlap"]

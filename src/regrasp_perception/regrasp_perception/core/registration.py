@@ -14,9 +14,16 @@ A result is accepted only if it is plausible (fitness, inlier RMSE, and a bounde
 correction); otherwise point-to-plane ICP is tried, then the kinematic pose itself, and
 if even that disagrees with the model the view is rejected -- so a bad frame can never
 wreck the model.
+
+`Registrar.register` is a function of its inputs and the parameters: what one call checks
+against (the bounds, the view's centroid, the model near it) is a `RegistrationProblem`
+built for that call and passed along explicitly, never kept on the Registrar, so calls
+may nest or run in threads. The result carries its decision and the reasons for it as
+data (`Reason`: which criterion, what was measured), besides the log message.
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -111,21 +118,64 @@ class RegistrationParams:
     paper_max_evaluations: int = 600
 
 
-@dataclass
+# What a registration decided (RegistrationResult.decision).
+ACCEPTED = "accepted"        # an attempt passed every check (method: which; tier: whose bounds)
+NEW_SURFACE = "new_surface"  # kinematic pose kept: mostly surface the model lacks, nothing to check
+BASELINE = "baseline"        # method 'kinematic': the kinematic pose, unchecked
+NO_OVERLAP = "no_overlap"    # refused: the model has no points near the view
+DISAGREES = "disagrees"      # refused: every attempt failed a check
+RELOCATED = "relocated"      # relocate found where the object is
+NOT_RELOCATED = "not_relocated"
+
+
+@dataclass(frozen=True)
+class Reason:
+    """One ground of a decision: the criterion (fitness, rmse, translation, rotation, gain,
+    colors, finite, icp, bounds, overlap, new_surface, relocate) and what was measured
+    against what, as the log says it."""
+
+    criterion: str
+    text: str
+    method: str = ""   # the attempt it concerns ("" = the view as a whole)
+
+
+@dataclass(frozen=True)
+class Tier:
+    """Bounds of a correction and the evidence it needs within them: a larger correction
+    needs a clearer case."""
+
+    name: str                  # normal, handover, turn, slip
+    max_translation: float     # of the view's centroid (m)
+    max_rotation_deg: float
+    min_fitness: float
+    min_gain: float            # fitness over the kinematic pose's it must beat by (0 = none)
+
+
+@dataclass(frozen=True)
 class Attempt:
+    """One method's correction and its check (`reasons` empty when accepted)."""
+
     method: str
     transformation: np.ndarray
     fitness: float
     rmse: float
     accepted: bool
-    reason: str = ""
+    reasons: tuple = ()           # Reason, why refused
     color_residual: float = 0.0   # mean chromaticity difference of the inlier pairs
-    tier: str = ""                # the bounds it was checked against ("", handover, turn, slip)
+    tier: str = ""                # the bounds it passed or was checked against ("" = the kinematic pose)
+    shift: float = 0.0            # how far it moves the view's centroid (m)
+    turn_deg: float = 0.0         # its rotation angle (deg)
+    min_fitness: float = 0.0      # the overlap it needed
+
+    @property
+    def reason(self) -> str:
+        """Why refused, as one line ("" when accepted)."""
+        return "; ".join(r.text for r in self.reasons)
 
 
 @dataclass
 class RegistrationResult:
-    """Correction to apply to the (kinematically placed) view, and how it was found."""
+    """Correction to apply to the (kinematically placed) view, how it was found, and why."""
 
     accepted: bool
     method: str
@@ -138,6 +188,27 @@ class RegistrationResult:
     observed: np.ndarray | None = None
     # Accepted as a slip (past the normal bounds within a grasp): the hand's pose follows it whole.
     slip: bool = False
+    decision: str = ""          # ACCEPTED, NEW_SURFACE, BASELINE, NO_OVERLAP, DISAGREES, RELOCATED, NOT_RELOCATED
+    tier: str = ""              # the bounds the accepted correction passed ("" = none checked)
+    reasons: tuple = ()         # Reason: why accepted (and what was refused before) or why refused
+
+
+@dataclass(frozen=True, eq=False)
+class RegistrationProblem:
+    """What one register call checks corrections against, built from that call's inputs
+    and passed explicitly (nothing of it is kept on the Registrar)."""
+
+    tiers: tuple                      # Tier, tried in order
+    centroid: np.ndarray              # the view's center: corrections are measured there (m)
+    trust_kinematics: bool
+    src: o3d.geometry.PointCloud      # the view, colors as registration compares them
+    icp_src: o3d.geometry.PointCloud  # the part of it ICP matches (overlapping, similar normals)
+    tgt: o3d.geometry.PointCloud      # the model near the view
+    tree: cKDTree | None              # over tgt's points, for the acceptance checks
+    points: np.ndarray                # the view's points
+    src_chroma: np.ndarray            # measured colors' chromaticity, view ...
+    tgt_chroma: np.ndarray            # ... and model near it
+    nearest_at_identity: tuple | None = None   # (distance, index) of each view point at the kinematic pose
 
 
 def chromaticity(colors: np.ndarray, dark: float = 0.05) -> np.ndarray:
@@ -283,23 +354,8 @@ class Registrar:
         def new_surface_allowed() -> bool:
             return bool(allow_new_surface()) if callable(allow_new_surface) else bool(allow_new_surface)
 
-        # Bounds of a correction, tier by tier: (translation, rotation deg, fitness, fitness
-        # gain over the kinematic pose, name). A larger correction needs a clearer case.
-        wide_fit = max(p.min_fitness, p.handover_min_fitness)
-        if unverified_handover:
-            self._tiers = [(p.handover_max_translation, p.handover_max_rotation_deg, wide_fit, 0.0, "handover"),
-                           (p.handover_max_translation, p.handover_turn_max_rotation_deg, wide_fit,
-                            p.handover_turn_min_gain, "turn")]
-        else:
-            self._tiers = [(p.max_translation, p.max_rotation_deg, p.min_fitness, 0.0, "")]
-            if p.slip_min_gain > 0:
-                self._tiers.append((p.handover_max_translation, p.handover_max_rotation_deg, wide_fit,
-                                    p.slip_min_gain, "slip"))
-        self._trust_kinematics = trust_kinematics
-        # Corrections are measured where the view is: a small rotation about the object
-        # moves the object frame's origin (the first hand, ~16 cm away) by centimeters.
-        self._centroid = np.asarray(src_points, float).reshape(-1, 3).mean(axis=0)
-        self._nearest_at_identity = None
+        tiers = self.tiers(unverified_handover)
+        nearest_at_identity = None
         model_points, model_normals = np.asarray(tgt_points, float), tgt_normals
         raw_src_colors, raw_tgt_colors = np.asarray(src_colors, float), np.asarray(tgt_colors, float)
         src_colors, tgt_colors = color_features(raw_src_colors, raw_tgt_colors,
@@ -321,7 +377,7 @@ class Registrar:
             near[cand[np.isfinite(d)]] = True
         tgt_tree = cKDTree(tgt_points[near]) if near.any() else None
         src = make_cloud(sp, src_colors, src_normals)
-        self._icp_src = src
+        icp_src = src
         if p.overlap_normal_cos > -1 and src_normals is not None and tgt_normals is not None and near.sum() >= 10:
             # New surface next to the model (a face seen for the first time) has no true
             # correspondence, only the model's edge: matched to it, it drags the view along
@@ -329,28 +385,39 @@ class Registrar:
             tn = np.asarray(tgt_normals, float)[near]
             dd, ii = tgt_tree.query(sp, k=4, distance_upper_bound=p.max_correspondence[0])
             if p.eval_distance <= p.max_correspondence[0]:
-                self._nearest_at_identity = (dd[:, 0], ii[:, 0])
+                nearest_at_identity = (dd[:, 0], ii[:, 0])
             ok = np.isfinite(dd)
             ii = np.minimum(ii, len(tn) - 1)
             dots = np.einsum("ij,ikj->ik", np.asarray(src_normals, float), tn[ii])
             sel = np.any(ok & (dots > p.overlap_normal_cos), axis=1)
             if sel.sum() >= 50:
-                self._icp_src = make_cloud(sp[sel], np.asarray(src_colors)[sel], np.asarray(src_normals, float)[sel])
+                icp_src = make_cloud(sp[sel], np.asarray(src_colors)[sel], np.asarray(src_normals, float)[sel])
         tgt = make_cloud(tgt_points[near], np.asarray(tgt_colors)[near],
                          None if tgt_normals is None else np.asarray(tgt_normals)[near])
         # What the acceptance checks compare: positions, and the measured colors' chromaticity.
-        self._agree = (tgt_tree, sp, chromaticity(raw_src_colors), chromaticity(raw_tgt_colors[near]))
+        # Corrections are measured where the view is: a small rotation about the object
+        # moves the object frame's origin (the first hand, ~16 cm away) by centimeters.
+        prob = RegistrationProblem(tuple(tiers), sp.reshape(-1, 3).mean(axis=0), trust_kinematics, src, icp_src,
+                                   tgt, tgt_tree, sp, chromaticity(raw_src_colors),
+                                   chromaticity(raw_tgt_colors[near]), nearest_at_identity)
         if len(tgt.points) < 10:
             if may_allow and camera_origin is not None and model_normals is not None and expected_in_view(
                     np.asarray(src_points, float), model_points, np.asarray(model_normals, float),
                     np.asarray(camera_origin, float)) < p.min_expected_points and new_surface_allowed():
                 return RegistrationResult(True, "kinematic", np.eye(4), 0.0, 0.0,
-                                          "kinematic pose kept: the view shows only new surface")
-            return RegistrationResult(False, "none", message="the model has no points near this view")
+                                          "kinematic pose kept: the view shows only new surface",
+                                          decision=NEW_SURFACE, reasons=(Reason(
+                                              "new_surface", "the model has no points near the view and few "
+                                              "of its voxels are in view: only new surface"),))
+            return RegistrationResult(False, "none", message="the model has no points near this view",
+                                      decision=NO_OVERLAP,
+                                      reasons=(Reason("overlap", "the model has no points near this view"),))
         ensure_normals(tgt, p.normal_radius_factor * p.voxel_sizes[-1])
         if p.method == "kinematic":   # baseline: trust the kinematics, never reject
             fit, rmse = evaluate(src, tgt, np.eye(4), p.eval_distance)
-            return RegistrationResult(True, "kinematic", np.eye(4), fit, rmse, "kinematic pose (no registration)")
+            return RegistrationResult(True, "kinematic", np.eye(4), fit, rmse, "kinematic pose (no registration)",
+                                      decision=BASELINE,
+                                      reasons=(Reason("method", "method 'kinematic': no registration, no checks"),))
         # A view of mostly new surface (possible for the first view after a handover) gives
         # registration little to hold on to: a geometric fallback would slide along it.
         new_surface = None
@@ -363,62 +430,86 @@ class Registrar:
         attempts = []
         for method in order:
             try:
-                T = self._run(method, self._icp_src, tgt)
+                T = self._run(method, prob.icp_src, tgt)
             except RuntimeError as exc:  # Open3D raises on degenerate input
-                attempts.append(Attempt(method, np.eye(4), 0.0, 0.0, False, f"failed: {exc}"))
+                attempts.append(Attempt(method, np.eye(4), 0.0, 0.0, False, (Reason("icp", f"failed: {exc}", method),)))
                 continue
-            a = self._check(method, src, tgt, T)
+            a = self._check(method, prob, T)
             if unverified_handover and method == p.method and method != "paper_icp" \
                     and a.fitness < p.handover_restart_below:
-                T, a = self._restarted(method, src, tgt, T, a)
+                T, a = self._restarted(method, prob, T, a)
             if a.accepted and method != "kinematic":
                 # ICP can slide along flat or symmetric surfaces onto a wrong overlap (more
                 # overlap, not the right one): the colors then disagree. A move away from
                 # the kinematic pose must not make colors worse, and a purely geometric one
                 # must also clearly improve the overlap.
-                kin = self._check("kinematic", src, tgt, np.eye(4))
+                kin = self._check("kinematic", prob, np.eye(4))
                 if kin.fitness > 0 and a.color_residual > kin.color_residual + p.max_color_worsening:
-                    a.accepted = False
-                    a.reason = (f"colors agree worse than at the kinematic pose ({a.color_residual:.3f} vs "
-                                f"{kin.color_residual:.3f})")
+                    a = dataclasses.replace(a, accepted=False, reasons=(Reason(
+                        "colors", f"colors agree worse than at the kinematic pose ({a.color_residual:.3f} vs "
+                                  f"{kin.color_residual:.3f})", method),))
                 elif method == "point_to_plane" and kin.accepted and a.fitness < kin.fitness + p.min_fitness_gain:
-                    a.accepted = False
-                    a.reason = f"fitness {a.fitness:.2f} not better than the kinematic pose's {kin.fitness:.2f}"
+                    a = dataclasses.replace(a, accepted=False, reasons=(Reason(
+                        "gain", f"fitness {a.fitness:.2f} not better than the kinematic pose's {kin.fitness:.2f}",
+                        method),))
             attempts.append(a)
             if a.accepted:
                 observed = T
                 if src_normals is not None and p.min_observability > 0:
                     observed = observable_correction(T, src_points, src_normals, p.min_observability)[0]
                 return RegistrationResult(True, method, T, a.fitness, a.rmse,
-                                          self._summary(attempts), attempts, observed, slip=a.tier == "slip")
+                                          self._summary(attempts), attempts, observed, slip=a.tier == "slip",
+                                          decision=ACCEPTED, tier=a.tier,
+                                          reasons=(self._acceptance(a),) + self._refusals(attempts))
         if new_surface is not None:
             fit, rmse = evaluate(src, tgt, np.eye(4), p.eval_distance)
             return RegistrationResult(True, "kinematic", np.eye(4), fit, rmse,
                                       f"kinematic pose kept: mostly new surface ({new_surface} model voxels "
                                       f"expected in view, nothing to check against); " + self._summary(attempts),
-                                      attempts)
+                                      attempts, decision=NEW_SURFACE,
+                                      reasons=(Reason("new_surface", f"{new_surface} model voxels expected in view: "
+                                                      "mostly new surface, nothing to check against"),)
+                                      + self._refusals(attempts))
         best = max(attempts, key=lambda a: a.fitness)
         return RegistrationResult(False, best.method, best.transformation, best.fitness, best.rmse,
-                                  "view disagrees with the model: " + self._summary(attempts), attempts)
+                                  "view disagrees with the model: " + self._summary(attempts), attempts,
+                                  decision=DISAGREES, reasons=self._refusals(attempts))
 
-    def _restarted(self, method: str, src, tgt, T: np.ndarray, a: Attempt) -> tuple[np.ndarray, Attempt]:
+    def tiers(self, unverified_handover: bool) -> list:
+        """The bounds a correction is checked against, in order: the handover's (and a larger
+        turn needing a clearly better fit) when the kinematic pose rests on an unconfirmed
+        handover, else the normal ones (and the slip tier when on)."""
+        p = self.params
+        wide_fit = max(p.min_fitness, p.handover_min_fitness)
+        if unverified_handover:
+            return [Tier("handover", p.handover_max_translation, p.handover_max_rotation_deg, wide_fit, 0.0),
+                    Tier("turn", p.handover_max_translation, p.handover_turn_max_rotation_deg, wide_fit,
+                         p.handover_turn_min_gain)]
+        tiers = [Tier("normal", p.max_translation, p.max_rotation_deg, p.min_fitness, 0.0)]
+        if p.slip_min_gain > 0:
+            tiers.append(Tier("slip", p.handover_max_translation, p.handover_max_rotation_deg, wide_fit,
+                              p.slip_min_gain))
+        return tiers
+
+    def _restarted(self, method: str, prob: RegistrationProblem, T: np.ndarray,
+                   a: Attempt) -> tuple[np.ndarray, Attempt]:
         """The best accepted fit of ICP from turns about the view's centroid
         (handover_restart_deg, about three axes each way) when it clearly beats the fit from
         the kinematic pose: after a push or a handover the object may have turned far, and
         ICP from where it was stops short."""
         p = self.params
         best = None
-        c = self._centroid
+        c = prob.centroid
         for deg in p.handover_restart_deg:
             for axis in np.vstack([np.eye(3), -np.eye(3)]):
                 S = np.eye(4)
                 S[:3, :3] = Rotation.from_rotvec(np.radians(deg) * axis).as_matrix()
                 S[:3, 3] = c - S[:3, :3] @ c
                 try:
-                    U = self.multiscale_icp(self._icp_src, tgt, colored=(method == "colored_icp"), init=S)
+                    U = self.multiscale_icp(prob.icp_src, prob.tgt, colored=(method == "colored_icp"), init=S)
                 except RuntimeError:
                     continue
-                b = self._check(method, src, tgt, U)
+                b = self._check(method, prob, U)
                 if b.accepted and (best is None or b.fitness > best[1].fitness):
                     best = (U, b)
         if best is None or best[1].fitness < a.fitness + p.handover_restart_min_gain:
@@ -544,75 +635,99 @@ class Registrar:
             if best is None or fit > best[0]:
                 best = (fit, rmse, U)
         if best is None:
-            return RegistrationResult(False, "relocate", message="no start converged")
+            return RegistrationResult(False, "relocate", message="no start converged", decision=NOT_RELOCATED,
+                                      reasons=(Reason("icp", "no start converged", "relocate"),))
         fit, rmse, T = best
         reasons = []
         if fit < p.relocate_min_fitness:
-            reasons.append(f"fitness {fit:.2f} < {p.relocate_min_fitness:.2f}")
+            reasons.append(Reason("fitness", f"fitness {fit:.2f} < {p.relocate_min_fitness:.2f}", "relocate"))
         if fit < kin_fit + p.min_fitness_gain:
-            reasons.append(f"fitness {fit:.2f} not better than the kinematic pose's {kin_fit:.2f}")
+            reasons.append(Reason("gain", f"fitness {fit:.2f} not better than the kinematic pose's {kin_fit:.2f}",
+                                  "relocate"))
         if rmse > p.max_rmse:
-            reasons.append(f"rmse {rmse * 1000:.2f} mm > {p.max_rmse * 1000:.2f} mm")
+            reasons.append(Reason("rmse", f"rmse {rmse * 1000:.2f} mm > {p.max_rmse * 1000:.2f} mm", "relocate"))
         msg = (f"fitness {fit:.2f} (kinematic {kin_fit:.2f}), rmse {rmse * 1000:.2f} mm, turn "
                f"{np.degrees(rotation_angle(T)):.0f} deg, center moved {centroid_shift(T, cs) * 1000:.0f} mm")
-        return RegistrationResult(not reasons, "relocate", T, fit, rmse,
-                                  msg + ("" if not reasons else " rejected (" + "; ".join(reasons) + ")"))
+        if not reasons:
+            return RegistrationResult(True, "relocate", T, fit, rmse, msg, decision=RELOCATED,
+                                      reasons=(Reason("relocate", msg, "relocate"),))
+        return RegistrationResult(False, "relocate", T, fit, rmse,
+                                  msg + " rejected (" + "; ".join(r.text for r in reasons) + ")",
+                                  decision=NOT_RELOCATED, reasons=tuple(reasons))
 
     # -- acceptance -----------------------------------------------------------------
-    def _check(self, method: str, src, tgt, T: np.ndarray) -> Attempt:
+    def _check(self, method: str, prob: RegistrationProblem, T: np.ndarray) -> Attempt:
+        """T checked against the first tier whose bounds hold it (the kinematic pose: against
+        the overlap it needs), with the reasons it fails, if any."""
         p = self.params
         if not np.all(np.isfinite(T)):
-            return Attempt(method, T, 0.0, 0.0, False, "non-finite transformation")
-        tiers = self._tiers
-        fit, rmse, cres = self._agreement(src, tgt, T)
-        dt = centroid_shift(T, getattr(self, "_centroid", np.zeros(3)))
+            return Attempt(method, T, 0.0, 0.0, False, (Reason("finite", "non-finite transformation", method),))
+        tiers = prob.tiers
+        fit, rmse, cres = self._agreement(prob, T)
+        dt = centroid_shift(T, prob.centroid)
         dr = np.degrees(rotation_angle(T))
         reasons, name = [], ""
         if method == "kinematic":
-            min_fit = p.min_fitness if self._trust_kinematics else max(p.min_fitness, p.handover_min_fitness)
+            min_fit = p.min_fitness if prob.trust_kinematics else max(p.min_fitness, p.handover_min_fitness)
         else:
-            tier = next((t for t in tiers if dt <= t[0] and dr <= t[1]), None)
+            tier = next((t for t in tiers if dt <= t.max_translation and dr <= t.max_rotation_deg), None)
             if tier is None:
-                max_t, max_r = max(t[0] for t in tiers), max(t[1] for t in tiers)
+                max_t = max(t.max_translation for t in tiers)
+                max_r = max(t.max_rotation_deg for t in tiers)
                 if dt > max_t:
-                    reasons.append(f"correction {dt * 1000:.1f} mm > {max_t * 1000:.1f} mm")
+                    reasons.append(Reason("translation", f"correction {dt * 1000:.1f} mm > {max_t * 1000:.1f} mm",
+                                          method))
                 if dr > max_r:
-                    reasons.append(f"rotation {dr:.1f} deg > {max_r:.1f} deg")
-                min_fit = tiers[0][2]
+                    reasons.append(Reason("rotation", f"rotation {dr:.1f} deg > {max_r:.1f} deg", method))
+                min_fit = tiers[0].min_fitness
             else:
-                _, _, min_fit, gain, name = tier
+                min_fit, gain, name = tier.min_fitness, tier.min_gain, tier.name
                 if gain > 0:
-                    kin_fit = self._agreement(src, tgt, np.eye(4))[0]
+                    kin_fit = self._agreement(prob, np.eye(4))[0]
                     if fit < kin_fit + gain:
                         base = tiers[0]
-                        past = (f"rotation {dr:.1f} deg > {base[1]:.1f} deg" if dr > base[1]
-                                else f"correction {dt * 1000:.1f} mm > {base[0] * 1000:.1f} mm")
-                        reasons.append(f"{past} and fitness {fit:.2f} not {gain:.2f} above the kinematic "
-                                       f"pose's {kin_fit:.2f}")
+                        past = (f"rotation {dr:.1f} deg > {base.max_rotation_deg:.1f} deg"
+                                if dr > base.max_rotation_deg
+                                else f"correction {dt * 1000:.1f} mm > {base.max_translation * 1000:.1f} mm")
+                        reasons.append(Reason("gain", f"{past} and fitness {fit:.2f} not {gain:.2f} above the "
+                                                      f"kinematic pose's {kin_fit:.2f}", method))
         if fit < min_fit:
-            reasons.append(f"fitness {fit:.2f} < {min_fit:.2f}")
+            reasons.append(Reason("fitness", f"fitness {fit:.2f} < {min_fit:.2f}", method))
         if fit > 0 and rmse > p.max_rmse:
-            reasons.append(f"rmse {rmse * 1000:.2f} mm > {p.max_rmse * 1000:.2f} mm")
-        return Attempt(method, T, fit, rmse, not reasons, "; ".join(reasons), cres, name)
+            reasons.append(Reason("rmse", f"rmse {rmse * 1000:.2f} mm > {p.max_rmse * 1000:.2f} mm", method))
+        return Attempt(method, T, fit, rmse, not reasons, tuple(reasons), cres, name, dt, dr, min_fit)
 
-    def _agreement(self, src, tgt, T: np.ndarray) -> tuple[float, float, float]:
+    def _agreement(self, prob: RegistrationProblem, T: np.ndarray) -> tuple[float, float, float]:
         """(fitness, inlier RMSE, mean chromaticity L1 difference of the inlier pairs) at T."""
-        tree, sp, sc, tc = self._agree
-        if tree is None:
+        if prob.tree is None:
             return 0.0, 0.0, 0.0
-        nn = getattr(self, "_nearest_at_identity", None)
+        nn = prob.nearest_at_identity
         if nn is not None and np.array_equal(T, np.eye(4)):
             # The kinematic pose: the overlap query already found every point's nearest neighbour.
             d, idx = nn
             d = np.where(d <= self.params.eval_distance, d, np.inf)
         else:
-            d, idx = tree.query(transform_points(T, sp), distance_upper_bound=self.params.eval_distance)
+            d, idx = prob.tree.query(transform_points(T, prob.points), distance_upper_bound=self.params.eval_distance)
         ok = np.isfinite(d)
         if not ok.any():
             return 0.0, 0.0, 0.0
         fit, rmse = float(ok.mean()), float(np.sqrt(np.mean(d[ok] ** 2)))
-        cres = float(np.abs(sc[ok] - tc[idx[ok]]).sum(axis=1).mean())
+        cres = float(np.abs(prob.src_chroma[ok] - prob.tgt_chroma[idx[ok]]).sum(axis=1).mean())
         return fit, rmse, cres
+
+    @staticmethod
+    def _acceptance(a: Attempt) -> Reason:
+        """Why an accepted attempt passed: the bounds that held it (the kinematic pose: its overlap)."""
+        if not a.tier:
+            return Reason("fitness", f"the kinematic pose overlaps the model: fitness {a.fitness:.2f} >= "
+                                     f"{a.min_fitness:.2f}", a.method)
+        return Reason("bounds", f"correction {a.shift * 1000:.1f} mm / {a.turn_deg:.1f} deg within the {a.tier} "
+                                f"bounds, fitness {a.fitness:.2f} >= {a.min_fitness:.2f}", a.method)
+
+    @staticmethod
+    def _refusals(attempts) -> tuple:
+        """The reasons of every refused attempt, in order."""
+        return tuple(r for a in attempts if not a.accepted for r in a.reasons)
 
     @staticmethod
     def _summary(attempts) -> str:
