@@ -99,6 +99,62 @@ def test_corrupted_frame_is_rejected_and_model_unchanged(world, corruption):
     assert good.accepted, good.message
 
 
+
+def test_each_stage_of_a_view_keeps_its_contract(world):
+    """One captured view through add_view's stages one at a time: the crop keeps only
+    points within crop_radius of the expected object, one per voxel; the self filter only
+    removes points; normals face the camera; registration changes nothing; the merge puts
+    the corrected view into P_i and the model. A refusing stage leaves the model as it was."""
+    import dataclasses
+    import time
+    from regrasp_common.core.voxel_map import pack, voxel_coords
+    mb = fresh_builder(world, 3)
+    cap = world["caps"][3]
+    names, pos = world["names"], measured(world["names"], cap.positions)
+    cfg = mb.config
+    before = snapshot(mb)
+    view = mb._validate(cap.points, cap.colors, CAM, names, pos, time.perf_counter())
+    center = transform_points(view.T_base_obj, mb.crop_center[None])[0]
+    raw = transform_points(view.T_base_sensor, view.points)
+    assert np.linalg.norm(raw - center, axis=1).max() > cfg.crop_radius      # something to crop
+    mb._crop(view)
+    assert 0 < len(view.points) < len(raw)
+    assert np.linalg.norm(view.points - center, axis=1).max() <= cfg.crop_radius + 1e-9
+    keys = pack(voxel_coords(view.points, cfg.voxel_size))
+    assert len(np.unique(keys)) == len(keys)
+    cropped = {tuple(p) for p in view.points}
+    mb._filter_robot(view)
+    assert 0 < len(view.points) < len(cropped)                     # the holding fingers go
+    assert all(tuple(p) in cropped for p in view.points)
+    mb._remove_outliers(view)
+    assert view.n_view == len(view.cloud.points) >= cfg.min_view_points
+    mb._estimate_normals(view)
+    np.testing.assert_allclose(np.linalg.norm(view.vn, axis=1), 1.0, atol=1e-6)
+    camera = transform_points(view.T_obj_base @ view.T_base_sensor, np.zeros((1, 3)))[0]
+    assert np.all(np.einsum("ij,ij->i", view.vn, camera - view.vp) >= 0)
+    reg = mb._register(view)
+    assert reg.accepted and reg.method == "colored_icp", reg.message
+    assert same(before, snapshot(mb)), "a stage before the merge changed the model"
+    r = mb._accept(view, reg)
+    assert r.accepted and len(mb.model) >= len(before[2])
+    moved = transform_points(reg.transformation, view.vp)
+    assert np.all(np.isin(pack(voxel_coords(moved, cfg.voxel_size)), mb.model.keys))
+    assert np.all(np.isin(pack(voxel_coords(moved, cfg.voxel_size)), mb.P_i.keys))
+    # The outlier stage refuses a view with too few points left: nothing changes.
+    after = snapshot(mb)
+    mb.config = dataclasses.replace(cfg, min_view_points=10 ** 6)
+    refused = mb.add_view(cap.points, cap.colors, CAM, names, pos)
+    mb.config = cfg
+    assert not refused.accepted and "object points left" in refused.message, refused.message
+    assert same(after, snapshot(mb))
+    # The first view has nothing to register against.
+    first = ModelBuilder(world["urdf"])
+    first.reset("left", np.eye(4))
+    view = first._validate(cap.points, cap.colors, CAM, names, pos, time.perf_counter())
+    for stage in (first._crop, first._filter_robot, first._remove_outliers, first._estimate_normals):
+        stage(view)
+    assert first._register(view) is None and view.timings["registration"] == 0.0
+
 def test_handover_carries_the_object_frame(world):
     left, names = world["left"], world["names"]
     mb = fresh_builder(world, 5)

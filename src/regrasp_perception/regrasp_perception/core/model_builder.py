@@ -1,8 +1,8 @@
 """The in-hand object model: views in, colored voxel model out (paper Algorithm 1, steps 1-3).
 
 `ModelBuilder` is the one code path shared by the online node and the offline rebuild:
-reset (fix the object frame), add_view (filter, place by kinematics, register, merge into
-P_i), commit_grasp (P <- P + P_i, hand the object frame to the new hand), check_finish
+reset (fix the object frame), add_view (named stages: validate, crop, self filter,
+outliers, normals, register, then merge into P_i or set aside for re-location), commit_grasp (P <- P + P_i, hand the object frame to the new hand), check_finish
 (update ratio of Algorithm 3). Every refusal leaves the model exactly as it was.
 """
 from __future__ import annotations
@@ -139,6 +139,37 @@ class FinishResult:
     message: str
 
 
+@dataclass
+class _View:
+    """One view on its way through ModelBuilder._add_view's stages."""
+
+    names: Sequence[str]
+    positions: Sequence[float]
+    points: np.ndarray              # sensor frame until the crop, base frame after it
+    colors: np.ndarray
+    q: np.ndarray                   # the configuration the view was taken in
+    T_base_sensor: np.ndarray
+    T_base_obj: np.ndarray
+    t0: float                       # when add_view started (perf_counter)
+    notes: list = field(default_factory=list)
+    timings: dict = field(default_factory=dict)
+    cloud: o3d.geometry.PointCloud | None = None   # after the outlier removal (base frame)
+    n_view: int = 0
+    t_prepare: float = 0.0
+    T_obj_base: np.ndarray | None = None
+    vp: np.ndarray | None = None    # points, normals, colors in the object frame
+    vn: np.ndarray | None = None
+    vc: np.ndarray | None = None
+
+
+class _Refused(Exception):
+    """A stage of _add_view refused the view; `result` says why (nothing changed)."""
+
+    def __init__(self, why: str, **fields):
+        super().__init__(why)
+        self.result = ViewResult(False, "view rejected: " + why, **fields)
+
+
 class ModelBuilder:
     """P (earlier grasps), P_i (current grasp) and the object frame that places views."""
 
@@ -205,108 +236,167 @@ class ModelBuilder:
         return res
 
     def _add_view(self, points, colors, frame_id, names, positions, camera_pose_base, t0) -> ViewResult:
-        cfg = self.config
+        """One view through the stages; a stage that refuses it returns before the model changes."""
+        try:
+            view = self._validate(points, colors, frame_id, names, positions, t0)
+            self._check_camera_pose(view, camera_pose_base)
+            self._crop(view)
+            self._filter_robot(view)
+            self._remove_outliers(view)
+            self._estimate_normals(view)
+            reg = self._register(view)
+            if reg is not None and not reg.accepted:
+                return self._set_aside(view, reg)
+            return self._accept(view, reg)
+        except _Refused as exc:
+            return exc.result
+
+    # -- the stages of _add_view --------------------------------------------------------
+    def _validate(self, points, colors, frame_id, names, positions, t0) -> "_View":
+        """Refuse what cannot be a view of the object (no model frame, no points, no color,
+        no known frame): nothing downstream has to guess."""
         if not self.is_set:
-            return ViewResult(False, "view rejected: the model is not reset (call reset with the holding arm)")
+            raise _Refused("the model is not reset (call reset with the holding arm)")
         pts = np.asarray(points, dtype=float).reshape(-1, 3) if points is not None else np.empty((0, 3))
         if len(pts) == 0:
-            return ViewResult(False, "view rejected: the cloud is empty")
+            raise _Refused("the cloud is empty")
         if colors is None:
-            return ViewResult(False, "view rejected: the cloud has no color (rgb field); color ICP needs it")
+            raise _Refused("the cloud has no color (rgb field); color ICP needs it")
         cols = np.asarray(colors, dtype=float).reshape(-1, 3)
         if len(cols) != len(pts):
-            return ViewResult(False, f"view rejected: {len(pts)} points but {len(cols)} colors")
+            raise _Refused(f"{len(pts)} points but {len(cols)} colors")
         finite = np.all(np.isfinite(pts), axis=1) & np.all(np.isfinite(cols), axis=1)
         if not finite.any():
-            return ViewResult(False, "view rejected: every point is NaN/inf")
+            raise _Refused("every point is NaN/inf")
         pts, cols = pts[finite], cols[finite]
         if not np.any(cols > 0):
-            return ViewResult(False, "view rejected: the cloud is colorless (every rgb is 0)")
+            raise _Refused("the cloud is colorless (every rgb is 0)")
         if not frame_id:
-            return ViewResult(False, "view rejected: the cloud has no frame_id")
+            raise _Refused("the cloud has no frame_id")
         q = self.frame.configuration(names, positions, required_arms=(self.frame.holding_arm,))
         try:
             T_base_sensor = self.robot.frame_pose(q, frame_id)
         except KeyError:
-            return ViewResult(False, f"view rejected: unknown frame '{frame_id}' (not a frame of the robot)")
-        notes = []
+            raise _Refused(f"unknown frame '{frame_id}' (not a frame of the robot)") from None
+        return _View(names, positions, pts, cols, q, T_base_sensor, self.frame.object_in_base(q), t0)
+
+    def _check_camera_pose(self, view: "_View", camera_pose_base) -> None:
+        """Warn when the given camera pose is far from the kinematic one: the kinematics
+        place the view, the given pose only cross-checks them."""
         if camera_pose_base is not None:
-            T_cam = self.robot.frame_pose(q, CAMERA_FRAME)
+            T_cam = self.robot.frame_pose(view.q, CAMERA_FRAME)
             d = np.linalg.norm(T_cam[:3, 3] - np.asarray(camera_pose_base)[:3, 3])
-            if d > cfg.camera_pose_tolerance:
-                notes.append(f"warning: given camera pose is {d * 1000:.1f} mm from the kinematic one "
-                             f"(using kinematics)")
-        timings = {}
+            if d > self.config.camera_pose_tolerance:
+                view.notes.append(f"warning: given camera pose is {d * 1000:.1f} mm from the kinematic one "
+                                  f"(using kinematics)")
+
+    def _crop(self, view: "_View") -> None:
+        """Keep the points in range and within crop_radius of the expected object, then one
+        per voxel: everything after this costs per voxel, not per pixel."""
+        cfg = self.config
         # Range gate and crop (a sphere around the expected object), both in the sensor
         # frame: only the points kept are moved to the base frame.
-        T_base_obj = self.frame.object_in_base(q)
-        center_b = transform_points(T_base_obj, self.crop_center[None])[0]
-        center_s = transform_points(invert(T_base_sensor), center_b[None])[0]
+        center_b = transform_points(view.T_base_obj, self.crop_center[None])[0]
+        center_s = transform_points(invert(view.T_base_sensor), center_b[None])[0]
+        pts = view.points
         r2 = np.einsum("ij,ij->i", pts, pts)
         keep = (r2 >= cfg.min_range ** 2) & (r2 <= cfg.max_range ** 2)
         keep &= SelfFilter.sphere_mask(pts, center_s, cfg.crop_radius)
-        pts_b, cols = transform_points(T_base_sensor, pts[keep]), cols[keep]
-        # Constant density first: everything after this costs per voxel, not per pixel.
-        pts_b, cols, _ = voxel_downsample(pts_b, cols, cfg.voxel_size)
-        timings["crop"] = time.perf_counter() - t0
+        pts_b, cols = transform_points(view.T_base_sensor, pts[keep]), view.colors[keep]
+        view.points, view.colors, _ = voxel_downsample(pts_b, cols, cfg.voxel_size)
+        view.timings["crop"] = time.perf_counter() - view.t0
+
+    def _filter_robot(self, view: "_View") -> None:
+        """Remove the robot's own points (its geometry posed by the view's joint state): a
+        finger merged into the model would be modeled as the object."""
         t1 = time.perf_counter()
-        robot = (self.self_filter.robot_mask(pts_b, names, positions, self.frame.holding_arm,
-                                             camera=T_base_sensor[:3, 3])
+        pts_b = view.points
+        robot = (self.self_filter.robot_mask(pts_b, view.names, view.positions, self.frame.holding_arm,
+                                             camera=view.T_base_sensor[:3, 3])
                  if len(pts_b) else np.zeros(0, bool))
-        pts_b, cols = pts_b[~robot], cols[~robot]
-        timings["self_filter"] = time.perf_counter() - t1
-        t1 = time.perf_counter()
-        pcd = make_cloud(pts_b, cols)
-        if cfg.outlier_neighbors > 0 and len(pts_b):
+        view.points, view.colors = pts_b[~robot], view.colors[~robot]
+        view.timings["self_filter"] = time.perf_counter() - t1
+
+    def _remove_outliers(self, view: "_View") -> None:
+        """Drop isolated points (sensor speckle, mixed pixels at edges), and refuse a view
+        with too few object points left to register or to trust."""
+        cfg = self.config
+        view.t_prepare = time.perf_counter()
+        pcd = make_cloud(view.points, view.colors)
+        if cfg.outlier_neighbors > 0 and len(view.points):
             pcd, _ = pcd.remove_radius_outlier(cfg.outlier_neighbors, cfg.outlier_radius_factor * cfg.voxel_size)
-        n_view = len(pcd.points)
-        if n_view < cfg.min_view_points:
-            return ViewResult(False, f"view rejected: only {n_view} object points left after the crop and "
-                                     f"self filter (< {cfg.min_view_points}); is the object in view?",
-                              points_in_view=n_view, timings=timings)
-        pcd.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=2.5 * cfg.voxel_size, max_nn=30))
-        pcd.orient_normals_towards_camera_location(T_base_sensor[:3, 3])
-        T_obj_base = invert(T_base_obj)
-        vp = transform_points(T_obj_base, np.asarray(pcd.points))
-        vn = rotate_vectors(T_obj_base, np.asarray(pcd.normals))
-        vc = np.asarray(pcd.colors)
-        timings["prepare"] = time.perf_counter() - t1
+        view.cloud, view.n_view = pcd, len(pcd.points)
+        if view.n_view < cfg.min_view_points:
+            raise _Refused(f"only {view.n_view} object points left after the crop and self filter "
+                           f"(< {cfg.min_view_points}); is the object in view?",
+                           points_in_view=view.n_view, timings=view.timings)
+
+    def _estimate_normals(self, view: "_View") -> None:
+        """Normals facing the camera, then the view in the object frame: registration and
+        the model compare surfaces there."""
+        pcd = view.cloud
+        pcd.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=2.5 * self.config.voxel_size, max_nn=30))
+        pcd.orient_normals_towards_camera_location(view.T_base_sensor[:3, 3])
+        view.T_obj_base = invert(view.T_base_obj)
+        view.vp = transform_points(view.T_obj_base, np.asarray(pcd.points))
+        view.vn = rotate_vectors(view.T_obj_base, np.asarray(pcd.normals))
+        view.vc = np.asarray(pcd.colors)
+        view.timings["prepare"] = time.perf_counter() - view.t_prepare
+
+    def _register(self, view: "_View"):
+        """The view against everything modeled so far (P and P_i), under the bounds this
+        grasp's state calls for; None for the first view (nothing to register against)."""
+        cfg = self.config
         t1 = time.perf_counter()
-        # Register against everything modeled so far (P and P_i).
+        if not len(self.model):
+            view.timings["registration"] = 0.0
+            return None
+        # A view of mostly unseen surface (the side the previous hand hid; in the first
+        # tour, a side no view has shown yet) keeps its kinematic pose. Whether it borders
+        # the model is asked only of such a view (a KD-tree over the model).
+        if len(self.P_i) == 0 and len(self.P) > 0:
+            new_surface_ok = True
+        elif cfg.new_surface_in_any_view:
+            new_surface_ok = lambda pts=view.vp: self._adjacent_fraction(pts) >= cfg.new_surface_min_adjacent  # noqa: E731
+        else:
+            new_surface_ok = False
+        cam_obj = transform_points(view.T_obj_base, view.T_base_sensor[:3, 3][None])[0]
+        reg = self.registrar.register(view.vp, view.vc, view.vn, self.model.points(), self.model.colors(),
+                                      self.model.normals(), camera_origin=cam_obj, allow_new_surface=new_surface_ok,
+                                      unverified_handover=self.handover_unverified,
+                                      trust_kinematics=not self._object_moves)
+        view.timings["registration"] = time.perf_counter() - t1
+        return reg
+
+    def _set_aside(self, view: "_View", reg) -> ViewResult:
+        """A refused view of an unconfirmed grasp waits (the last 8) for re-location: the
+        object may have moved past every bound, and the refused views together can find
+        where to (at the N-th refused view in a row, then at every third one more)."""
+        cfg = self.config
+        message = "view rejected: " + reg.message
+        if self.handover_unverified and cfg.relocate_after_views > 0:
+            self._unplaced.append((view.vp, view.vc, view.vn, np.asarray(view.cloud.points), list(view.names),
+                                   list(view.positions), view.T_obj_base @ view.T_base_sensor))
+            self._refused_in_a_row += 1
+            self._unplaced = self._unplaced[-8:]
+            # At the N-th refused view, then at every third one more (each try ~2 s).
+            k = self._refused_in_a_row - cfg.relocate_after_views
+            if k >= 0 and k % 3 == 0:
+                relocated = self._relocate(view.n_view, view.timings)
+                if isinstance(relocated, ViewResult):
+                    return relocated
+                message += f"; the {len(self._unplaced)} refused views of this grasp together: {relocated}"
+        return ViewResult(False, message, points_in_view=view.n_view,
+                          registration=reg.method, fitness=reg.fitness, rmse=reg.rmse, timings=view.timings)
+
+    def _accept(self, view: "_View", reg) -> ViewResult:
+        """Merge the registered view into P_i and the model, and let the hand's pose in the
+        object frame follow the correction as far as the grasp's state allows."""
+        cfg = self.config
+        vp, vc, vn, notes, timings = view.vp, view.vc, view.vn, view.notes, view.timings
         method, fit, rmse, delta, reg_msg = "kinematic", 0.0, 0.0, np.eye(4), ""
         observed, slip = delta, False
-        if len(self.model):
-            # A view of mostly unseen surface (the side the previous hand hid; in the first
-            # tour, a side no view has shown yet) keeps its kinematic pose. Whether it borders
-            # the model is asked only of such a view (a KD-tree over the model).
-            if len(self.P_i) == 0 and len(self.P) > 0:
-                new_surface_ok = True
-            elif cfg.new_surface_in_any_view:
-                new_surface_ok = lambda pts=vp: self._adjacent_fraction(pts) >= cfg.new_surface_min_adjacent  # noqa: E731
-            else:
-                new_surface_ok = False
-            cam_obj = transform_points(T_obj_base, T_base_sensor[:3, 3][None])[0]
-            reg = self.registrar.register(vp, vc, vn, self.model.points(), self.model.colors(), self.model.normals(),
-                                          camera_origin=cam_obj, allow_new_surface=new_surface_ok,
-                                          unverified_handover=self.handover_unverified,
-                                          trust_kinematics=not self._object_moves)
-            timings["registration"] = time.perf_counter() - t1
-            if not reg.accepted:
-                message = "view rejected: " + reg.message
-                if self.handover_unverified and cfg.relocate_after_views > 0:
-                    self._unplaced.append((vp, vc, vn, np.asarray(pcd.points), list(names), list(positions),
-                                           T_obj_base @ T_base_sensor))
-                    self._refused_in_a_row += 1
-                    self._unplaced = self._unplaced[-8:]
-                    # At the N-th refused view, then at every third one more (each try ~2 s).
-                    k = self._refused_in_a_row - cfg.relocate_after_views
-                    if k >= 0 and k % 3 == 0:
-                        relocated = self._relocate(n_view, timings)
-                        if isinstance(relocated, ViewResult):
-                            return relocated
-                        message += f"; the {len(self._unplaced)} refused views of this grasp together: {relocated}"
-                return ViewResult(False, message, points_in_view=n_view,
-                                  registration=reg.method, fitness=reg.fitness, rmse=reg.rmse, timings=timings)
+        if reg is not None:
             method, fit, rmse, delta, reg_msg = reg.method, reg.fitness, reg.rmse, reg.transformation, reg.message
             observed = delta if reg.observed is None else reg.observed
             slip = reg.slip
@@ -314,13 +404,11 @@ class ModelBuilder:
                 notes.append("the object moved in the hand: its pose follows")
             view_center = vp.mean(axis=0)
             vp, vn = transform_points(delta, vp), rotate_vectors(delta, vn)
-        else:
-            timings["registration"] = 0.0
         t1 = time.perf_counter()
-        self._merge(vp, vc, vn, np.asarray(pcd.points), names, positions)
+        self._merge(vp, vc, vn, np.asarray(view.cloud.points), view.names, view.positions)
         timings["remnants"] = time.perf_counter() - t1
         self._clear_unplaced()
-        camera_in_object = delta @ T_obj_base @ T_base_sensor
+        camera_in_object = delta @ view.T_obj_base @ view.T_base_sensor
         if method != "kinematic":
             if cfg.update_hand_from_registration and (self.handover_unverified or slip):
                 # After a handover (or a suspected push), or a slip: the whole correction,
@@ -343,7 +431,7 @@ class ModelBuilder:
                f"{np.degrees(rotation_angle(delta)):.2f} deg)")
         if notes:
             msg += "; " + "; ".join(notes)
-        return ViewResult(True, msg, points_in_view=n_view, registration=method, fitness=fit, rmse=rmse,
+        return ViewResult(True, msg, points_in_view=view.n_view, registration=method, fitness=fit, rmse=rmse,
                           correction=delta, camera_in_object=camera_in_object, timings=timings)
 
     def _merge(self, vp, vc, vn, points_base, names, positions) -> None:
