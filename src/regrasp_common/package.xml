@@ -13,7 +13,8 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <!-- Not in rosdep: installed from PyPI by scripts/setup.sh (scripts/requirements/python.txt):
-       pin, example-robot-data, open3d (the metrics' point-to-mesh distances). -->
+       pin, example-robot-data, open3d (the metrics' point-to-mesh distances), trimesh (the
+       links' mesh hulls, core/urdf_geometry.py). -->
 
   <test_depend>python3-pytest</test_depend>
 

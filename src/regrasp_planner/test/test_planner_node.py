@@ -35,7 +35,7 @@ def test_planner_services_over_dds(run_node, ros_node):
 
     # The object frame is the hand frame at the initial grasp (CONVENTIONS.md): a box
     # held between the pads, centered on the grasp center.
-    from regrasp_planner.core.gripper import GripperModel
+    from regrasp_common.core.gripper import GripperModel
     from regrasp_common.core.robot_model import RobotModel
     gm = GripperModel(RobotModel(talos_urdf()), "left")
     center = gm.grasp_center_for_width(0.05)

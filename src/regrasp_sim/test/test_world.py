@@ -199,10 +199,34 @@ def test_noisy_capture_with_measured_camera_pose(world):
 
 @pytest.fixture(scope="module")
 def left_gripper(world):
-    from regrasp_planner.core.gripper import GripperModel
+    from regrasp_common.core.gripper import GripperModel
     from regrasp_common.core.robot_model import RobotModel
     return GripperModel(RobotModel(world.urdf), "left")
 
+
+
+def test_the_reset_pad_window_lies_inside_the_gripper_models_pads(world, left_gripper):
+    """The window a reset grasp holds the object in comes from the planner's gripper model:
+    inside its fingertips across the fingers, between the open pads' palm-side end and the
+    closed fingertips' far end, its palm keep-out between the pads and the palm. On TALOS it
+    is the window the benchmark's reset grasps were sampled with: a change of it changes
+    every built-in object's reset grasp."""
+    from regrasp_sim.core.world import GRASP_CENTER, PadWindow, pad_window
+    w = world.pad_window
+    assert pad_window(left_gripper) == w
+    assert w == PadWindow(half_x=0.045, z_range=(-0.158, -0.095), palm_z=-0.092, palm_half=0.058)
+    opened = left_gripper.fingertip_windows(left_gripper.max_width)
+    closed = left_gripper.fingertip_windows(left_gripper.min_width)
+    assert 0 < w.half_x < max(max(-f[1], f[2]) for f in opened)
+    top, tip = min(f[3] for f in opened), max(f[4] for f in closed)
+    assert -tip < w.z_range[0] < GRASP_CENTER[2] < w.z_range[1] < -top
+    assert w.z_range[1] < w.palm_z < -top + 0.005
+    # The keep-out covers the palm (the hand link's own pieces) across.
+    palm = np.vstack([p.vertices for p in left_gripper.pieces() if p.link == left_gripper.hand_frame])
+    assert np.abs(palm[:, :2]).max() <= w.palm_half
+    # What the static grasp model tests with, by default: the same window.
+    inside = np.array([[0.0, 0.0, -0.12], [0.0, 0.0, -0.09], [0.05, 0.0, -0.12]])
+    np.testing.assert_array_equal(w.between_pads(inside), [True, False, False])
 
 @pytest.mark.parametrize("name", list_objects())
 def test_every_builtin_object_is_held_and_renders_in_color(world, left_gripper, name):

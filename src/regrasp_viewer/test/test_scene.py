@@ -99,7 +99,7 @@ def test_planner_and_perception_markers_become_primitives(scene, urdf):
 def test_grasp_markers_sketch_each_candidate_with_its_pads_at_the_contacts(urdf):
     from regrasp_planner import conversions as plconv
     from regrasp_planner.core.graph import Node
-    from regrasp_planner.core.gripper import gripper_models
+    from regrasp_common.core.gripper import gripper_models
     from regrasp_viewer.conversions import markers_to_primitives
     grippers = gripper_models(RobotModel(urdf))
     T = np.eye(4)

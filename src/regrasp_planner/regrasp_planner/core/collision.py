@@ -24,7 +24,7 @@ import pinocchio as pin
 from regrasp_common.core.robot import HAND_FRAME, disabled_collision_pairs
 from regrasp_common.core.robot_model import RobotModel
 
-from .urdf_geometry import LinkShape, link_tree, robot_shapes, subtree
+from regrasp_common.core.urdf_geometry import LinkShape, link_tree, robot_shapes, subtree
 
 
 def convex(vertices: np.ndarray, faces: np.ndarray | None = None) -> fcl.Convex:

@@ -18,9 +18,9 @@ from .budget import HARD_STOP
 from .collision import CollisionModel, PlacementChecker, convex
 from .grasps import GraspError, Hull, grasp_candidates
 from .graph import ARMS, GraphBuilder, Node, ObservationGraph, other_arm
-from .gripper import gripper_models
+from regrasp_common.core.gripper import gripper_models
 from .selectors import HeldGrasp, SelectionContext, UnknownSelector, make_selector
-from .urdf_geometry import robot_shapes
+from regrasp_common.core.urdf_geometry import robot_shapes
 from .view_sphere import NodeViews, ViewPlanner
 from .visibility import OcclusionScene, hand_meshes
 from .wall_grasps import WALL_DEPTH, is_wall_grasp, skin, wall_grasp_candidates

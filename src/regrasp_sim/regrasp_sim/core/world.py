@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import concurrent.futures
 import dataclasses
+import functools
 import math
 import os
 from typing import Callable, Sequence
@@ -17,6 +18,8 @@ import mujoco
 import numpy as np
 
 from regrasp_common.core import robot as rd
+from regrasp_common.core.gripper import GripperModel
+from regrasp_common.core.robot_model import RobotModel
 from regrasp_common.core.transforms import (homogeneous, invert, matrix_to_quaternion, quaternion_to_matrix,
                                              rotation_angle)
 from regrasp_sim.core import kinematics as kin
@@ -31,13 +34,14 @@ from regrasp_sim.core.trajectory import TrajectoryFollower, TrajectoryStatus, ma
 JOINT_NAMES = (list(rd.ARM_JOINTS["left"]) + [rd.GRIPPER_JOINT["left"]] + list(rd.ARM_JOINTS["right"])
                + [rd.GRIPPER_JOINT["right"]] + list(rd.HEAD_JOINTS))
 TRAJECTORY_JOINTS = tuple(rd.ARM_JOINTS["left"] + rd.ARM_JOINTS["right"] + rd.HEAD_JOINTS)
-# Hand-frame window in which the fingertip pads touch the object (from the fingertip
-# collision meshes: pads span |x| < 47.5 mm, z from -91 mm (open) to -161 mm (closed)).
-PAD_HALF_X = 0.045
-PAD_Z = (-0.158, -0.095)
-PALM_Z = -0.092           # the object may not reach above this in the hand frame
+# The window a reset grasp holds the object in (PadWindow) lies this far inside the
+# fingertip pads of the gripper model (m): the object counts as between the pads only
+# well inside their edges, and stays clear of the palm.
+PAD_EDGE_INSET = 0.0025   # across the fingers, from the fingertips' sides
+PAD_TOP_INSET = 0.004     # from the pads' palm-side end, fingers open
+PAD_TIP_INSET = 0.003     # from the fingertips' far end, fingers closed
+PALM_CLEARANCE = 0.001    # the palm's keep-out starts this far past the pads' palm-side end
 GRASP_CENTER = np.array([0.0, 0.0, -0.125])   # between the pads, hand frame (mid-closure)
-PALM_HALF = 0.058
 MIN_GRASP_WIDTH = 0.012   # thinner than this the pads cannot squeeze it reliably
 # The reset puts the object's top between 4 mm and this far below the palm.
 RESET_PALM_CLEARANCE = 0.024
@@ -51,6 +55,53 @@ OBSERVER_BACKGROUND = (235, 235, 235)   # where nothing is in view (no skybox)
 
 class SimError(ValueError):
     """Request the sim cannot honour (message names the problem); state is unchanged."""
+
+
+@dataclasses.dataclass(frozen=True)
+class PadWindow:
+    """Where, in the hand frame (x across the fingers, y the closing axis, z against the
+    approach), a reset grasp holds the object: the points the pads press on and the palm's
+    keep-out. From the gripper model the planner uses (pad_window)."""
+
+    half_x: float        # |x| of the points between the pads (m)
+    z_range: tuple       # (deepest, shallowest) z of the points between the pads (m)
+    palm_z: float        # no object point above this z ...
+    palm_half: float     # ... within this |x| and |y| of the hand axis (m)
+
+    def between_pads(self, p: np.ndarray) -> np.ndarray:
+        """Mask of hand-frame points the pads press on."""
+        return (np.abs(p[:, 0]) < self.half_x) & (p[:, 2] > self.z_range[0]) & (p[:, 2] < self.z_range[1])
+
+
+def pad_window(gripper: GripperModel) -> PadWindow:
+    """The reset's pad window inside the gripper model's fingertips (the PAD_*_INSET
+    margins) and below its palm (PALM_CLEARANCE). Each bound is kept on the whole
+    millimetre on the safe side (the window inward, the palm's keep-out outward), so that
+    a micrometre change of a collision mesh moves no reset grasp."""
+    ap = gripper.approach_axis
+    if abs(ap[2] + 1.0) > 1e-6 or abs(abs(gripper.closing_axis[1]) - 1.0) > 1e-6:
+        raise ValueError(f"gripper '{gripper.arm}': the sim's grasps need the fingers along -z and the "
+                         f"closing axis along y of the hand frame (approach {ap}, closing {gripper.closing_axis})")
+    # (side, across lo, across hi, depth lo, depth hi) per fingertip, depth along the approach.
+    opened = gripper.fingertip_windows(gripper.max_width)
+    closed = gripper.fingertip_windows(gripper.min_width)
+    across = max(max(-w[1], w[2]) for w in opened)
+    top = min(w[3] for w in opened)     # the pads' palm-side end, fingers open
+    tip = max(w[4] for w in closed)     # the fingertips' far end, fingers closed
+    palm = np.vstack([pc.vertices for pc in gripper.pieces(gripper.open_position) if pc.link == gripper.hand_frame])
+    mm = 1000.0
+    return PadWindow(half_x=math.floor((across - PAD_EDGE_INSET) * mm) / mm,
+                     z_range=(-math.floor((tip - PAD_TIP_INSET) * mm) / mm,
+                              -math.ceil((top + PAD_TOP_INSET) * mm) / mm),
+                     palm_z=-math.ceil((top + PALM_CLEARANCE) * mm) / mm,
+                     palm_half=math.ceil(float(np.abs(palm[:, :2]).max()) * mm) / mm)
+
+
+@functools.lru_cache(maxsize=4)
+def robot_pad_window(urdf: str | None = None) -> PadWindow:
+    """The pad window of a robot's left gripper (the right one mirrors it), by URDF string
+    (None: TALOS): the grasp model of TalosWorld's static methods."""
+    return pad_window(GripperModel(RobotModel(urdf or rd.talos_urdf()), "left"))
 
 
 @dataclasses.dataclass
@@ -170,6 +221,10 @@ class TalosWorld:
                  sensors: SensorConfig | None = None):
         self.urdf = urdf or rd.talos_urdf()
         self.srdf = rd.talos_srdf()
+        # Where a reset grasp holds the object, from the same gripper model as the planner's.
+        self.pad_window = robot_pad_window(urdf)
+        if not self.pad_window.z_range[0] < GRASP_CENTER[2] < self.pad_window.z_range[1]:
+            raise SimError(f"the grasp center {GRASP_CENTER} is not between the pads {self.pad_window}")
         self.physics = physics or PhysicsConfig()
         self.sensors = sensors or SensorConfig()
         self.encoders = JointEncoders(JOINT_NAMES, self.sensors)
@@ -372,13 +427,16 @@ class TalosWorld:
 
     # -- grasps ------------------------------------------------------------------------
     @staticmethod
-    def grasp_width(surface: np.ndarray, hand_in_object: np.ndarray) -> tuple[float, str]:
-        """Object width between the pads for a grasp, or (nan, why it is infeasible)."""
+    def grasp_width(surface: np.ndarray, hand_in_object: np.ndarray,
+                    window: PadWindow | None = None) -> tuple[float, str]:
+        """Object width between the pads for a grasp, or (nan, why it is infeasible).
+        `window`: the gripper's pad window (default TALOS's, robot_pad_window)."""
+        w = window or robot_pad_window()
         p = (surface - hand_in_object[:3, 3]) @ hand_in_object[:3, :3]   # object points in the hand frame
-        in_pads = (np.abs(p[:, 0]) < PAD_HALF_X) & (p[:, 2] > PAD_Z[0]) & (p[:, 2] < PAD_Z[1])
+        in_pads = w.between_pads(p)
         if in_pads.sum() < 20:
             return math.nan, "the object is not between the fingertip pads"
-        palm = (p[:, 2] > PALM_Z) & (np.abs(p[:, 0]) < PALM_HALF) & (np.abs(p[:, 1]) < PALM_HALF)
+        palm = (p[:, 2] > w.palm_z) & (np.abs(p[:, 0]) < w.palm_half) & (np.abs(p[:, 1]) < w.palm_half)
         if palm.any():
             return math.nan, "the object intersects the palm"
         y = p[in_pads, 1]
@@ -395,7 +453,7 @@ class TalosWorld:
     @staticmethod
     def hold_margin(surface: np.ndarray, hand_in_object: np.ndarray, com: np.ndarray, mass: float,
                     pinch_force: float, friction: float, torsion: float = 0.0,
-                    single_on_low: bool = True) -> float:
+                    single_on_low: bool = True, window: PadWindow | None = None) -> float:
         """How many times over a grasp holds the object's weight (>= 1: it holds), from the
         contact patches the pads would press on.
 
@@ -405,9 +463,10 @@ class TalosWorld:
         with one friction contact per fingertip (where its patch is centered, the side's
         force shared) times its distance from the pivot, plus the contacts' torsional
         friction (`torsion`, m): a face under both fingers of the pair holds, an edge or a
-        corner pivots out. `single_on_low`: the single finger is on the hand's -y side."""
+        corner pivots out. `single_on_low`: the single finger is on the hand's -y side.
+        `window`: the gripper's pad window (default TALOS's)."""
         p = (surface - hand_in_object[:3, 3]) @ hand_in_object[:3, :3]
-        in_pads = (np.abs(p[:, 0]) < PAD_HALF_X) & (p[:, 2] > PAD_Z[0]) & (p[:, 2] < PAD_Z[1])
+        in_pads = (window or robot_pad_window()).between_pads(p)
         if in_pads.sum() < 20:
             return 0.0
         y = p[:, 1]
@@ -437,7 +496,7 @@ class TalosWorld:
     @staticmethod
     def sample_grasp(obj: ObjectModel, surface: np.ndarray, rng: np.random.Generator,
                      tries: int = 4000, max_lever: float = 0.07, grip: tuple | None = None,
-                     batch: int = 8) -> tuple[np.ndarray, float]:
+                     batch: int = 8, window: PadWindow | None = None) -> tuple[np.ndarray, float]:
         """A feasible grasp (hand pose in the object frame) drawn with rng.
 
         With `grip` = (pinch force N, friction, torsional friction m, single finger on -y):
@@ -445,10 +504,12 @@ class TalosWorld:
         convex-hull face's normal drawn by its area backed by material, so that one pad
         lies flat on a face (a flat box is mostly pinched across its thin side, a bowl not
         across the opening of its rim); the fingers point along a random direction across
-        it. Without grip: the first feasible grasp of any orientation."""
+        it. Without grip: the first feasible grasp of any orientation. `window`: the
+        gripper's pad window (default TALOS's, robot_pad_window)."""
         from scipy.spatial import ConvexHull, cKDTree
         from scipy.spatial.transform import Rotation
         com = obj.center_of_mass
+        w = window or robot_pad_window()
         faces = grip is not None
         if faces:
             hull = ConvexHull(surface)
@@ -478,26 +539,26 @@ class TalosWorld:
             # Slide along the finger width (x) to a random place on the object, approach (z)
             # so the object top sits just below the palm, and center between the pads (y).
             x0 = rng.uniform(p[:, 0].min() + 0.01, max(p[:, 0].max() - 0.01, p[:, 0].min() + 0.011))
-            band = np.abs(p[:, 0] - x0) < PAD_HALF_X
+            band = np.abs(p[:, 0] - x0) < w.half_x
             if band.sum() < 20:
                 continue
             top = p[band, 2].max()
-            z0 = top - (PALM_Z - 0.004 - rng.uniform(0.0, RESET_PALM_CLEARANCE - 0.004))
-            sel = band & (p[:, 2] - z0 > PAD_Z[0]) & (p[:, 2] - z0 < PAD_Z[1])
+            z0 = top - (w.palm_z - 0.004 - rng.uniform(0.0, RESET_PALM_CLEARANCE - 0.004))
+            sel = band & (p[:, 2] - z0 > w.z_range[0]) & (p[:, 2] - z0 < w.z_range[1])
             if sel.sum() < 20:
                 continue
             y0 = 0.5 * (p[sel, 1].max() + p[sel, 1].min())
             T = np.eye(4)
             T[:3, :3] = R
             T[:3, 3] = R @ np.array([x0, y0, z0])
-            width, _ = TalosWorld.grasp_width(surface, T)
+            width, _ = TalosWorld.grasp_width(surface, T, w)
             # Object center (its center of mass) near the pads: small lever, steady hold.
             lever = np.linalg.norm(T[:3, :3].T @ (com - T[:3, 3]) - GRASP_CENTER)
             if not (np.isfinite(width) and lever < max_lever):
                 continue
             if grip is None:
                 return T, width
-            margin = TalosWorld.hold_margin(surface, T, com, obj.mass, *grip)
+            margin = TalosWorld.hold_margin(surface, T, com, obj.mass, *grip, window=w)
             weakest = max(weakest, margin)
             if margin < 1.0:
                 continue
@@ -531,14 +592,14 @@ class TalosWorld:
         grip = (self.limits.pinch_force, self.limits.friction, float(self.physics.friction[1]),
                 self._single_on_neg[arm])
         if hand_in_object is None:   # first as a person would hand it over: any orientation
-            G, width = self.sample_grasp(model_obj, surface, rng)
+            G, width = self.sample_grasp(model_obj, surface, rng, window=self.pad_window)
         else:
             G = np.asarray(hand_in_object, float)
             if G.shape != (4, 4) or not np.all(np.isfinite(G)):
                 raise SimError("initial grasp pose is not a finite 4x4 transform")
             if not np.allclose(G[:3, :3] @ G[:3, :3].T, np.eye(3), atol=1e-4):
                 raise SimError("initial grasp pose has a non-orthonormal rotation (check the quaternion)")
-            width, why = self.grasp_width(surface, G)
+            width, why = self.grasp_width(surface, G, self.pad_window)
             if not np.isfinite(width):
                 raise SimError(f"initial grasp is infeasible for object '{model_obj.name}': {why}")
         try:
@@ -560,7 +621,8 @@ class TalosWorld:
                     # pinch (hold_margin: a flat box across its thin side). The hold test
                     # judges both.
                     G, width = self.sample_grasp(model_obj, surface, rng,
-                                                 grip=grip if attempt >= max_attempts else None)
+                                                 grip=grip if attempt >= max_attempts else None,
+                                                 window=self.pad_window)
                 self.data = mujoco.MjData(model)
                 self.data.time = old[1].time   # sim time (/clock) never runs backwards
                 ok, why = self._place_and_close(model_obj, arm, G, close_time, settle_time)
@@ -570,7 +632,7 @@ class TalosWorld:
                     settled = invert(self.object_pose()) @ self.frame_pose(rd.HAND_FRAME[arm])
                     probe = settled.copy()   # 2 mm of clearance to the palm, whatever the sampling
                     probe[:3, 3] -= 0.002 * settled[:3, 2]
-                    width_ok, why_not = self.grasp_width(surface, probe)
+                    width_ok, why_not = self.grasp_width(surface, probe, self.pad_window)
                     if not np.isfinite(width_ok):
                         ok, why = False, f"settled grasp infeasible: {why_not}"
                 if ok and hand_in_object is None:

@@ -1,6 +1,6 @@
 """Collision geometry of the robot links, read from the URDF string.
 
-Everything geometric the planner knows about the robot (collision layer, gripper
+Everything geometric the planner and the sim know about the robot (collision layer, gripper
 model, gripper occlusion when predicting views) comes from here, so nothing
 hard-codes a link length.  Meshes are replaced by their convex hulls: GJK on
 convex shapes is what makes thousands of checks per second possible, and the

@@ -24,7 +24,7 @@ import pinocchio as pin
 from regrasp_common.core.robot import GRIPPER_JOINT, HAND_FRAME
 from regrasp_common.core.robot_model import RobotModel
 
-from .urdf_geometry import LinkShape, joint_types, link_tree, robot_shapes, subtree
+from regrasp_common.core.urdf_geometry import LinkShape, joint_types, link_tree, robot_shapes, subtree
 
 
 @dataclasses.dataclass
