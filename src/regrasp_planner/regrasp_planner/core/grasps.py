@@ -15,6 +15,8 @@ import dataclasses
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
+from regrasp_common.core.transforms import angle_between
+
 from .collision import PlacementChecker, convex
 
 
@@ -107,11 +109,6 @@ def solid_centroid(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
     if not np.isfinite(total) or abs(total) < 1e-12:
         return ref
     return ref + (vol[:, None] * tri.sum(axis=1) / 4.0).sum(0) / total
-
-
-def _rotation_angle(Ra: np.ndarray, Rb: np.ndarray) -> float:
-    c = (np.trace(Ra.T @ Rb) - 1) / 2
-    return float(np.arccos(np.clip(c, -1, 1)))
 
 
 def contact_support(points: np.ndarray, pose: np.ndarray, gripper, width: float, band: float = 0.004,
@@ -247,7 +244,7 @@ def grasp_candidates(cloud: np.ndarray, grippers: dict, placement: PlacementChec
         alive[pick] = False
         s, w, T, cts, a, mid, off = scored[pick]
         ok = not any(np.linalg.norm(g.pose[:3, 3] - T[:3, 3]) < dedup_distance
-                     and _rotation_angle(g.pose[:3, :3], T[:3, :3]) < dedup_angle for g in kept)
+                     and angle_between(g.pose, T) < dedup_angle for g in kept)
         if ok:
             # As deep in the hand as the hull lets it (same contacts, pads touching them nearer
             # the palm): the object's bulk past the contact line, towards the fingertips, is
