@@ -4,7 +4,7 @@ import pytest
 
 from regrasp_common.core.transforms import from_rotvec_translation, rotation_angle, transform_points
 from regrasp_common.core.voxel_map import voxel_downsample
-from regrasp_perception.core.registration import Registrar, RegistrationParams
+from regrasp_perception.core.registration import DISAGREES, NOT_RELOCATED, Registrar, RegistrationParams
 
 
 def _object_surface(name):
@@ -62,7 +62,7 @@ def test_implausible_correction_is_rejected(box_views):
     res = Registrar(RegistrationParams()).register(transform_points(shift, sp), sc, sn, tp, tc, tn)
     assert not res.accepted
     assert [a.method for a in res.attempts] == ["colored_icp", "point_to_plane", "kinematic"]
-    assert "disagrees with the model" in res.message
+    assert res.decision == DISAGREES, res.message
 
 
 def test_unknown_method_is_an_error():
@@ -132,7 +132,7 @@ def test_within_a_grasp_a_clear_fit_past_the_bounds_is_a_slip(box_views):
     assert np.sqrt(np.mean(np.sum((transform_points(residual, sp) - sp) ** 2, axis=1))) < 0.001
     strict = Registrar(RegistrationParams(slip_min_gain=0.9)).register(src, sc, srn, tp, tc, tn)
     assert not strict.slip and (strict.method == "kinematic" or not strict.accepted)
-    assert "not 0.90 above the kinematic pose's" in strict.message, strict.message
+    assert any(r.criterion == "gain" and r.method == "colored_icp" for r in strict.reasons), strict.message
 
 
 def test_a_large_turn_after_a_handover_needs_a_clearly_better_fit(box_views):
@@ -154,12 +154,12 @@ def test_a_large_turn_after_a_handover_needs_a_clearly_better_fit(box_views):
     strict = Registrar(RegistrationParams(handover_turn_min_gain=0.5)).register(
         src, sc, srn, tp, tc, tn, unverified_handover=True)
     assert strict.method == "kinematic" or not strict.accepted
-    assert "not 0.50 above the kinematic pose's" in strict.message, strict.message
+    assert any(r.criterion == "gain" and r.method == "colored_icp" for r in strict.reasons), strict.message
     # Past the turn tier nothing is accepted, whatever the fit.
     capped = Registrar(RegistrationParams(handover_turn_max_rotation_deg=45.0)).register(
         src, sc, srn, tp, tc, tn, unverified_handover=True)
     assert capped.method == "kinematic" or not capped.accepted
-    assert "rotation 50.0 deg > 45.0 deg" in capped.message, capped.message
+    assert any(r.criterion == "rotation" and r.method == "colored_icp" for r in capped.reasons), capped.message
 
 def test_relocate_finds_a_turn_from_any_start_and_refuses_a_stranger(box_views):
     """The refused views of a grasp, together, against the model: a turn of 130 deg and a
@@ -182,7 +182,8 @@ def test_relocate_finds_a_turn_from_any_start_and_refuses_a_stranger(box_views):
     mug_cloud = make_cloud(mp)
     mug_cloud.estimate_normals()
     stranger = Registrar(RegistrationParams()).relocate(mp, mc, np.asarray(mug_cloud.normals), tp, tc, tn)
-    assert not stranger.accepted and "rejected" in stranger.message, stranger.message
+    assert not stranger.accepted and stranger.decision == NOT_RELOCATED, stranger.message
+    assert {r.criterion for r in stranger.reasons} & {"fitness", "gain", "rmse"}, stranger.reasons
 
 
 def test_where_the_object_is_known_to_move_the_kinematic_pose_needs_a_clear_overlap(box_views):
@@ -201,7 +202,7 @@ def test_where_the_object_is_known_to_move_the_kinematic_pose_needs_a_clear_over
     p = RegistrationParams()
     [kin] = [a for a in doubted.attempts if a.method == "kinematic"]
     assert not kin.accepted and p.min_fitness <= kin.fitness < p.handover_min_fitness, (kin.fitness, kin.reason)
-    assert f"< {p.handover_min_fitness:.2f}" in kin.reason, kin.reason
+    assert [r.criterion for r in kin.reasons] == ["fitness"], kin.reason
 
 
 @pytest.fixture(scope="module")
