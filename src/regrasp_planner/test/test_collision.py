@@ -76,6 +76,32 @@ def test_gripper_placements(planner):
     assert pc.gripper_hits_object("left", T, 0.05, convex(deep))
 
 
+def test_hand_boxes_skip_only_pieces_that_cannot_touch(planner, monkeypatch):
+    """Two hands at random placements near each other: the pieces' box test gives fcl's
+    answer on every pair (a box holds its piece), with both outcomes exercised."""
+    from scipy.spatial.transform import Rotation
+    from regrasp_planner.core import collision
+    pc = planner.placement
+    rng = np.random.default_rng(3)
+    poses = []
+    for _ in range(150):
+        T = np.eye(4)
+        T[:3, :3] = Rotation.random(random_state=rng).as_matrix()
+        T[:3, 3] = rng.uniform(-0.12, 0.12, 3)
+        poses.append(T)
+    boxed = [pc.grippers_collide("left", np.eye(4), 0.05, "right", T, 0.04) for T in poses]
+    monkeypatch.setattr(collision, "_BOX_SLACK", np.inf)        # every pair asked of fcl
+    brute = [pc.grippers_collide("left", np.eye(4), 0.05, "right", T, 0.04) for T in poses]
+    assert boxed == brute
+    assert 10 < sum(boxed) < 140, sum(boxed)
+    # The same for a hand against an object whose box is given.
+    box = rng.uniform(-0.04, 0.04, (30, 3))
+    geom, corners = convex(box), (box.min(axis=0), box.max(axis=0))
+    hits = [pc.gripper_hits_object("left", T, 0.05, geom, box=corners) for T in poses]
+    assert hits == [pc.gripper_hits_object("left", T, 0.05, geom) for T in poses]
+    assert 10 < sum(hits) < 140, sum(hits)
+
+
 def test_closed_grippers_are_not_self_collisions(planner):
     """Closed on nothing the fingers interleave by design (the sim closes to -0.96 rad after
     an object slipped out): the gripper's own links must not count as colliding, or every

@@ -65,6 +65,33 @@ def disabled_pairs(srdf: str | None) -> set[frozenset]:
     return {frozenset(p) for p in disabled_collision_pairs(srdf)}
 
 
+# A piece's box may miss a touching neighbour by rounding: boxes this close (m) are asked of fcl.
+_BOX_SLACK = 1e-6
+_NO_BOX = (np.full(3, -np.inf), np.full(3, np.inf))
+
+
+def _box_corners(vertices: np.ndarray) -> np.ndarray:
+    """The 8 corners of the vertices' axis-aligned box (moved with a pose, they bound the piece)."""
+    lo, hi = np.asarray(vertices, float).min(axis=0), np.asarray(vertices, float).max(axis=0)
+    return np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+
+
+class _PlacedPieces:
+    """Convex pieces at one pose with their boxes (n, 3); a piece's fcl object is made when
+    first asked for (most pairs are decided by their boxes alone)."""
+
+    __slots__ = ("geoms", "tips", "lo", "hi", "T", "_objs")
+
+    def __init__(self, geoms: list, tips: np.ndarray, lo: np.ndarray, hi: np.ndarray, T: np.ndarray):
+        self.geoms, self.tips, self.lo, self.hi, self.T = geoms, tips, lo, hi, T
+        self._objs = [None] * len(geoms)
+
+    def obj(self, i: int):
+        if self._objs[i] is None:
+            self._objs[i] = fcl.CollisionObject(self.geoms[i], transform(self.T))
+        return self._objs[i]
+
+
 def _collide(o1, o2) -> bool:
     req = fcl.CollisionRequest(num_max_contacts=1, enable_contact=False)
     return fcl.collide(o1, o2, req, fcl.CollisionResult()) > 0
@@ -300,37 +327,41 @@ class PlacementChecker:
         self.grippers = grippers
         self._pieces: dict = {}
 
-    def hand_objects(self, arm: str, pose: np.ndarray, width: float, clearance: float = 0.0):
-        """fcl objects of the hand at a grasp pose (object frame), fingers at width+clearance."""
+    def _hand(self, arm: str, width: float, clearance: float = 0.0):
+        """(convex, fingertip?) per piece and all pieces' box corners (n, 8, 3), hand frame."""
         gm = self.grippers[arm]
         # Hand geometry per 0.5 mm of opening (rounded up: never narrower than asked).
         key = (arm, int(np.ceil((width + clearance) * 2000 - 1e-9)))
         if key not in self._pieces:
             g = gm.position_for_width(min(key[1] / 2000.0, gm.max_width))
-            self._pieces[key] = [(convex(p.vertices, p.faces), p.fingertip,
-                                  p.vertices.min(axis=0), p.vertices.max(axis=0)) for p in gm.pieces(g)]
-        out = []
-        for geom, tip, lo, hi in self._pieces[key]:
-            out.append((fcl.CollisionObject(geom, transform(pose)), tip))
-        return out
+            pieces = gm.pieces(g)
+            self._pieces[key] = ([(convex(p.vertices, p.faces), p.fingertip) for p in pieces],
+                                 np.array([_box_corners(p.vertices) for p in pieces]))
+        return self._pieces[key]
+
+    def hand_objects(self, arm: str, pose: np.ndarray, width: float, clearance: float = 0.0) -> "_PlacedPieces":
+        """The hand at a grasp pose (object frame), fingers at width+clearance: its pieces'
+        convexes, which are fingertips, and their axis-aligned boxes in the object frame."""
+        geoms, corners = self._hand(arm, width, clearance)
+        T = np.asarray(pose, float)
+        c = corners @ T[:3, :3].T + T[:3, 3]
+        return _PlacedPieces([g for g, _ in geoms], np.array([tip for _, tip in geoms]), c.min(axis=1),
+                             c.max(axis=1), T)
 
     @staticmethod
-    def _pieces_collide(A, B, skip_fingertips_of_a: bool = False) -> bool:
-        for oa, tip_a in A:
-            if skip_fingertips_of_a and tip_a:
-                continue
-            for ob, _ in B:
-                if _collide(oa, ob):
-                    return True
-        return False
+    def _pieces_collide(A: "_PlacedPieces", B: "_PlacedPieces", skip_fingertips_of_a: bool = False) -> bool:
+        """Any piece of A in any of B; pairs whose boxes are apart are not asked of fcl (a box
+        holds its piece, so the answer is the same)."""
+        meet = (np.all(A.lo[:, None] <= B.hi[None] + _BOX_SLACK, axis=2)
+                & np.all(B.lo[None] <= A.hi[:, None] + _BOX_SLACK, axis=2))
+        if skip_fingertips_of_a:
+            meet &= ~A.tips[:, None]
+        return any(_collide(A.obj(i), B.obj(j)) for i, j in zip(*np.nonzero(meet)))
 
     def grippers_collide(self, arm_a: str, pose_a: np.ndarray, width_a: float,
                          arm_b: str, pose_b: np.ndarray, width_b: float) -> bool:
         """Do two hands at their grasps on the object overlap in space? (Algorithm 2's
         "collide", and the handover's placement compatibility.)"""
-        # Cheap reject: the hands are far apart.
-        if np.linalg.norm(pose_a[:3, 3] - pose_b[:3, 3]) > 0.6:
-            return False
         A = self.hand_objects(arm_a, pose_a, width_a)
         B = self.hand_objects(arm_b, pose_b, width_b)
         return self._pieces_collide(A, B)
@@ -339,11 +370,15 @@ class PlacementChecker:
         """Does a fingertip of the hand (closed at width) enter the hull? (Its twin below
         checks everything but the fingertips.)"""
         obj = fcl.CollisionObject(hull, fcl.Transform())
-        return any(tip and _collide(o, obj) for o, tip in self.hand_objects(arm, pose, width))
+        A = self.hand_objects(arm, pose, width)
+        return any(_collide(A.obj(i), obj) for i in np.flatnonzero(A.tips))
 
     def gripper_hits_object(self, arm: str, pose: np.ndarray, width: float, hull: fcl.Convex,
-                            clearance: float = 0.0) -> bool:
-        """Does the hand (other than its fingertips, which hold the object) enter the hull?"""
-        obj = [(fcl.CollisionObject(hull, fcl.Transform()), False)]
+                            clearance: float = 0.0, box: tuple | None = None) -> bool:
+        """Does the hand (other than its fingertips, which hold the object) enter the hull?
+        `box`: the hull's (lo, hi) corners, when known (pieces away from it are skipped)."""
+        lo, hi = box if box is not None else _NO_BOX
+        obj = _PlacedPieces([hull], np.zeros(1, bool), np.asarray(lo, float)[None], np.asarray(hi, float)[None],
+                            np.eye(4))
         A = self.hand_objects(arm, pose, width, clearance)
         return self._pieces_collide(A, obj, skip_fingertips_of_a=True)

@@ -170,7 +170,8 @@ def grasp_candidates(cloud: np.ndarray, grippers: dict, placement: PlacementChec
     placement = placement or PlacementChecker(grippers)
     max_w = gm.max_width - width_margin
     rng = np.random.default_rng(seed)
-    hull_geom = convex(hull.eroded_points(contact_tolerance))
+    eroded = hull.eroded_points(contact_tolerance)
+    hull_geom, hull_box = convex(eroded), (eroded.min(axis=0), eroded.max(axis=0))
     cone = np.arctan(friction)
     # Contacts: area-weighted samples on hull faces.
     idx = rng.choice(len(hull.faces), size=samples, p=hull.areas / hull.areas.sum())
@@ -254,8 +255,8 @@ def grasp_candidates(cloud: np.ndarray, grippers: dict, placement: PlacementChec
                 Td = T.copy()
                 Td[:3, 3] += a * d
                 # Closed on the object (only the pads touch it) and opened for the approach.
-                if placement.gripper_hits_object("left", Td, w, hull_geom) or \
-                        placement.gripper_hits_object("left", Td, w, hull_geom, clearance=clearance):
+                if placement.gripper_hits_object("left", Td, w, hull_geom, box=hull_box) or \
+                        placement.gripper_hits_object("left", Td, w, hull_geom, clearance=clearance, box=hull_box):
                     continue
                 if any(placement.grippers_collide("left", Td, w, arm, P, pw) for arm, P, pw in avoid):
                     continue
