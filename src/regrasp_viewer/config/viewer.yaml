@@ -11,6 +11,9 @@ regrasp_viewer:
     # proportion to its size; 0 = the full meshes, ~205k for TALOS): a browser without a GPU
     # draws every frame in software
     robot_max_triangles: 60000
+    # directory where the decimated robot meshes are kept between starts (empty:
+    # $XDG_CACHE_HOME/regrasp/display_meshes, else ~/.cache/...; 'none' = decimate at every start)
+    mesh_cache_dir: ""
     # scheduling niceness of the viewer's threads (0 = as the other nodes, 19 = the lowest): on
     # a busy machine the session's nodes get the CPU first and the page updates later
     niceness: 10

@@ -30,7 +30,7 @@ from regrasp_perception import conversions as pconv
 from regrasp_perception.recording import VIEW_CLOUD_TOPIC, VIEW_JOINT_STATE_TOPIC
 
 from . import conversions as conv
-from .core.scene import SessionScene, display_meshes
+from .core.scene import SessionScene, default_mesh_cache_dir, display_meshes
 
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
@@ -42,6 +42,9 @@ PARAMS = {
     "robot_max_triangles": (60000, "triangles of the robot's meshes sent to the browser in all (each mesh decimated "
                                    "in proportion to its size; 0 = the full meshes, ~205k for TALOS): a browser "
                                    "without a GPU draws every frame in software"),
+    "mesh_cache_dir": ("", "directory where the decimated robot meshes are kept between starts (empty: "
+                           "$XDG_CACHE_HOME/regrasp/display_meshes, else ~/.cache/...; 'none' = decimate at "
+                           "every start)"),
     "niceness": (10, "scheduling niceness of the viewer's threads (0 = as the other nodes, 19 = the lowest): "
                      "on a busy machine the session's nodes get the CPU first and the page updates later"),
     "shadows": (False, "whether the robot casts shadows on the page (a shadow map draws the scene once more per frame)"),
@@ -214,7 +217,9 @@ class ViewerNode(Node):
             if v.link not in self._link_handles:
                 self._link_handles[v.link] = self.server.scene.add_frame(f"/robot/{v.link}", show_axes=False,
                                                                          visible=False)
-        meshes, errors = display_meshes(visuals, int(self.p("robot_max_triangles")))
+        cache = str(self.p("mesh_cache_dir"))
+        cache_dir = None if cache == "none" else (cache or default_mesh_cache_dir())
+        meshes, errors = display_meshes(visuals, int(self.p("robot_max_triangles")), cache_dir)
         for e in errors:
             self.get_logger().warning(e)
         shadows = bool(self.p("shadows"))

@@ -151,3 +151,39 @@ def test_display_meshes_keep_the_triangle_budget_and_the_robots_shape(scene, tmp
         assert far < 0.008, f"{scene.visuals[i].link}: decimated mesh {1000 * far:.1f} mm off (99th percentile)"
     meshes, _ = display_meshes(scene.visuals[:3], 0)                 # 0: the full meshes
     assert [len(F) for _, _, F in meshes] == [len(m.faces) for m in full[:3]]
+
+
+def test_decimated_meshes_are_read_back_from_the_cache(scene, tmp_path, monkeypatch):
+    """The second start with the same files and budget reads the meshes the first one
+    decimated (nothing is decimated again: decimation is made to fail); another budget, or
+    a changed file, is decimated anew."""
+    import dataclasses
+    import os
+    import shutil
+
+    import open3d as o3d
+
+    from regrasp_viewer.core import scene as scene_module
+    visuals = []
+    for k, v in enumerate(scene.visuals[:6]):       # copies: the test touches one of the files
+        copy = tmp_path / f"{k}_{os.path.basename(v.path)}"
+        shutil.copy(v.path, copy)
+        visuals.append(dataclasses.replace(v, path=str(copy)))
+    cache = tmp_path / "cache"
+    first, errors = scene_module.display_meshes(visuals, 3000, cache)
+    assert not errors and len(list(cache.glob("*.npz"))) == 1
+
+    def no_decimation(*a, **k):
+        raise AssertionError("decimated again")
+
+    monkeypatch.setattr(o3d.geometry.TriangleMesh, "simplify_quadric_decimation", no_decimation)
+    again, _ = scene_module.display_meshes(visuals, 3000, cache)
+    assert [i for i, _, _ in again] == [i for i, _, _ in first]
+    for (_, V, F), (_, V0, F0) in zip(again, first):
+        assert np.array_equal(V, V0) and np.array_equal(F, F0)
+    with pytest.raises(AssertionError, match="decimated again"):
+        scene_module.display_meshes(visuals, 2000, cache)          # another budget
+    st = os.stat(visuals[0].path)
+    os.utime(visuals[0].path, ns=(st.st_atime_ns, st.st_mtime_ns + 1_000_000))
+    with pytest.raises(AssertionError, match="decimated again"):
+        scene_module.display_meshes(visuals, 3000, cache)          # a changed file

@@ -262,8 +262,11 @@ def plot(rows: list[dict], meta: dict, path: Path) -> None:
     import numpy as np
     names = [r["object"] for r in rows]
     causes = sorted({(r.get("cause") or "within targets").split(":")[0] for r in rows})
-    cmap = plt.get_cmap("tab10")
-    color = {c: ("#2e8b57" if c == "within targets" else cmap(i % 10)) for i, c in enumerate(causes)}
+    # tab10 without its green, which the eye takes for "within targets"
+    palette = [plt.get_cmap("tab10")(k) for k in (0, 1, 3, 4, 5, 6, 7, 8, 9)]
+    failures = [c for c in causes if c != "within targets"]
+    color = {c: palette[i % len(palette)] for i, c in enumerate(failures)}
+    color["within targets"] = "#2e8b57"
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(max(8.0, 0.28 * len(rows) + 5), 4.8),
                                   gridspec_kw={"width_ratios": [max(len(rows), 3), 6]})
     x = np.arange(len(rows))

@@ -14,7 +14,10 @@ The viewer node only converts messages into these calls and these results into v
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import os
 import xml.etree.ElementTree as ET
+from pathlib import Path
 
 import numpy as np
 
@@ -61,13 +64,68 @@ def urdf_visuals(urdf: str) -> tuple[list[Visual], list[str]]:
     return out, skipped
 
 
-def display_meshes(visuals: list[Visual], max_triangles: int) -> tuple[list, list[str]]:
+# Bump when display_meshes computes something else from the same files: old cache entries
+# then stop matching.
+DISPLAY_MESH_VERSION = 1
+
+
+def default_mesh_cache_dir() -> Path:
+    """Where decimated display meshes are kept between starts (XDG cache directory)."""
+    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "regrasp" / "display_meshes"
+
+
+def _cache_key(visuals: list[Visual], max_triangles: int) -> str:
+    """The meshes' files (path, size, modification time) and scales, and the budget: a
+    changed file or budget is another entry."""
+    h = hashlib.sha1(f"v{DISPLAY_MESH_VERSION} {max_triangles}".encode())
+    for v in visuals:
+        try:
+            st = os.stat(v.path)
+            h.update(f"{v.path} {st.st_size} {st.st_mtime_ns} {v.scale}".encode())
+        except OSError:
+            h.update(f"{v.path} missing".encode())
+    return h.hexdigest()
+
+
+def display_meshes(visuals: list[Visual], max_triangles: int,
+                   cache_dir: str | Path | None = None) -> tuple[list, list[str]]:
     """The visuals' meshes as the browser draws them: (visual index, vertices (V, 3) in the
     link's visual frame, scaled, faces (F, 3)) per readable mesh, and one message per mesh
     that could not be read. With max_triangles > 0 the meshes together keep at most that
     many triangles (4 per mesh at least), each decimated (quadric error) in proportion to its own count: a page
     without a GPU draws every frame in software, and fewer triangles are also fewer bytes
-    to send to each new tab. 0 keeps the full meshes."""
+    to send to each new tab. 0 keeps the full meshes.
+
+    Decimating TALOS's meshes costs seconds of CPU at every start, taken from the session's
+    nodes: with `cache_dir`, the result for the same files and budget is read from there
+    (written the first time; a cache that cannot be written only costs the time)."""
+    path = None
+    if cache_dir is not None and max_triangles > 0:
+        path = Path(cache_dir) / f"{_cache_key(visuals, max_triangles)}.npz"
+        try:
+            with np.load(path) as z:
+                n = int(z["count"])
+                return ([(int(z[f"i{k}"]), z[f"V{k}"], z[f"F{k}"]) for k in range(n)],
+                        [str(e) for e in z["errors"]])
+        except (OSError, KeyError, ValueError):
+            pass
+    out, errors = _display_meshes(visuals, max_triangles)
+    if path is not None:
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            arrays = {"count": np.array(len(out)), "errors": np.array(errors, dtype=str)}
+            for k, (i, V, F) in enumerate(out):
+                arrays.update({f"i{k}": np.array(i), f"V{k}": np.asarray(V, np.float64),
+                               f"F{k}": np.asarray(F, np.int64)})
+            tmp = path.with_name(f"{path.stem}.{os.getpid()}.tmp.npz")
+            np.savez_compressed(tmp, **arrays)
+            tmp.replace(path)
+        except OSError:
+            pass
+    return out, errors
+
+
+def _display_meshes(visuals: list[Visual], max_triangles: int) -> tuple[list, list[str]]:
     import trimesh
     loaded, errors = [], []
     for i, v in enumerate(visuals):
