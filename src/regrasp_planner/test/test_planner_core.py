@@ -64,7 +64,7 @@ def test_bad_input_gives_clear_answers(planner, scene, box_cloud):
 
 
 def test_model_cleaning_drops_outliers_and_hand_points(planner, scene, box_cloud):
-    from regrasp_planner.core.planner import clean_model
+    from regrasp_planner.core.model_cleaning import clean_model
     _, cur = scene
     # A box held by the pads, clear of the palm and the inner finger links.
     cloud = box_cloud([0.10, 0.05, 0.10]) + planner.grippers["left"].grasp_center_for_width(0.05) + [0, 0, -0.03]
@@ -183,13 +183,13 @@ def test_giver_release_touching_the_object_keeps_the_taker_paths_checked(planner
     real = planner.collision.attached_collisions
 
     def release_always_touches(q, attached=()):
-        if sys._getframe(1).f_code.co_name == "_handover_plan":    # the opened giver at the handover
+        if sys._getframe(1).f_code.co_name == "plan":    # the opened giver at the handover
             return [("attached:hand", "gripper_finger")]
         return real(q, attached)
 
     monkeypatch.setattr(planner.collision, "attached_collisions", release_always_touches)
     checked_paths = []
-    plan = type(planner)._handover_plan
+    plan = type(planner.handovers).plan
 
     def spy(self, *a, **k):
         p = plan(self, *a, **k)
@@ -197,7 +197,7 @@ def test_giver_release_touching_the_object_keeps_the_taker_paths_checked(planner
             checked_paths.append(a[5] if len(a) > 5 else k.get("check_paths", "all"))
         return p
 
-    monkeypatch.setattr(type(planner), "_handover_plan", spy)
+    monkeypatch.setattr(type(planner.handovers), "plan", spy)
     r = planner.plan_next_grasp(cloud, cur, [cur], "paper", seed=1)
     assert r.success, r.message
     assert "opening fingers may touch the object" in r.message
@@ -233,9 +233,9 @@ def test_hands_are_checked_against_each_other_where_they_meet_the_object(planner
     qb = robot.neutral()
     qb[robot.q_index(planner.grippers["left"].joint)] = planner.grippers["left"].closed_position
     assert planner.collision.self_collisions(qb) and not planner.collision.self_collisions(qa)
-    assert not planner._path_clear(qa, qb, [], skip_end=0.15)
-    assert not planner._path_clear(qb, qa, [], skip_start=0.15)
-    assert planner._path_clear(qa, qa, [], skip_end=0.15)
+    assert not planner.handovers.path_clear(qa, qb, [], skip_end=0.15)
+    assert not planner.handovers.path_clear(qb, qa, [], skip_start=0.15)
+    assert planner.handovers.path_clear(qa, qa, [], skip_end=0.15)
 
 
 @pytest.mark.parametrize("after_each_limit", [False, True])
@@ -247,7 +247,7 @@ def test_unchecked_handovers_wait_for_the_checked_rounds(planner, scene, monkeyp
     every round."""
     cloud, cur = scene
     events = []
-    plan_with, handover = type(planner)._plan_with, type(planner)._handover_plan
+    plan_with, handover = type(planner)._plan_with, type(planner.handovers).plan
 
     def spy_round(self, *a, **k):
         events.append("round")
@@ -259,7 +259,7 @@ def test_unchecked_handovers_wait_for_the_checked_rounds(planner, scene, monkeyp
         return None if level != "none" else handover(self, *a, **k)
 
     monkeypatch.setattr(type(planner), "_plan_with", spy_round)
-    monkeypatch.setattr(type(planner), "_handover_plan", spy_plan)
+    monkeypatch.setattr(type(planner.handovers), "plan", spy_plan)
     monkeypatch.setattr(planner.config, "unchecked_after_each_limit", after_each_limit)
     monkeypatch.setattr(planner.config, "time_budget", 1e9)    # every round runs (the spy fails them fast)
     # A limit the box's grasps beside the holding hand meet, and no contact rule this sparse
@@ -320,7 +320,7 @@ def test_a_relaxed_round_tries_contact_lines_nearer_the_center_first(planner, sc
         tried.append(receiver.com_offset)
         return None                 # every handover fails: the whole order is tried
 
-    monkeypatch.setattr(type(planner), "_handover_plan", spy_plan)
+    monkeypatch.setattr(type(planner.handovers), "plan", spy_plan)
     monkeypatch.setattr(planner.config, "time_budget", 1e9)
     planner._per_call = {"held_width": planner._held_width(cur, None)}
     pts = planner.cleaned(cloud, cur, [cur])
