@@ -30,7 +30,7 @@ from regrasp_perception import conversions as pconv
 from regrasp_perception.recording import VIEW_CLOUD_TOPIC, VIEW_JOINT_STATE_TOPIC
 
 from . import conversions as conv
-from .core.scene import SessionScene, default_mesh_cache_dir, display_meshes
+from .core.scene import SessionScene, display_meshes, mesh_cache_dir
 
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
@@ -217,9 +217,8 @@ class ViewerNode(Node):
             if v.link not in self._link_handles:
                 self._link_handles[v.link] = self.server.scene.add_frame(f"/robot/{v.link}", show_axes=False,
                                                                          visible=False)
-        cache = str(self.p("mesh_cache_dir"))
-        cache_dir = None if cache == "none" else (cache or default_mesh_cache_dir())
-        meshes, errors = display_meshes(visuals, int(self.p("robot_max_triangles")), cache_dir)
+        meshes, errors = display_meshes(visuals, int(self.p("robot_max_triangles")),
+                                        mesh_cache_dir(str(self.p("mesh_cache_dir"))))
         for e in errors:
             self.get_logger().warning(e)
         shadows = bool(self.p("shadows"))

@@ -114,6 +114,11 @@ class RobotModel:
     def within_limits(self, q: np.ndarray, tol: float = 1e-9) -> bool:
         return bool(np.all(q >= self.lower - tol) and np.all(q <= self.upper + tol))
 
+    def clipped(self, q) -> np.ndarray:
+        """q clipped into the joint limits: encoder bias can put a joint resting at its limit
+        just outside it, and targets outside the limits are refused."""
+        return np.clip(np.asarray(q, float), self.lower, self.upper)
+
 
 def pose_from_joint_state(model: RobotModel, names: Sequence[str], positions: Sequence[float],
                           frame: str) -> np.ndarray:

@@ -328,25 +328,26 @@ class PlacementChecker:
         self._pieces: dict = {}
 
     def _hand(self, arm: str, width: float, clearance: float = 0.0):
-        """(convex, fingertip?) per piece and all pieces' box corners (n, 8, 3), hand frame."""
+        """The pieces' convexes, which are fingertips (n,), and their box corners (n, 8, 3),
+        hand frame."""
         gm = self.grippers[arm]
         # Hand geometry per 0.5 mm of opening (rounded up: never narrower than asked).
         key = (arm, int(np.ceil((width + clearance) * 2000 - 1e-9)))
         if key not in self._pieces:
             g = gm.position_for_width(min(key[1] / 2000.0, gm.max_width))
             pieces = gm.pieces(g)
-            self._pieces[key] = ([(convex(p.vertices, p.faces), p.fingertip) for p in pieces],
+            self._pieces[key] = ([convex(p.vertices, p.faces) for p in pieces],
+                                 np.array([p.fingertip for p in pieces], bool),
                                  np.array([_box_corners(p.vertices) for p in pieces]))
         return self._pieces[key]
 
     def hand_objects(self, arm: str, pose: np.ndarray, width: float, clearance: float = 0.0) -> "_PlacedPieces":
         """The hand at a grasp pose (object frame), fingers at width+clearance: its pieces'
         convexes, which are fingertips, and their axis-aligned boxes in the object frame."""
-        geoms, corners = self._hand(arm, width, clearance)
+        geoms, tips, corners = self._hand(arm, width, clearance)
         T = np.asarray(pose, float)
         c = corners @ T[:3, :3].T + T[:3, 3]
-        return _PlacedPieces([g for g, _ in geoms], np.array([tip for _, tip in geoms]), c.min(axis=1),
-                             c.max(axis=1), T)
+        return _PlacedPieces(geoms, tips, c.min(axis=1), c.max(axis=1), T)
 
     @staticmethod
     def _pieces_collide(A: "_PlacedPieces", B: "_PlacedPieces", skip_fingertips_of_a: bool = False) -> bool:

@@ -40,9 +40,6 @@ class HandoverMotionPlanner:
         self.joint_names = list(joint_names)
         self.approach_distance = approach_distance
 
-    def within_limits(self, q) -> np.ndarray:
-        return np.clip(np.asarray(q, float), self.robot.lower, self.robot.upper)
-
     # Joint-space step (rad) between collision checks along a motion: the sim (and a joint
     # trajectory controller) moves along straight lines in joint space.
     PATH_STEP = 0.04
@@ -137,7 +134,7 @@ class HandoverMotionPlanner:
                 q_park = cand.copy()
                 for j in ARM_JOINTS[arm]:
                     q_park[self.robot.q_index(j)] = PARKED.get(j, 0.0)
-                if not self.path_clear(cand, self.within_limits(q_park), to_park, hands_apart=False):
+                if not self.path_clear(cand, self.robot.clipped(q_park), to_park, hands_apart=False):
                     continue
             return cand
         return None
@@ -179,7 +176,7 @@ class HandoverMotionPlanner:
             q_start = qh.copy()
             if q_now is not None:
                 ti = self.kin.arm_q[receiver.arm]
-                q_start[ti] = self.within_limits(q_now)[ti]
+                q_start[ti] = self.robot.clipped(q_now)[ti]
             if self.closes_clear(qh, receiver.arm, receiver.width):
                 for cand in self.backed_off(receiver.arm, qh, giver_near):
                     if self.path_clear(q_start, cand, wide) and \

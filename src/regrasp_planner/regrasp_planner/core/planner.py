@@ -14,15 +14,16 @@ from regrasp_common.core.kinematics import Kinematics
 from regrasp_common.core.robot import ARM_JOINTS, HEAD_JOINTS, PARKED
 from regrasp_common.core.robot_model import RobotModel
 
+from regrasp_common.core.gripper import gripper_models
+from regrasp_common.core.urdf_geometry import robot_shapes
+
 from .budget import HARD_STOP
 from .collision import CollisionModel, PlacementChecker, convex
 from .grasps import GraspError, Hull, grasp_candidates
 from .graph import ARMS, GraphBuilder, Node, ObservationGraph, other_arm
 from .handover_motion import HandoverMotionPlanner, HandoverPlanData
 from .model_cleaning import clean_model, inside_pieces
-from regrasp_common.core.gripper import gripper_models
 from .selectors import HeldGrasp, SelectionContext, UnknownSelector, make_selector
-from regrasp_common.core.urdf_geometry import robot_shapes
 from .view_sphere import NodeViews, ViewPlanner
 from .visibility import OcclusionScene, hand_meshes
 from .wall_grasps import WALL_DEPTH, is_wall_grasp, skin, wall_grasp_candidates
@@ -167,10 +168,9 @@ class Planner:
 
     # -- helpers --------------------------------------------------------------------------
     def _within_limits(self, q) -> np.ndarray:
-        """A measured configuration clipped into the joint limits: encoder bias can put a
-        joint resting at its limit just outside it, and every posture we return starts
-        from this one (the sim refuses targets outside the limits)."""
-        return np.clip(np.asarray(q, float), self.robot.lower, self.robot.upper)
+        """A measured configuration clipped into the joint limits: every posture we return
+        starts from this one (RobotModel.clipped)."""
+        return self.robot.clipped(q)
 
     def rest_configuration(self) -> np.ndarray:
         return self.q_rest.copy()

@@ -69,8 +69,13 @@ def urdf_visuals(urdf: str) -> tuple[list[Visual], list[str]]:
 DISPLAY_MESH_VERSION = 1
 
 
-def default_mesh_cache_dir() -> Path:
-    """Where decimated display meshes are kept between starts (XDG cache directory)."""
+def mesh_cache_dir(setting: str = "") -> Path | None:
+    """Where decimated display meshes are kept between starts: `setting` if given, "none" for
+    nowhere, else the XDG cache directory."""
+    if setting == "none":
+        return None
+    if setting:
+        return Path(setting)
     return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "regrasp" / "display_meshes"
 
 
