@@ -41,38 +41,28 @@ class PlannerParams:
                             name="grasps.approaches")
     friction: float = param(C.friction, "Friction coefficient of the antipodal test (cone half-angle atan(mu)).",
                             "", (0.0, 2.0), name="grasps.friction")
-    max_com_offset: float = param(C.max_com_offset, "Largest distance from the model's centroid to a grasp's "
-                                  "contact line (the object pivots about it); relaxed only when nothing else fits.",
-                                  "m", (0.0, 0.3), name="grasps.max_com_offset")
-    relaxed_com_band: float = param(C.relaxed_com_band, "When max_com_offset is relaxed, handovers are tried "
-                                    "nearer the center first, in bands this wide (the selector's order within a "
-                                    "band).", "m", (0.001, 0.3), name="grasps.relaxed_com_band")
-    min_contact_support: float = param(C.min_contact_support, "Fraction of every fingertip's face the model must "
-                                       "cover at the planned contact (no rims, thin walls, edges); relaxed only "
-                                       "when nothing else fits.", "", (0.0, 1.0), name="grasps.min_contact_support")
-    min_contact_floor: float = param(C.min_contact_floor, "Fraction every fingertip must still cover when "
-                                     "min_contact_support is relaxed (a fingertip over nothing closes on air); "
-                                     "dropped last.", "", (0.0, 1.0), name="grasps.min_contact_floor")
     wall_grasp_tries: int = param(C.wall_grasp_tries, "Samples drawn for grasps across a wall (a bowl's rim, a "
-                                  "fingertip inside the hull), joined to the hull's grasps when those alone fail "
-                                  "(0 = none).", "", (0, 100000), name="grasps.wall_tries")
+                                  "fingertip inside the hull), ranked with the hull's grasps (0 = none).", "", (0, 100000), name="grasps.wall_tries")
     wall_grasp_max: int = param(C.wall_grasp_max, "Most grasps across a wall kept per planning call (0 = none).", "",
                                 (0, 1000), name="grasps.wall_max")
     grasp_depths: list = param(C.grasp_depths, "How much deeper than the fingertip pads' centers a grasp's "
                                "contacts are tried, deepest collision-free kept (deeper holds better).", "m",
                                (0.0, 0.05), name="grasps.depths")
-    max_overhang: float = param(C.max_overhang, "Largest distance of the model's centroid past the contact line "
-                                "along the fingers, with broad contacts; relaxed with them when nothing else fits.",
-                                "m", (0.0, 0.3), name="grasps.max_overhang")
+    min_hold_margin: float = param(C.min_hold_margin, "Hold margin below which a grasp is refused: how many "
+                                   "times over, less one, it carries the measured weight in its worst orientation "
+                                   "(stability model); without a measured weight only grasps touching nothing are "
+                                   "refused.", "", (-1.0, 100.0), name="grasps.min_hold_margin")
+    firm_hold_margin: float = param(C.firm_hold_margin, "Hold margin from which a grasp is firm: firm grasps go in "
+                                    "the selector's order, the others after them, steadiest first.", "",
+                                    (-1.0, 100.0), name="grasps.firm_hold_margin")
+    assumed_density: float = param(C.assumed_density, "Density that turns the model's hull volume into a weight "
+                                   "when no weight was measured.", "kg/m^3", (1.0, 20000.0),
+                                   name="grasps.assumed_density")
     approach_distance: float = param(C.approach_distance, "Back-off of the receiving/releasing hand along its "
                                      "fingers.", "m", (0.0, 0.3), name="handover.approach_distance")
     hand_clearance: float = param(C.hand_clearance, "Clearance the two hands keep from each other in planned "
                                   "postures and motions (encoder bias puts the real hands a few mm off the "
                                   "model's).", "m", (0.0, 0.05), name="handover.hand_clearance")
-    unchecked_after_each_limit: bool = param(C.unchecked_after_each_limit, "Plans whose motions are checked "
-                                             "against the other arm only (they may brush the object) right after "
-                                             "each center-of-mass limit's rounds; false: only once every round "
-                                             "with checked motions failed.", name="handover.unchecked_after_each_limit")
     handover_restarts: int = param(C.handover_restarts, "Random restarts per handover IK.", "", (0, 100),
                                    name="handover.restarts")
     handover_center_tolerance: float = param(C.handover_center_tolerance, "How far the object center may be from "
@@ -81,8 +71,11 @@ class PlannerParams:
                              "only.", dynamic=True, name="graph.full")
     min_model_points: int = param(C.min_model_points, "Fewer model points than this: no candidate.", "",
                                   (1, 1000000), dynamic=True)
-    time_budget: float = param(C.time_budget, "Planning time after which no further round of candidates starts "
-                               f"and a round stops at its first handover; every search stops at {HARD_STOP} times "
+    alternative_tries: int = param(C.alternative_tries, "Once a handover has motions, the search stops after "
+                                   "this many more ranked grasps in a row have none.", "", (0, 1000),
+                                   name="handover.alternative_tries")
+    time_budget: float = param(C.time_budget, "Planning time after which the search stops once it has a "
+                               f"handover plan; every search stops at {HARD_STOP} times "
                                f"it, which must stay below the executive's planning_timeout (checked when a "
                                f"session starts).", "s", (0.1, 3600.0), dynamic=True)
     max_plans: int = param(5, "Ranked handover plans returned (choice + alternatives).", "", (1, 100), dynamic=True)
@@ -101,9 +94,9 @@ def relations(v: dict) -> list[str]:
     out = []
     if v["view.min_distance"] > v["view.max_distance"]:
         out.append(f"view.min_distance {v['view.min_distance']} exceeds view.max_distance {v['view.max_distance']}")
-    if v["grasps.min_contact_floor"] > v["grasps.min_contact_support"]:
-        out.append(f"grasps.min_contact_floor {v['grasps.min_contact_floor']} exceeds grasps.min_contact_support "
-                   f"{v['grasps.min_contact_support']}")
+    if v["grasps.min_hold_margin"] > v["grasps.firm_hold_margin"]:
+        out.append(f"grasps.min_hold_margin {v['grasps.min_hold_margin']} exceeds grasps.firm_hold_margin "
+                   f"{v['grasps.firm_hold_margin']}")
     return out
 
 

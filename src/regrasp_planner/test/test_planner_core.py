@@ -238,94 +238,80 @@ def test_hands_are_checked_against_each_other_where_they_meet_the_object(planner
     assert planner.handovers.path_clear(qa, qa, [], skip_end=0.15)
 
 
-@pytest.mark.parametrize("after_each_limit", [False, True])
-def test_unchecked_handovers_wait_for_the_checked_rounds(planner, scene, monkeypatch, after_each_limit):
-    """Plans whose motions are not checked against the object come only after the rounds
-    (relaxed contact rules, wall grasps) have failed with checked motions: those checked
-    against the other arm after every round (by default; the bowl's failed 4 of 4 in the
-    benchmarks) or after each center-of-mass limit's rounds, the postures alone after
-    every round."""
-    cloud, cur = scene
-    events = []
-    plan_with, handover = type(planner)._plan_with, type(planner.handovers).plan
-
-    def spy_round(self, *a, **k):
-        events.append("round")
-        return plan_with(self, *a, **k)
-
-    def spy_plan(self, *a, **k):
-        level = a[5] if len(a) > 5 else k.get("check_paths", "all")
-        events.append(level)
-        return None if level != "none" else handover(self, *a, **k)
-
-    monkeypatch.setattr(type(planner), "_plan_with", spy_round)
-    monkeypatch.setattr(type(planner.handovers), "plan", spy_plan)
-    monkeypatch.setattr(planner.config, "unchecked_after_each_limit", after_each_limit)
-    monkeypatch.setattr(planner.config, "time_budget", 1e9)    # every round runs (the spy fails them fast)
-    # A limit the box's grasps beside the holding hand meet, and no contact rule this sparse
-    # cloud fails: the first limit's rounds have candidates too.
-    monkeypatch.setattr(planner.config, "max_com_offset", 0.08)
-    monkeypatch.setattr(planner.config, "min_contact_support", 0.0)
-    monkeypatch.setattr(planner.config, "min_contact_floor", 0.0)
-    r = planner.plan_next_grasp(cloud, cur, [cur], "paper", seed=1)
-    assert r.success, r.message
-    assert "motions not collision-free" in r.message
-    assert events.count("round") >= 4, events       # every round ran, none succeeded
-    first_robot, first_none = events.index("robot"), events.index("none")
-    assert "all" in events[:first_robot]
-    last_round = max(i for i, e in enumerate(events) if e == "round")
-    assert first_robot < first_none and last_round < first_none
-    # Other-arm plans between the rounds only when asked for.
-    assert (first_robot < last_round) == after_each_limit, events
-
-
-def test_planning_stops_starting_rounds_when_its_budget_is_spent(planner, scene, monkeypatch):
-    """The executive waits a bounded time for an answer: past the budget no further round
-    of candidates starts, and what the rounds so far left is planned (or the failure says so)."""
-    cloud, cur = scene
-    rounds = []
-    orig = planner._plan_with
-    monkeypatch.setattr(planner, "_plan_with", lambda *a, **k: rounds.append(a[9]) or orig(*a, **k))
-    monkeypatch.setattr(planner.config, "time_budget", 0.0)
-    r = planner.plan_next_grasp(cloud, cur, [cur], "paper", seed=1)
-    assert len(rounds) == 1
-    assert "planning budget of 0 s spent after 1 of" in r.message, r.message
-    monkeypatch.setattr(planner.config, "time_budget", 1e9)
-    rounds.clear()
-    full = planner.plan_next_grasp(cloud, cur, [cur], "paper", seed=1)
-    assert full.success and len(rounds) > 1 and "budget" not in full.message
-
-
-def test_steadiest_first_orders_bands_and_keeps_the_selectors_order_within_one():
+def test_firm_grasps_keep_the_selectors_order_and_the_rest_follow_steadiest_first():
     from regrasp_planner.core.graph import Node
-    from regrasp_planner.core.planner import steadiest_first
-    offsets = {1: 0.066, 2: 0.041, 3: 0.048, 4: 0.030, 5: float("nan"), 6: 0.055}
-    nodes = {i: Node(i, i, "right", np.eye(4), 0.05, com_offset=o) for i, o in offsets.items()}
-    # limit 35 mm, bands of 17.5 mm: [0, 52.5), [52.5, 70), ...; unknown offsets last.
-    assert steadiest_first([1, 5, 2, 6, 3, 4], nodes, 0.035, 0.0175) == [2, 3, 4, 1, 6, 5]
-    assert steadiest_first([1, 5, 2, 6, 3, 4], nodes, 0.035, 0.005) == [4, 2, 3, 6, 1, 5]
+    from regrasp_planner.core.planner import firm_first
+    from regrasp_planner.core.stability import Hold
+    margins = {1: 0.4, 2: 2.5, 3: -0.2, 4: 1.0, 5: None, 6: 0.9}
+    nodes = {i: Node(i, i, "right", np.eye(4), 0.05,
+                     hold=None if m is None else Hold(m, "torque", 0.5, -1, 0.01)) for i, m in margins.items()}
+    assert firm_first([1, 5, 2, 6, 3, 4], nodes, 1.0) == [2, 4, 6, 1, 3, 5]
+    assert firm_first([1, 5, 2, 6, 3, 4], nodes, -1.0) == [1, 2, 6, 3, 4, 5]
 
 
-def test_a_relaxed_round_tries_contact_lines_nearer_the_center_first(planner, scene, monkeypatch):
-    """Regression (spray bottle, benchmark): when no grasp within the center-of-mass limit
-    can be handed over, the relaxed round's handovers are tried nearest the center first
-    (the view-aware order had put a grasp 66 mm off it first; it slipped out in the tour)."""
-    from regrasp_planner.core.grasps import Hull
-    from regrasp_planner.core.selectors import make_selector
+def _plans_found(planner, monkeypatch, n: int):
+    """Handover motions as planned for the first `n` grasps that have them, none after:
+    returns the receiving nodes asked about, and the call index of each found plan."""
+    from regrasp_planner.core.handover_motion import HandoverMotionPlanner
+    calls, found = [], []
+    orig = HandoverMotionPlanner.plan
+
+    def spy(self, graph, giver, receiver, *a, **k):
+        calls.append(receiver.index)
+        if len(found) >= n:
+            return None
+        p = orig(self, graph, giver, receiver, *a, **k)
+        if p is not None:
+            found.append(len(calls) - 1)
+        return p
+
+    monkeypatch.setattr(HandoverMotionPlanner, "plan", spy)
+    return calls, found
+
+
+def test_the_search_stops_after_its_alternative_tries_once_it_has_a_plan(planner, scene, monkeypatch):
+    """Past the first plan, `alternative_tries` ranked grasps in a row without motions end
+    the search: the rest of the ranking is not worth the executive's wait."""
     cloud, cur = scene
-    limit = planner.config.max_com_offset
-    tried = []
-
-    def spy_plan(self, graph, giver, receiver, *a, **k):
-        tried.append(receiver.com_offset)
-        return None                 # every handover fails: the whole order is tried
-
-    monkeypatch.setattr(type(planner.handovers), "plan", spy_plan)
     monkeypatch.setattr(planner.config, "time_budget", 1e9)
-    planner._per_call = {"held_width": planner._held_width(cur, None)}
-    pts = planner.cleaned(cloud, cur, [cur])
-    planner._plan_with(pts, Hull.of(pts), cur, [cur], make_selector("view_aware"), "view_aware", 1,
-                       planner.q_rest, 5, 2.0 * limit, time.perf_counter(), cloud, 0.0)
-    bands = [np.floor(max(o - limit, 0.0) / planner.config.relaxed_com_band) for o in tried]
-    assert len(set(bands)) >= 2, tried                      # both bands are there: the order can fail
-    assert all(np.isfinite(tried)) and bands == sorted(bands), np.round(tried, 3)
+    monkeypatch.setattr(planner.config, "alternative_tries", 3)
+    calls, found = _plans_found(planner, monkeypatch, 1)
+    r = planner.plan_next_grasp(cloud, cur, [cur], "paper", seed=1)
+    assert r.success and len(r.plans) == 1, r.message
+    assert len(calls) == found[0] + 1 + 3, (calls, found)
+    # Nothing found: every ranked grasp is tried (within the hard stop).
+    calls, _ = _plans_found(planner, monkeypatch, 0)
+    r = planner.plan_next_grasp(cloud, cur, [cur], "paper", seed=1)
+    assert not r.success and "no handover has collision-free" in r.message
+    ranked = [n for n in r.graph.nodes if r.graph.edge(0, n.index) is not None]
+    assert len(calls) == len(ranked) > 4, (len(calls), len(ranked))
+
+
+def test_planning_stops_at_its_first_plan_once_the_budget_is_spent(planner, scene, monkeypatch):
+    """The executive waits a bounded time for an answer: past the budget the search returns
+    the plan it has; without one it goes on to HARD_STOP times the budget."""
+    cloud, cur = scene
+    monkeypatch.setattr(planner.config, "time_budget", 1e-9)
+    monkeypatch.setattr(type(planner), "HARD_STOP", 1e15)     # the hard stop never comes
+    calls, found = _plans_found(planner, monkeypatch, 4)
+    r = planner.plan_next_grasp(cloud, cur, [cur], "paper", seed=1)
+    assert r.success and len(r.plans) == 1 and len(calls) == found[0] + 1, (r.message, calls, found)
+    monkeypatch.setattr(planner.config, "time_budget", 1e9)
+    monkeypatch.setattr(planner.config, "alternative_tries", 1000)
+    calls, found = _plans_found(planner, monkeypatch, 4)
+    full = planner.plan_next_grasp(cloud, cur, [cur], "paper", seed=1)
+    assert full.success and len(full.plans) == len(found) >= 2, full.message
+
+
+def test_a_measured_weight_refuses_the_grasps_that_would_not_hold(planner, scene):
+    """With the object's weight measured, grasps below min_hold_margin are refused and the
+    answer says why; the hull's assumed weight only orders them."""
+    cloud, cur = scene
+    heavy = planner.plan_next_grasp(cloud, cur, [cur], "paper", seed=1, object_mass=200.0)
+    assert not heavy.success and "would hold (200.000 kg measured)" in heavy.message, heavy.message
+    assert "hold margin" in heavy.message and "<" in heavy.message
+    light = planner.plan_next_grasp(cloud, cur, [cur], "paper", seed=1, object_mass=0.05)
+    assert light.success and "0.050 kg measured" in light.message, light.message
+    assert all(p.node.hold.margin >= planner.config.min_hold_margin for p in light.plans)
+    bad = planner.plan_next_grasp(cloud, cur, [cur], "paper", seed=1, object_mass=float("nan"))
+    assert not bad.success and "not a weight" in bad.message

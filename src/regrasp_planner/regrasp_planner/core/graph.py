@@ -39,6 +39,7 @@ class Node:
     score: float = 0.0
     wall: bool = False    # a fingertip inside the hull: the skin, not the hull, near this hand
     com_offset: float = float("nan")   # the model's centroid to the contact line (m)
+    hold: object = None   # stability.Hold of this grasp (None: not assessed)
 
 
 @dataclasses.dataclass

@@ -23,6 +23,7 @@ from .grasps import GraspError, Hull, grasp_candidates
 from .graph import ARMS, GraphBuilder, Node, ObservationGraph, other_arm
 from .handover_motion import HandoverMotionPlanner, HandoverPlanData
 from .model_cleaning import clean_model, inside_pieces
+from .stability import GripModel, com_estimate, hold_margin, hull_volume
 from .selectors import HeldGrasp, SelectionContext, UnknownSelector, make_selector
 from .view_sphere import NodeViews, ViewPlanner
 from .visibility import OcclusionScene, hand_meshes
@@ -44,30 +45,26 @@ class PlannerConfig:
     grasp_samples: int = 400
     approaches: int = 8
     friction: float = 0.4
-    max_com_offset: float = 0.035
-    # Relaxed rounds (the limit doubled, then dropped) try contact lines nearer the center
-    # first, in bands this wide past max_com_offset (steadiest_first).
-    relaxed_com_band: float = 0.005
-    # Plans with motions checked against the other arm only right after each center-of-mass
-    # limit's rounds (True), or only once every round with checked motions has failed (False).
-    unchecked_after_each_limit: bool = False
-    min_contact_support: float = 0.12   # fraction of each fingertip's face on the object
-    # What every fingertip must still cover when the broad-contact rule is relaxed: a
-    # fingertip over nothing in the model (an opening) closes on air, and the rounds
-    # without it come last.
-    min_contact_floor: float = 0.02
-    # Grasps across a wall, a fingertip inside the hull (a bowl's rim), joined to the hull's
-    # when these alone fail: samples tried and most kept per call (0 = none).
+    # Grasps across a wall, a fingertip inside the hull (a bowl's rim), ranked with the
+    # hull's: samples tried and most kept per call (0 = none).
     wall_grasp_tries: int = 1000
     wall_grasp_max: int = 20
     # How much deeper than the pad centers (m) a grasp's contacts are tried first, deepest
     # collision-free kept: more of the object between the fingers holds better, and less of
     # its bulk is left past the contact line to pivot it out of the fingers.
     grasp_depths: tuple = (0.02, 0.01, 0.0)
-    # Largest distance (m) of the hull centroid past the contacts along the fingers, with
-    # the broad-contact rule (dropped with it): an object whose weight hangs far past the
-    # fingertips pivots out of them; objects with no other grasp reach the relaxed rounds.
-    max_overhang: float = 0.015
+    # The stability model's hold margin (core/stability.py: how many times over, less one, a
+    # grasp carries the object's weight in its worst orientation). Grasps below
+    # min_hold_margin are refused (with a measured weight; without one only grasps whose
+    # pads touch nothing are); grasps at or above firm_hold_margin count as firm and go in
+    # the selector's order, the others after them, steadiest first. The spare of a firm
+    # grasp is for what the quasi-static model leaves out: the tour's accelerations and the
+    # release's jolt.
+    min_hold_margin: float = 0.0
+    firm_hold_margin: float = 1.0
+    # Density (kg/m^3) that turns the model's hull volume into a weight when none was
+    # measured (a hull over-counts a hollow object: it only orders grasps then).
+    assumed_density: float = 550.0
     approach_distance: float = 0.08
     # Clearance (m) the two hands keep from each other at the handover posture and along the
     # taker's motions and closing (the giver's way out is driven with contact allowed): joint
@@ -77,11 +74,13 @@ class PlannerConfig:
     handover_restarts: int = 2
     handover_center_tolerance: float = 0.08
     min_model_points: int = 30
-    # Seconds of planning after which a round under way stops trying handovers once it has
-    # one, and no further round of candidates starts once the rounds so far left something
-    # unchecked to plan instead; every search stops at HARD_STOP times the budget, which
-    # must end before the executive stops waiting (its planning_timeout, checked when a
-    # session starts).
+    # Handover motions are planned for the ranked grasps in order until max_plans have them,
+    # or, once one has, until this many more in a row have none (the alternatives matter
+    # when a grasp fails; ones far down the ranking rarely do better).
+    alternative_tries: int = 4
+    # Seconds after which the search stops once it has a plan; every search stops at
+    # HARD_STOP times it, which must end before the executive stops waiting (its
+    # planning_timeout, checked when a session starts).
     time_budget: float = 25.0
     full_graph: bool = False
     default_selector: str = "paper"
@@ -106,17 +105,14 @@ class PlannerInputError(ValueError):
     """A request the planner cannot serve (message says why)."""
 
 
-def steadiest_first(ranked: list[int], nodes, limit: float, band: float) -> list[int]:
-    """A relaxed round's order: contact lines nearer the center first, in bands `band` wide
-    past the strict limit (the selector's order within a band). Past the strict limit the
-    object hangs from the line with a lever that grows with the distance: the spray bottle
-    slipped out of the taking hand at its tour's first motion in the four benchmark runs
-    whose grasp lay 49-66 mm from its center of mass (the sim's truth), while eight at
-    22-33 mm held; the view-aware order had put those above grasps nearer the center."""
-    def band_of(i: int) -> float:
-        off = nodes[i].com_offset
-        return np.floor(max(off - limit, 0.0) / band) if np.isfinite(off) else np.inf
-    return sorted(ranked, key=band_of)
+def firm_first(ranked: list[int], nodes, firm: float) -> list[int]:
+    """The planner's order: grasps whose hold margin reaches `firm` in the selector's order
+    (what they would see decides among grasps that hold), then the others steadiest first."""
+    def key(i: int):
+        h = nodes[i].hold
+        m = h.margin if h is not None else -np.inf
+        return (0, 0.0) if m >= firm else (1, -m)
+    return sorted(ranked, key=key)
 
 
 def valid_pose(T: np.ndarray) -> bool:
@@ -131,10 +127,6 @@ class Planner:
     """Everything the planner knows about the robot, built once from the URDF."""
 
     FIRST_ID = 1000
-    # Wall grasps' contact support needed in the strict rounds (all fingertips touch a wall
-    # more narrowly than a face: the bowl's that held had 0.07-0.09 at the least one).
-    WALL_STRICT_SUPPORT = 0.06
-
     def __init__(self, urdf: str, srdf: str | None = None, config: PlannerConfig | None = None):
         self.config = config or PlannerConfig()
         c = self.config
@@ -162,9 +154,10 @@ class Planner:
         # its tour took (grasp key -> array); planned again for a grasp not asked about.
         self._toured: dict = {}
         self._next_id = self.FIRST_ID
-        # Per plan_next_grasp call, shared by its rounds: the wall grasps (sampled at the first
-        # round that wants them) and whether the holding hand reaches inside the hull.
+        # Per plan_next_grasp call: the held width, the toured views' visibility and whether
+        # the holding hand reaches inside the hull (asked by several stages of one call).
         self._per_call: dict = {}
+        self._grip_model: GripModel | None = None
 
     # -- helpers --------------------------------------------------------------------------
     def _within_limits(self, q) -> np.ndarray:
@@ -328,11 +321,16 @@ class Planner:
         c = self.config
         return grasp_candidates(model_points, self.grippers, self.placement, c.max_candidates, seed,
                                 c.grasp_samples, c.approaches, c.friction, avoid=avoid,
-                                max_com_offset=c.max_com_offset, depths=c.grasp_depths)
+                                max_com_offset=np.inf, min_support=0.0, weak_fallback=False,
+                                depths=c.grasp_depths)
 
     def plan_next_grasp(self, model_points: np.ndarray, current: HeldGrasp, history: list[HeldGrasp],
                         selector: str = "", seed: int = 0, q: np.ndarray | None = None,
-                        max_plans: int = 5) -> NextGraspResult:
+                        max_plans: int = 5, object_mass: float | None = None) -> NextGraspResult:
+        """Candidates -> hold margins -> observation graph -> selector -> the ranking
+        (firm grasps in the selector's order, then the rest steadiest first) -> handover
+        motions for the best ones. `object_mass` (kg): the held object's measured weight;
+        None: the hull's volume at `assumed_density` (orders grasps, refuses none on weight)."""
         t0 = time.perf_counter()
         name = selector or self.config.default_selector
         try:
@@ -345,6 +343,8 @@ class Planner:
                 self._check_grasp(h, f"history[{i}]")
             if q is not None:
                 self._check_holding(current, q)
+            if object_mass is not None and not (np.isfinite(object_mass) and object_mass >= 0.0):
+                raise PlannerInputError(f"object mass {object_mass} kg is not a weight (finite, >= 0)")
         except PlannerInputError as e:
             return NextGraspResult(False, str(e), [], None)
         pts = np.asarray(model_points, float).reshape(-1, 3)
@@ -364,81 +364,33 @@ class Planner:
         except GraspError as e:
             return NextGraspResult(False, f"no candidate: {e}", [], None)
         q = self.q_rest if q is None else self._within_limits(q)
-        # Stable grasps first: contact line near the center of mass, every fingertip on a
-        # broad patch of the object (no rims, thin walls or edges). When none can be handed
-        # over, accept narrow contacts, then grasps farther from the center, rather than give up.
-        limit = self.config.max_com_offset
-        support = self.config.min_contact_support
-        result = None
-        floor = min(self.config.min_contact_floor, support)
-        rounds = [(1.0, support), (1.0, floor), (2.0, support), (2.0, floor), (np.inf, floor)] if support > 0 \
-            else [(1.0, floor), (2.0, floor), (np.inf, floor)]
-        if floor > 0:
-            rounds.append((np.inf, 0.0))
-        # Wall grasps join from the second round on, the hull's best round first alone: the
-        # objects whose hull holds (mugs and cups too) keep their grasps.
-        walls = [False] + [self.config.wall_grasp_max > 0 and self.config.wall_grasp_tries > 0] * (len(rounds) - 1)
-        if walls[1]:
-            rounds.insert(1, rounds[0])
-            walls.insert(1, True)
         self._per_call = {"held_width": self._held_width(current, q)}
-        # Checked motions first, every round of them; then the steadiest round with candidates
-        # but no checked plan tries motions checked against the other arm only (they may
-        # brush the object in the giver's hand), then the postures alone. Benchmark logs of
-        # 30 runs: such "other arm only" plans failed 4 of 4 times on the bowl (3 grasp
-        # failures, one of which knocked it out of the giver's hand; once it slipped out of
-        # the taker before its tour), while the checked relaxed rounds' plans held 12 of 20
-        # bowl handovers and 21 of 22 of the other objects' (the spray bottle's far-off
-        # grasps, which slip out in the tour, aside). Before, the other-arm plans came after
-        # each center-of-mass limit's rounds (`unchecked_after_each_limit`).
-        first_unchecked = group_unchecked = None    # (round, its stash) with candidates but no checked plan
-        budget_note = ""
-        for k, ((relax, min_support), with_walls) in enumerate(zip(rounds, walls)):
-            self._per_call.pop("unchecked", None)
-            result = self._plan_with(pts, hull, current, hist, sel, name, seed, q, max_plans, limit * relax, t0,
-                                     observed, min_support, with_walls)
-            if "unchecked" in self._per_call:
-                group_unchecked = group_unchecked or (k, self._per_call["unchecked"])
-                first_unchecked = first_unchecked or group_unchecked
-            if result.success or result.graph is None and "too big" in result.message and not with_walls:
-                break
-            # Past the budget only when the rounds so far left something to fall back on.
-            spent = k + 1 < len(rounds) and self._out_of_time(t0, first_unchecked is not None)
-            last_of_group = spent or k + 1 == len(rounds) or rounds[k + 1][0] != relax
-            if self.config.unchecked_after_each_limit and last_of_group and group_unchecked is not None:
-                (j, stash), group_unchecked = group_unchecked, None
-                fallback = self._unchecked_plans(stash, current, seed, t0, "robot")
-                if fallback is not None:
-                    result = fallback
-                    relax, min_support = rounds[j]
-                    break
-            if spent:
-                budget_note = (f" (planning budget of {self.config.time_budget:g} s spent after {k + 1} of "
-                               f"{len(rounds)} candidate rounds)")
-                break
-        levels = ("none",) if self.config.unchecked_after_each_limit else ("robot", "none")
-        for level in levels:
-            if result.success or first_unchecked is None:
-                break
-            j, stash = first_unchecked
-            fallback = self._unchecked_plans(stash, current, seed, t0, level)
-            if fallback is not None:
-                result = fallback
-                relax, min_support = rounds[j]
-        if result.success and relax > 1.0:
-            result.message += f" (contact line up to {limit * relax * 1000:.0f} mm from the center)" \
-                if np.isfinite(relax) else " (any contact line: no grasp near the center fits)"
-        if result.success and 0 < min_support < support:
-            result.message += " (narrow contacts: no grasp with broad contact could be handed over)"
-        elif result.success and min_support <= 0 < support:
-            result.message += (" (fingertips off the model: no grasp touching it with every fingertip "
-                               "could be handed over)")
-        result.message += budget_note
+        result = self._plan_ranked(pts, hull, current, hist, sel, name, seed, q, max_plans, t0, observed,
+                                   object_mass)
         result.seconds = time.perf_counter() - t0
         return result
 
-    def _plan_with(self, pts, hull, current: HeldGrasp, hist, sel, name, seed, q, max_plans, com_limit,
-                   t0, observed=None, min_support: float = 0.0, with_walls: bool = False) -> NextGraspResult:
+    def hold_margins(self, cands, pts: np.ndarray, hull: Hull, current: HeldGrasp,
+                     object_mass: float | None) -> tuple[list, float, bool]:
+        """The stability model's Hold of every candidate (worst orientation of all: a tour
+        turns the hand every way), the weight used (kg) and whether it was measured."""
+        c = self.config
+        measured = object_mass is not None
+        mass = float(object_mass) if measured else c.assumed_density * hull_volume(hull)
+        gm = self.grippers[current.arm]
+        held = self.hand_in_object(current)
+        com, com_error = com_estimate(hull, pts, covered=lambda s: inside_pieces(s, held, self.TOURED_HAND_MARGIN))
+        grip = self._grip(gm)
+        holds = [hold_margin(pts, cnd.pose, gm, cnd.width, grip, mass, com, com_error) for cnd in cands]
+        return holds, mass, measured
+
+    def _grip(self, gm) -> GripModel:
+        if self._grip_model is None:    # both hands share one geometry and the sim's coefficients
+            self._grip_model = GripModel.of(gm)
+        return self._grip_model
+
+    def _plan_ranked(self, pts, hull, current: HeldGrasp, hist, sel, name, seed, q, max_plans, t0,
+                     observed, object_mass) -> NextGraspResult:
         # The next grasp must fit beside the hand holding the object now.
         c = self.config
         held_width = self._per_call["held_width"]
@@ -446,37 +398,41 @@ class Planner:
         try:
             cands = grasp_candidates(pts, self.grippers, self.placement, c.max_candidates, seed,
                                      c.grasp_samples, c.approaches, c.friction, hull=hull,
-                                     avoid=avoid, max_com_offset=com_limit,
-                                     min_support=min_support, weak_fallback=False, depths=c.grasp_depths,
-                                     max_overhang=c.max_overhang if min_support > 0 else np.inf)
+                                     avoid=avoid, max_com_offset=np.inf, min_support=0.0,
+                                     weak_fallback=False, depths=c.grasp_depths)
             hull_error = ""
         except GraspError as e:
             cands, hull_error = [], str(e)
-        if with_walls:
-            # Sampled once per call (the rounds only filter them): seconds per sampling.
-            if "walls" not in self._per_call:
-                self._per_call["walls"] = wall_grasp_candidates(
-                    pts, self.grippers[current.arm], hull, self.placement, seed, c.wall_grasp_tries,
-                    c.wall_grasp_max, max_com_offset=np.inf, min_support=0.0,
-                    approach_distance=c.approach_distance, avoid=avoid)
-            cands = cands + [g for g in self._per_call["walls"] if g.com_offset <= com_limit and g.support >= min(
-                min_support, self.WALL_STRICT_SUPPORT)]
+        if hull_error and "too big" in hull_error:
+            return NextGraspResult(False, f"no candidate: {hull_error}", [], None)
+        if c.wall_grasp_max > 0 and c.wall_grasp_tries > 0:
+            cands = cands + wall_grasp_candidates(pts, self.grippers[current.arm], hull, self.placement, seed,
+                                                  c.wall_grasp_tries, c.wall_grasp_max, max_com_offset=np.inf,
+                                                  min_support=0.0, approach_distance=c.approach_distance,
+                                                  avoid=avoid)
         if not cands:
             why = hull_error or "no grasp candidate"
-            if with_walls:
-                why += "; no grasp across a wall either"
-            return NextGraspResult(False, f"no candidate: {why}", [], None)
+            return NextGraspResult(False, f"no candidate: {why}; no grasp across a wall either", [], None)
+        holds, mass, measured = self.hold_margins(cands, pts, hull, current, object_mass)
+        floor = c.min_hold_margin if measured else -1.0 + 1e-9
+        kept = [(cnd, h) for cnd, h in zip(cands, holds) if h.margin >= floor]
+        if not kept:
+            best = max(holds, key=lambda h: h.margin)
+            weight = f"{mass:.3f} kg measured" if measured else f"{mass:.3f} kg assumed"
+            return NextGraspResult(False, f"no candidate: none of {len(cands)} grasps would hold ({weight}): the "
+                                          f"best has hold margin {best.margin:+.2f} < {floor:+.2f}: {best.why()}",
+                                   [], None)
         cur = Node(0, -1, current.arm, np.asarray(current.pose, float), held_width,
                    wall=self._holds_wall(current, hull))
         nodes = [cur]
-        for cnd in cands:
+        for cnd, h in kept:
             gid = self._next_id
             self._next_id += 1
             self._issued[gid] = np.asarray(cnd.pose, float)
             for arm in (other_arm(current.arm), current.arm):
                 nodes.append(Node(len(nodes), gid, arm, cnd.pose, cnd.width, cnd.score, wall=cnd.wall,
-                                  com_offset=cnd.com_offset))
-        only = None if self.config.full_graph else [0]
+                                  com_offset=cnd.com_offset, hold=h))
+        only = None if c.full_graph else [0]
         graph = self.builder.build(nodes, hull.points, hull.centroid, only_from=only, seed=seed, q0=q)
         rng = np.random.default_rng(seed)
         ctx = SelectionContext(graph, 0, hist, rng, self.placement,
@@ -484,33 +440,38 @@ class Planner:
                                model_points=pts, hull=hull, observed_points=observed,
                                views_see=lambda i, targets: self._views_see(graph, i, q, pts, hull, targets),
                                toured_see=lambda targets: self._toured_see_once(hist, q, pts, hull, targets))
-        ranked = sel.rank(ctx)
-        if com_limit > c.max_com_offset:
-            ranked = steadiest_first(ranked, graph.nodes, c.max_com_offset, c.relaxed_com_band)
+        ranked = firm_first(sel.rank(ctx), graph.nodes, c.firm_hold_margin)
         if not ranked:
-            return NextGraspResult(False, f"no candidate: none of {len(cands)} grasp candidates has a "
+            return NextGraspResult(False, f"no candidate: none of {len(kept)} grasp candidates has a "
                                           f"collision-free handover from the current grasp", [], graph,
                                    seconds=time.perf_counter() - t0)
-        # Handovers whose motions are collision-free all the way first; then ones whose
-        # opening giver may nudge the object the taker now holds (a deep reset grasp's
-        # fingertips swing in as they open: every box handover from it), filling the
-        # alternatives together (they matter when grasps fail). The fallbacks wait for the
-        # other rounds (plan_next_grasp).
+        # Handovers whose motions are collision-free all the way; among them those whose
+        # opening giver may nudge the object the taker now holds (a deep grasp's fingertips
+        # swing in as they open) come after the ones that do not, filling the alternatives
+        # together (they matter when grasps fail).
         clear, touching = [], []
         skin_geom = skin(pts) if cur.wall or any(graph.nodes[i].wall for i in ranked) else None
+        misses = 0
         for i in ranked:
-            if len(clear) >= max_plans or self._out_of_time(t0, bool(clear or touching)):
+            have = bool(clear or touching)
+            if len(clear) >= max_plans or (have and misses >= c.alternative_tries) or self._out_of_time(t0, have):
                 break
             p = self.handovers.plan(graph, cur, graph.nodes[i], hull.points, q, "all", skin_geom)
-            if p is not None:
-                (touching if p.release_touches else clear).append(p)
+            if p is None:
+                misses += 1
+                continue
+            misses = 0
+            (touching if p.release_touches else clear).append(p)
         plans = (clear + touching)[:max_plans]
         if not plans:
-            self._per_call["unchecked"] = (graph, cur, ranked, hull, pts, skin_geom, name, q, max_plans, sel)
             return NextGraspResult(False, "no candidate: no handover has collision-free approach and "
                                           "retreat motions", [], graph, seconds=time.perf_counter() - t0)
         touches = any(p.release_touches for p in plans)
-        checks = " (the giver's opening fingers may touch the object the taker holds)" if touches else ""
+        h = plans[0].node.hold
+        checks = (f" (hold margin {h.margin:+.2f}, {mass:.3f} kg {'measured' if measured else 'assumed'}: "
+                  f"{h.why()})")
+        if touches:
+            checks += " (the giver's opening fingers may touch the object the taker holds)"
         return self._planned(plans, graph, ranked, current, pts, q, seed, name, checks, sel, t0)
 
     HARD_STOP = HARD_STOP   # core/budget.py: the executive's planning timeout depends on it
@@ -520,30 +481,6 @@ class Planner:
         HARD_STOP times over."""
         spent = time.perf_counter() - t0
         return spent > self.config.time_budget * (1.0 if have_plans else self.HARD_STOP)
-
-    def _unchecked_plans(self, stash, current: HeldGrasp, seed: int, t0: float,
-                         level: str) -> NextGraspResult | None:
-        """A fallback from a round that had candidates but no checked motions: "robot", the
-        motions checked against the other arm only (they may brush the object in the giver's
-        hand), or "none", the postures alone. A taker that meets the giver's fingers stops
-        the handover (the sim's code -4) and can knock the object out of the giver's hand."""
-        graph, cur, ranked, hull, pts, skin_geom, name, q, max_plans, sel = stash
-        checks = {"robot": " (motions checked against the other arm only: they may brush the object in the "
-                           "giver's hand)",
-                  "none": " (motions not collision-free: the arms may brush each other or the object on the "
-                          "way)"}[level]
-        plans = []
-        for i in ranked:
-            if level != "none" and self._out_of_time(t0, bool(plans)):   # the postures alone are quick
-                break
-            p = self.handovers.plan(graph, cur, graph.nodes[i], hull.points, q, level, skin_geom)
-            if p is not None:
-                plans.append(p)
-            if len(plans) >= max_plans:
-                break
-        if not plans:
-            return None
-        return self._planned(plans, graph, ranked, current, pts, q, seed, name, checks, sel, t0)
 
     def _planned(self, plans, graph, ranked, current, pts, q, seed, name, checks, sel, t0) -> NextGraspResult:
         predicted = getattr(sel, "predicted_for", None)

@@ -99,6 +99,13 @@ class ObjectBench:
         return bool(np.isfinite(hits[0]) and np.isfinite(hits[1]) and hits[0] + hits[1] < 2 * half)
 
 
+# The known-shape graph's grasps keep their contact line within this distance (m) of the
+# centroid, the candidates' own default (grasps.grasp_candidates): the true shape is known
+# here, no stability model is asked, and grasps far off the center could not carry the
+# object through a tour.
+KNOWN_SHAPE_COM_OFFSET = 0.035
+
+
 def known_shape_candidates(planner: Planner, samples: np.ndarray, seed: int) -> list:
     """The paper's candidates for the known-shape graph: antipodal grasps with the contacts
     at the pads, rims and edges included. The on-line planner's stable grasps (contacts deep
@@ -107,7 +114,7 @@ def known_shape_candidates(planner: Planner, samples: np.ndarray, seed: int) -> 
     (mug 2 instead of 98, banana and toy airplane none)."""
     c = planner.config
     return grasp_candidates(samples, planner.grippers, planner.placement, c.max_candidates, seed, c.grasp_samples,
-                            c.approaches, c.friction, max_com_offset=c.max_com_offset, depths=(0.0,),
+                            c.approaches, c.friction, max_com_offset=KNOWN_SHAPE_COM_OFFSET, depths=(0.0,),
                             min_support=0.0)
 
 
