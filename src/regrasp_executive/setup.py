@@ -27,6 +27,7 @@ setup(
             'modeling_benchmark = regrasp_executive.benchmarks.modeling_benchmark:main',
             'replay_benchmark = regrasp_executive.benchmarks.replay_benchmark:main',
             'perception_benchmark = regrasp_executive.benchmarks.perception_benchmark:main',
+            'hold_benchmark = regrasp_executive.benchmarks.hold_benchmark:main',
             'in_process = regrasp_executive.tools.in_process:main',
             'write_parameters = regrasp_executive.tools.write_parameters:main',
             'make_report = regrasp_executive.tools.make_report:main',

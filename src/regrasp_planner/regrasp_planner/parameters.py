@@ -78,6 +78,12 @@ class PlannerParams:
                                f"handover plan; every search stops at {HARD_STOP} times "
                                f"it, which must stay below the executive's planning_timeout (checked when a "
                                f"session starts).", "s", (0.1, 3600.0), dynamic=True)
+    wrist_ft_weigh: bool = param(True, "Weigh the held object with the holding wrist's force/torque sensor "
+                                 "(wrist_ft/<arm>) for the stability model; false, or no reading: its weight is "
+                                 "assumed from the model's volume (grasps.assumed_density).", dynamic=True,
+                                 name="wrist_ft.weigh")
+    wrist_ft_samples: int = param(25, "Latest wrist readings whose median mass is the object's weight.", "",
+                                  (1, 10000), name="wrist_ft.samples")
     max_plans: int = param(5, "Ranked handover plans returned (choice + alternatives).", "", (1, 100), dynamic=True)
     dump_dir: str = param("", "When set, every planned graph is also written there as JSON and Graphviz .dot.",
                           dynamic=True, name="graph.dump_dir")

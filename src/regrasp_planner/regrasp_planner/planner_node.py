@@ -5,19 +5,24 @@ Thin by design: declares parameters, builds the core Planner from
 """
 from __future__ import annotations
 
+import collections
 import dataclasses
 import os
 import traceback
 import xml.etree.ElementTree as ET
 
+import numpy as np
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from geometry_msgs.msg import WrenchStamped
 from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
-from regrasp_common.core.robot import mesh_path
+from regrasp_common.conversions import ConversionError, wrench_msg_to_arrays
+from regrasp_common.core.robot import ARMS, mesh_path
+from regrasp_common.core.wrist_load import WristLoadError, WristLoadModel
 from regrasp_interfaces.msg import ObservationGraph
 from regrasp_interfaces.srv import PlanNextGrasp, PlanViews
 
@@ -60,6 +65,13 @@ class PlannerNode(Node):
         self._markers: dict[str, MarkerArray] = {}
         self.create_service(PlanViews, "/regrasp/planner/plan_views", self._plan_views)
         self.create_service(PlanNextGrasp, "/regrasp/planner/plan_next_grasp", self._plan_next_grasp)
+        # The held object's weight from the wrist force/torque sensors (the robot waits, still,
+        # while it plans): the last readings of each wrist, weighed at the request's joint state.
+        self.wrist_load: WristLoadModel | None = None
+        self._wrenches = {arm: collections.deque(maxlen=int(self.p("wrist_ft.samples"))) for arm in ARMS}
+        for arm in ARMS:
+            self.create_subscription(WrenchStamped, f"/wrist_ft/{arm}",
+                                     lambda msg, arm=arm: self._on_wrench(arm, msg), 10)
         self.get_logger().info("waiting for /robot_description")
 
     def p(self, name):
@@ -99,11 +111,36 @@ class PlannerNode(Node):
         except Exception as e:  # a bad description must not kill the node
             self.get_logger().error(f"cannot build the robot model from /robot_description: {e}")
             return
+        try:
+            self.wrist_load = WristLoadModel(self.planner.robot)
+        except Exception as e:   # a robot without wrist sensors: weights are assumed
+            self.wrist_load = None
+            self.get_logger().warn(f"no wrist force/torque model ({e}): the held object's weight is assumed "
+                                   f"from the model's volume")
         from .core import visibility  # noqa: F401  (warm the ray caster's import now, not in a call)
         import open3d  # noqa: F401
         g = self.planner.grippers["left"]
         self.get_logger().info(f"robot model ready ({len(self.planner.robot.joint_names)} joints, gripper opens "
                                f"{g.max_width * 1000:.0f} mm at {g.open_position:.2f} rad)")
+
+    def _on_wrench(self, arm: str, msg: WrenchStamped) -> None:
+        try:
+            self._wrenches[arm].append(wrench_msg_to_arrays(msg))
+        except ConversionError as e:
+            self.get_logger().warn(f"wrist_ft/{arm}: {e}", throttle_duration_sec=5.0)
+
+    def _weigh(self, arm: str, joint_state) -> float | None:
+        """The held object's mass (kg): the median over the last wrist readings, or None
+        (no sensor, no reading yet, weighing off) and the planner assumes it."""
+        if self.wrist_load is None or not self.p("wrist_ft.weigh") or not self._wrenches.get(arm):
+            return None
+        try:
+            masses = [self.wrist_load.load(arm, list(joint_state.name), list(joint_state.position), f, t).mass
+                      for f, t in list(self._wrenches[arm])]
+        except WristLoadError as e:
+            self.get_logger().warn(f"cannot weigh the object in the {arm} hand: {e}")
+            return None
+        return max(float(np.median(masses)), 0.0)
 
     # -- services ----------------------------------------------------------------------------
     def _plan_views(self, req: PlanViews.Request, res: PlanViews.Response):
@@ -140,8 +177,9 @@ class PlannerNode(Node):
             cur = cv.grasp_to_held(req.current)
             hist = [cv.grasp_to_held(h) for h in req.history]
             q = cv.joint_state_to_q(self.planner.robot, req.joint_state, self.planner.rest_configuration())
+            mass = self._weigh(cur.arm, req.joint_state)
             out = self.planner.plan_next_grasp(pts, cur, hist, req.selector, int(req.seed), q,
-                                               max_plans=int(self.p("max_plans")))
+                                               max_plans=int(self.p("max_plans")), object_mass=mass)
             res.success, res.message = out.success, out.message
             res.plans = [cv.plan_to_msg(p) for p in out.plans]
             if out.graph is not None:

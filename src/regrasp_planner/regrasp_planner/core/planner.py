@@ -378,8 +378,11 @@ class Planner:
         measured = object_mass is not None
         mass = float(object_mass) if measured else c.assumed_density * hull_volume(hull)
         gm = self.grippers[current.arm]
-        held = self.hand_in_object(current)
-        com, com_error = com_estimate(hull, pts, covered=lambda s: inside_pieces(s, held, self.TOURED_HAND_MARGIN))
+        if "com" not in self._per_call:
+            held = self.hand_in_object(current)
+            self._per_call["com"] = com_estimate(hull, pts,
+                                                 covered=lambda s: inside_pieces(s, held, self.TOURED_HAND_MARGIN))
+        com, com_error = self._per_call["com"]
         grip = self._grip(gm)
         holds = [hold_margin(pts, cnd.pose, gm, cnd.width, grip, mass, com, com_error) for cnd in cands]
         return holds, mass, measured
@@ -405,15 +408,20 @@ class Planner:
             cands, hull_error = [], str(e)
         if hull_error and "too big" in hull_error:
             return NextGraspResult(False, f"no candidate: {hull_error}", [], None)
-        if c.wall_grasp_max > 0 and c.wall_grasp_tries > 0:
-            cands = cands + wall_grasp_candidates(pts, self.grippers[current.arm], hull, self.placement, seed,
-                                                  c.wall_grasp_tries, c.wall_grasp_max, max_com_offset=np.inf,
-                                                  min_support=0.0, approach_distance=c.approach_distance,
-                                                  avoid=avoid)
+        holds, mass, measured = self.hold_margins(cands, pts, hull, current, object_mass)
+        # Grasps across a wall cost seconds to sample: they join when no hull grasp is firm
+        # (a hull that is the object needs none; a bowl's or a cup's rim may).
+        if c.wall_grasp_max > 0 and c.wall_grasp_tries > 0 and not any(h.margin >= c.firm_hold_margin
+                                                                         for h in holds):
+            walls = wall_grasp_candidates(pts, self.grippers[current.arm], hull, self.placement, seed,
+                                          c.wall_grasp_tries, c.wall_grasp_max, max_com_offset=np.inf,
+                                          min_support=0.0, approach_distance=c.approach_distance, avoid=avoid)
+            if walls:
+                cands = cands + walls
+                holds += self.hold_margins(walls, pts, hull, current, object_mass)[0]
         if not cands:
             why = hull_error or "no grasp candidate"
             return NextGraspResult(False, f"no candidate: {why}; no grasp across a wall either", [], None)
-        holds, mass, measured = self.hold_margins(cands, pts, hull, current, object_mass)
         floor = c.min_hold_margin if measured else -1.0 + 1e-9
         kept = [(cnd, h) for cnd, h in zip(cands, holds) if h.margin >= floor]
         if not kept:

@@ -108,13 +108,17 @@ def wall_grasp_candidates(cloud: np.ndarray, gripper, hull, placement, seed: int
     pts = np.asarray(cloud, float).reshape(-1, 3)
     if len(pts) < 50:
         return []
+    depth_in = -(pts @ hull.normals.T + hull.offsets).max(axis=1)
+    deep = depth_in > 0.0035    # the far side of a 4 mm wall, past the model's noise
+    if deep.sum() < 6:
+        # The model is its hull: no surface it shows lies inside, so no fingertip can go
+        # in beside a wall (6: the fewest points the sampler fits a wall's normal to).
+        return []
     rng = np.random.default_rng(seed + 7)
     tree = cKDTree(pts)
     hull_geom = convex(hull.eroded_points(WALL_DEPTH))
     # Where a wall ends at the hull (a rim): points on the hull with model points inside it
     # close by. Most anchors are drawn there, the rest anywhere.
-    depth_in = -(pts @ hull.normals.T + hull.offsets).max(axis=1)
-    deep = depth_in > 0.0035    # the far side of a 4 mm wall, past the model's noise
     rims = np.zeros(len(pts), bool)
     if deep.any():
         d, _ = cKDTree(pts[deep]).query(pts, distance_upper_bound=0.012)

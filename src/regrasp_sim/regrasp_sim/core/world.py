@@ -214,6 +214,16 @@ class _RenderThread:
             self._pool.shutdown(wait=True)
 
 
+@dataclasses.dataclass(frozen=True)
+class HoldTest:
+    """What the hold test did to the object in the hand."""
+
+    outcome: str     # "held", "slipped" (moved past the limits, still in the hand), "fell", "failed"
+    slip: float      # largest displacement in the hand (m)
+    turn: float      # largest rotation in the hand (deg)
+    why: str         # empty when held
+
+
 class TalosWorld:
     """TALOS + head RGB-D camera + one free object; physics, sensors and actuation."""
 
@@ -714,9 +724,15 @@ class TalosWorld:
 
     def _hold_test(self, arm: str, duration: float = 3.0, max_slip: float = 0.003,
                    max_turn_deg: float = 3.0) -> tuple[bool, str]:
+        t = self.hold_test(arm, duration, max_slip, max_turn_deg)
+        return t.outcome == "held", t.why
+
+    def hold_test(self, arm: str, duration: float = 3.0, max_slip: float = 0.003,
+                  max_turn_deg: float = 3.0) -> "HoldTest":
         """Swing the holding arm out and back (about 0.5-0.8 rad/s per joint, as the
         executive's view tours), then turn gravity through every direction in the hand with
-        the arm still, and measure how far the object moved in the hand."""
+        the arm still, and measure how far the object moved in the hand. The state is put
+        back afterwards (sim time excepted)."""
         names = list(rd.ARM_JOINTS[arm])
         idx = [JOINT_NAMES.index(n) for n in names]
         q0 = self.true_positions()[idx]
@@ -749,10 +765,14 @@ class TalosWorld:
         self.follower = None
         mujoco.mj_forward(self.model, self.data)
         if f.status != TrajectoryStatus.SUCCESSFUL:
-            return False, f"hold test motion failed: {f.message}"
-        if not held or slip > max_slip or turn > max_turn_deg:
-            return False, f"moved {slip * 1000:.1f} mm / {turn:.1f} deg in the hand during the hold test"
-        return True, ""
+            return HoldTest("failed", slip, turn, f"hold test motion failed: {f.message}")
+        if not held:
+            return HoldTest("fell", slip, turn, f"fell out of the hand during the hold test "
+                                                f"(moved {slip * 1000:.1f} mm / {turn:.1f} deg)")
+        if slip > max_slip or turn > max_turn_deg:
+            return HoldTest("slipped", slip, turn, f"moved {slip * 1000:.1f} mm / {turn:.1f} deg in the hand "
+                                                   f"during the hold test")
+        return HoldTest("held", slip, turn, "")
 
     # Gravity directions (world frame) the sweep turns through: two great circles through
     # "down", so the object's weight pulls along every axis of the hand in turn.
