@@ -30,6 +30,9 @@ CAMERA_FRAME = "rgbd_optical_frame"
 BASE_FRAME = "base_link"
 # Tool frame of each hand: grasp poses are expressed for this frame.
 HAND_FRAME = {arm: f"gripper_{arm}_base_link" for arm in ARMS}
+# Link of each wrist's 6-axis force/torque sensor: it measures the load of this link and
+# everything below it (the hand and what it holds), in this link's frame.
+WRIST_FT_FRAME = {arm: f"wrist_{arm}_ft_link" for arm in ARMS}
 # Locked joints (fixed in the published URDF).
 LOCKED_JOINT_PATTERN = re.compile(r"^(leg_(left|right)_\d_joint|torso_[12]_joint)$")
 # Gripper joint range (rad): the URDF's limits of gripper_<arm>_joint (upper = open,

@@ -28,6 +28,9 @@ UNSEEN_BODY_PATTERN = re.compile(r"^(leg_.*|.*_sole_link|base_link|torso_[12]_li
 # Contact bits: pads and object collide (1); robot links collide with each other (2).
 PAD_BIT, ROBOT_BIT = 1, 2
 FINGERTIP_PATTERN = re.compile(r"^gripper_(left|right)_fingertip_\d_link$")
+# Each wrist's force and torque sensors (MuJoCo sensor names), at a site on the F/T link.
+FT_SENSORS = {arm: (f"wrist_{arm}_ft_force", f"wrist_{arm}_ft_torque") for arm in rd.ARMS}
+FT_SITE_GROUP = 5   # not drawn by any of our renders (site groups 0-2 are by default)
 
 
 @dataclasses.dataclass
@@ -131,6 +134,17 @@ def build_spec(urdf: str, obj: ObjectModel | None, physics: PhysicsConfig,
             j.frictionloss = 0.0
             j.damping = [0.01, 0, 0]
             j.armature = 0.001
+
+    for arm in rd.ARMS:
+        # MuJoCo's force/torque sensor reads the interaction between the site's body and its
+        # parent: here the F/T link against the arm's flange, the force the arm exerts on the
+        # link and everything below it, in the link frame. Gravity compensation acts at the
+        # joints, so the sensor still carries the hand's weight, as a real one does. Sensors
+        # read the state only.
+        site = spec.body(rd.WRIST_FT_FRAME[arm]).add_site(name=f"{rd.WRIST_FT_FRAME[arm]}_site",
+                                                        group=FT_SITE_GROUP)
+        for name, kind in zip(FT_SENSORS[arm], (mujoco.mjtSensor.mjSENS_FORCE, mujoco.mjtSensor.mjSENS_TORQUE)):
+            spec.add_sensor(name=name, type=kind, objtype=mujoco.mjtObj.mjOBJ_SITE, objname=site.name)
 
     optical = spec.body(rd.CAMERA_FRAME)
     # MuJoCo cameras look along -z with y up; the optical frame looks along +z with

@@ -4,7 +4,8 @@ Joint encoders get a fixed per-joint bias (calibration error) plus white noise, 
 kinematics alone misplaces a held object by a few millimeters (why the paper needs
 color ICP).  The depth camera gets axial noise growing with distance, disparity
 quantization and dropped pixels at grazing angles (structured-light sensors lose
-those); the color image gets pixel noise.
+those); the color image gets pixel noise; each wrist force/torque sensor gets white noise
+per axis, of the order of a wrist sensor's resolution.
 """
 from __future__ import annotations
 
@@ -28,6 +29,8 @@ class SensorConfig:
     width: int = 320
     height: int = 240
     max_range: float = 1.5               # m, farther pixels are dropped
+    ft_force_noise_std: float = 0.3      # N, wrist F/T white noise per force axis and sample; 0 = off
+    ft_torque_noise_std: float = 0.02    # N*m, the same per torque axis
 
 
 class JointEncoders:
@@ -127,3 +130,15 @@ def corrupt_rgb(rgb: np.ndarray, config: SensorConfig, rng: np.random.Generator)
         return rgb
     noisy = rgb.astype(np.float32) + np.float32(config.rgb_noise_std) * _bank().draw(rng, rgb.shape)
     return np.clip(noisy, 0, 255).astype(np.uint8)
+
+
+def noisy_wrench(force: np.ndarray, torque: np.ndarray, config: SensorConfig,
+                 rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """A wrist F/T reading: truth + white noise (from an RNG of its own, so that the other
+    sensors' draws do not depend on how often the wrists are read)."""
+    f, t = np.array(force, float), np.array(torque, float)
+    if config.ft_force_noise_std > 0:
+        f += rng.normal(0.0, config.ft_force_noise_std, 3)
+    if config.ft_torque_noise_std > 0:
+        t += rng.normal(0.0, config.ft_torque_noise_std, 3)
+    return f, t

@@ -24,10 +24,10 @@ from regrasp_common.core.transforms import (homogeneous, invert, matrix_to_quate
                                              rotation_angle)
 from regrasp_sim.core import kinematics as kin
 from regrasp_sim.core import limits
-from regrasp_sim.core.model_builder import (CAMERA_NAME, OBJECT_BODY, PAD_BIT, RENDER_GROUPS, PhysicsConfig,
-                                            build_spec)
+from regrasp_sim.core.model_builder import (CAMERA_NAME, FT_SENSORS, OBJECT_BODY, PAD_BIT, RENDER_GROUPS,
+                                            PhysicsConfig, build_spec)
 from regrasp_sim.core.objects import MAX_GRASP_WIDTH, ObjectError, ObjectModel, load_object  # noqa: F401 (re-export)
-from regrasp_sim.core.sensors import JointEncoders, SensorConfig, corrupt_depth, corrupt_rgb
+from regrasp_sim.core.sensors import JointEncoders, SensorConfig, corrupt_depth, corrupt_rgb, noisy_wrench
 from regrasp_sim.core.trajectory import TrajectoryFollower, TrajectoryStatus, make_spline
 
 # Joints published on /joint_states, in the planner's RobotModel order.
@@ -229,6 +229,7 @@ class TalosWorld:
         self.sensors = sensors or SensorConfig()
         self.encoders = JointEncoders(JOINT_NAMES, self.sensors)
         self.image_rng = np.random.default_rng(self.sensors.seed + 1)
+        self.wrench_rng = np.random.default_rng(self.sensors.seed + 2)
         self._render = _RenderThread()
         self.obj: ObjectModel | None = None
         self.grasp: HeldGrasp | None = None
@@ -270,6 +271,8 @@ class TalosWorld:
         self.body = {f: name(mujoco.mjtObj.mjOBJ_BODY, f) for f in
                      [rd.CAMERA_FRAME, *rd.HAND_FRAME.values(), OBJECT_BODY]}
         self.camera_id = name(mujoco.mjtObj.mjOBJ_CAMERA, CAMERA_NAME)
+        self.ft_adr = {arm: tuple(int(model.sensor_adr[name(mujoco.mjtObj.mjOBJ_SENSOR, s)]) for s in FT_SENSORS[arm])
+                       for arm in rd.ARMS}
         self.object_body = self.body[OBJECT_BODY]
         # Mimic equalities: follower joint <- (leader, multiplier, offset), to place fingers kinematically.
         self.mimic = kin.mimic_equalities(model)
@@ -308,6 +311,18 @@ class TalosWorld:
     def measured_joint_state(self) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarray]:
         """(names, measured positions, velocities, efforts) as a real robot reports them."""
         return list(JOINT_NAMES), self.measured_positions(), self.true_velocities(), self.joint_efforts()
+
+    def wrist_wrenches(self, noise: bool = True) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """arm -> (force N, torque N*m) of its wrist F/T sensor, in the sensor link's frame
+        (rd.WRIST_FT_FRAME): what the arm exerts on that link and everything below it, as
+        the last physics step computed it. Still, the force points up and weighs the hand
+        and what it holds."""
+        out = {}
+        for arm in rd.ARMS:
+            fa, ta = self.ft_adr[arm]
+            f, t = self.data.sensordata[fa:fa + 3], self.data.sensordata[ta:ta + 3]
+            out[arm] = noisy_wrench(f, t, self.sensors, self.wrench_rng) if noise else (f.copy(), t.copy())
+        return out
 
     def frame_pose(self, frame: str, positions: np.ndarray | None = None) -> np.ndarray:
         """4x4 pose of a robot frame in base_link, for the true or the given joint positions."""
@@ -656,6 +671,7 @@ class TalosWorld:
             self._fresh_grasp = set(rd.ARMS) - {arm}
             self.encoders.reseed(seed)
             self.image_rng = np.random.default_rng(seed + 1)
+            self.wrench_rng = np.random.default_rng(seed + 2)
             previous = old[5]
             if previous is not None and previous.status == TrajectoryStatus.RUNNING:
                 previous.finish(TrajectoryStatus.PREEMPTED, self.time, "preempted by a sim reset")
