@@ -1,4 +1,4 @@
-"""Messages <-> the shared core's types: poses and point clouds (every package's
+"""Messages <-> the shared core's types: poses, point clouds and wrenches (every package's
 conversions.py builds on these).
 
 Readers use attribute access only, so they also take rosbags' deserialized messages.
@@ -29,6 +29,17 @@ def matrix_to_pose_msg(T: np.ndarray):
     msg.position.x, msg.position.y, msg.position.z = map(float, p)
     msg.orientation.x, msg.orientation.y, msg.orientation.z, msg.orientation.w = map(float, q)
     return msg
+
+
+def wrench_msg_to_arrays(msg) -> tuple[np.ndarray, np.ndarray]:
+    """geometry_msgs/WrenchStamped or Wrench -> (force N, torque N*m) as 3-vectors in the
+    message's frame (what core.wrist_load takes); ConversionError on a non-finite value."""
+    w = getattr(msg, "wrench", msg)
+    force = np.array([w.force.x, w.force.y, w.force.z], dtype=float)
+    torque = np.array([w.torque.x, w.torque.y, w.torque.z], dtype=float)
+    if not (np.all(np.isfinite(force)) and np.all(np.isfinite(torque))):
+        raise ConversionError(f"invalid wrench: force {force.tolist()}, torque {torque.tolist()} not finite")
+    return force, torque
 
 
 def arrays_to_cloud(points: np.ndarray, colors: np.ndarray | None, frame_id: str, stamp=None):

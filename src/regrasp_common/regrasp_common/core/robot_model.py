@@ -111,6 +111,36 @@ class RobotModel:
     def camera_pose(self, q: np.ndarray) -> np.ndarray:
         return self.frame_pose(q, CAMERA_FRAME)
 
+    def subtree_mass(self, link: str) -> float:
+        """Mass (kg) of a link and of every link the URDF puts below it: the load a force
+        sensor between that link and its parent carries when still."""
+        full = self.full_model
+        fid = full.getFrameId(link, pin.FrameType.BODY)
+        if fid >= full.nframes:
+            raise KeyError(f"unknown link '{link}'")
+        data = full.createData()
+        pin.computeSubtreeMasses(full, data)
+        start = full.frames[fid].parentFrame
+        if start == 0:   # the root link: the whole robot (Pinocchio's total leaves out the universe's)
+            return float(data.mass[0] + full.inertias[0].mass)
+        children: dict[int, list[int]] = {}
+        for i in range(1, full.nframes):
+            children.setdefault(full.frames[i].parentFrame, []).append(i)
+        # Pinocchio keeps a fixed link's inertia on the FIXED_JOINT frame it hangs from (and
+        # merges it into the moving joint that carries it); a moving joint's subtree mass
+        # holds its link and everything below.
+        total, stack = 0.0, [start]
+        while stack:
+            i = stack.pop()
+            f = full.frames[i]
+            if f.type == pin.FrameType.JOINT:
+                total += float(data.mass[f.parentJoint])
+                continue
+            if f.type == pin.FrameType.FIXED_JOINT:
+                total += float(f.inertia.mass)
+            stack.extend(children.get(i, []))
+        return total
+
     def within_limits(self, q: np.ndarray, tol: float = 1e-9) -> bool:
         return bool(np.all(q >= self.lower - tol) and np.all(q <= self.upper + tol))
 
