@@ -124,3 +124,15 @@ def test_pose_round_trip_and_invalid_poses():
     far.position.y = float("inf")
     with pytest.raises(ValueError, match="position"):
         conv.pose_msg_to_matrix(far)
+
+
+def test_wrench_to_arrays_takes_stamped_or_bare_and_refuses_non_finite():
+    from geometry_msgs.msg import Vector3, Wrench, WrenchStamped
+    w = Wrench(force=Vector3(x=1.0, y=-2.0, z=11.5), torque=Vector3(x=0.1, y=0.2, z=-0.3))
+    for msg in (w, WrenchStamped(wrench=w)):
+        f, t = conv.wrench_msg_to_arrays(msg)
+        np.testing.assert_array_equal(f, [1.0, -2.0, 11.5])
+        np.testing.assert_array_equal(t, [0.1, 0.2, -0.3])
+    w.torque.y = float("nan")
+    with pytest.raises(conv.ConversionError, match="wrench"):
+        conv.wrench_msg_to_arrays(WrenchStamped(wrench=w))

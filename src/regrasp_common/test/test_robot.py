@@ -19,6 +19,7 @@ def test_names_exist_in_the_urdf():
         for j in rd.ARM_JOINTS[arm]:
             rd.joint_limits(urdf, j)            # raises for an unknown joint
         assert f'<link name="{rd.HAND_FRAME[arm]}"' in urdf
+        assert f'<link name="{rd.WRIST_FT_FRAME[arm]}"' in urdf
     assert f'<link name="{rd.CAMERA_FRAME}"' in urdf or f'name="{rd.CAMERA_FRAME}"' in urdf
     with pytest.raises(KeyError, match="unknown joint"):
         rd.joint_limits(urdf, "no_such_joint")

@@ -6,7 +6,7 @@ from typing import Sequence
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import PoseStamped, Vector3, Wrench, WrenchStamped
 from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_msgs.msg import Header
 
@@ -48,6 +48,13 @@ def trajectory_from_msg(traj) -> tuple[list[str], list[float], list[list[float]]
 # -- poses ----------------------------------------------------------------------------
 def pose_stamped(T: np.ndarray, frame_id: str, seconds: float) -> PoseStamped:
     return PoseStamped(header=header(frame_id, seconds), pose=matrix_to_pose_msg(T))
+
+
+def wrench_stamped_msg(force, torque, frame_id: str, seconds: float) -> WrenchStamped:
+    """A wrist F/T reading (N, N*m) in its sensor link's frame (regrasp_common.conversions
+    reads it back)."""
+    f, t = (Vector3(x=float(v[0]), y=float(v[1]), z=float(v[2])) for v in (force, torque))
+    return WrenchStamped(header=header(frame_id, seconds), wrench=Wrench(force=f, torque=t))
 
 
 # -- grasps ---------------------------------------------------------------------------

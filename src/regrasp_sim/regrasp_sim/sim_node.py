@@ -24,7 +24,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 from sensor_msgs.msg import CameraInfo, Image, JointState  # noqa: E402
-from geometry_msgs.msg import PoseStamped  # noqa: E402
+from geometry_msgs.msg import PoseStamped, WrenchStamped  # noqa: E402
 
 from regrasp_common.core import robot as rd  # noqa: E402
 from regrasp_interfaces.action import ExecuteTrajectory  # noqa: E402
@@ -56,6 +56,8 @@ class SimNode(Node):
         group = ReentrantCallbackGroup()
         self.pub_description = self.create_publisher(String, "/robot_description", LATCHED)
         self.pub_joints = self.create_publisher(JointState, "/joint_states", 10)
+        # Each wrist's force/torque sensor, in its link's frame, with the joint states.
+        self.pub_wrist_ft = {arm: self.create_publisher(WrenchStamped, f"/wrist_ft/{arm}", 10) for arm in rd.ARMS}
         self.pub_clock = self.create_publisher(Clock, "/clock", 10)
         self.pub_color = self.create_publisher(Image, "/regrasp/sim/camera/color/image_raw", 2)
         self.pub_depth = self.create_publisher(Image, "/regrasp/sim/camera/depth/image_raw", 2)
@@ -80,7 +82,7 @@ class SimNode(Node):
 
         self._next = {"joints": 0.0, "clock": 0.0, "gt": 0.0}
         self._next_wall = {}
-        # The last /clock and /joint_states sent, and when the physics loop last ran: the
+        # The last /clock, /joint_states and wrenches sent, and when the physics loop last ran: the
         # heartbeat repeats them while a reset or a long computation holds the world.
         self._last_state: dict = {}
         self._loop_wall = self._published_wall = time.monotonic()
@@ -134,7 +136,7 @@ class SimNode(Node):
 
     def heartbeat_loop(self) -> None:
         """While the world is held (a reset of many seconds, a render), repeat the last
-        /clock and /joint_states, stamps unchanged: a listener sees a sim that is alive but
+        /clock, /joint_states and wrist wrenches, stamps unchanged: a listener sees a sim that is alive but
         whose time stands still, not one that is gone. Never takes the lock."""
         while not self._stop.wait(self.HEARTBEAT_AFTER / 2):
             if not self.context.ok():
@@ -167,6 +169,8 @@ class SimNode(Node):
         if self._due("joints", now, float(self.p["joint_state_rate"]), force):
             names, q, v, e = self.world.measured_joint_state()
             self._publish_kept(self.pub_joints, conv.joint_state_msg(names, q, v, e, now))
+            for arm, (f, t) in self.world.wrist_wrenches().items():
+                self._publish_kept(self.pub_wrist_ft[arm], conv.wrench_stamped_msg(f, t, rd.WRIST_FT_FRAME[arm], now))
         if self.world.obj is not None and self._due("gt", now, float(self.p["ground_truth_rate"]), force):
             self.pub_gt_pose.publish(conv.pose_stamped(self.world.object_pose(), rd.BASE_FRAME, now))
             names, _, v, e = self.world.measured_joint_state()

@@ -61,3 +61,14 @@ def test_images_and_camera_info():
     K = np.array([[100.0, 0, 2.5], [0, 100.0, 1.5], [0, 0, 1]])
     info = conv.camera_info_msg(K, 6, 4, "cam", 1.0)
     assert list(info.k) == K.ravel().tolist() and info.p[0] == 100.0 and info.p[3] == 0.0
+
+
+def test_wrist_wrench_message_frame_stamp_and_values():
+    from regrasp_common.conversions import wrench_msg_to_arrays
+    msg = conv.wrench_stamped_msg(np.array([0.5, -1.0, 13.9]), np.array([0.01, -0.02, 0.03]), "wrist_left_ft_link",
+                                  7.5)
+    assert msg.header.frame_id == "wrist_left_ft_link"
+    assert msg.header.stamp.sec == 7 and msg.header.stamp.nanosec == 500_000_000
+    f, t = wrench_msg_to_arrays(msg)
+    np.testing.assert_array_equal(f, [0.5, -1.0, 13.9])
+    np.testing.assert_array_equal(t, [0.01, -0.02, 0.03])

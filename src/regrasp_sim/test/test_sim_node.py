@@ -38,7 +38,7 @@ def test_sim_node_over_dds(run_node, ros_node):
     from regrasp_testing import call_service, package_config, wait_for
     from rclpy.action import ActionClient
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-    from geometry_msgs.msg import PoseStamped
+    from geometry_msgs.msg import PoseStamped, WrenchStamped
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import CameraInfo, Image, JointState
     from std_msgs.msg import String
@@ -66,6 +66,11 @@ def test_sim_node_over_dds(run_node, ros_node):
     node.create_subscription(Image, "/regrasp/sim/camera/depth/image_raw", lambda m: got.__setitem__("depth", m), 2)
     clocks = []
     node.create_subscription(Clock, "/clock", lambda m: clocks.append(m.clock.sec + m.clock.nanosec * 1e-9), 10)
+    stamp = lambda m: (m.header.stamp.sec, m.header.stamp.nanosec)   # noqa: E731
+    js_stamps, wrenches = set(), {"left": [], "right": []}
+    node.create_subscription(JointState, "/joint_states", lambda m: js_stamps.add(stamp(m)), 10)
+    for arm, seen in wrenches.items():
+        node.create_subscription(WrenchStamped, f"/wrist_ft/{arm}", seen.append, 10)
 
     def spin_until(pred, timeout, what):
         def step():
@@ -99,6 +104,21 @@ def test_sim_node_over_dds(run_node, ros_node):
     assert set(true_q) == set(meas_q)
     arm_err = [abs(true_q[n] - meas_q[n]) for n in meas_q if n.startswith("arm_right")]
     assert 0.0 < max(arm_err) < 0.05
+    # Each wrist's F/T sensor, in its link's frame, stamped as the joint states it comes with;
+    # the holding hand weighs the mug (the arm is still after a reset; 20 samples: +-7 g).
+    from regrasp_common.conversions import wrench_msg_to_arrays
+    from regrasp_common.core.robot_model import RobotModel
+    from regrasp_common.core.wrist_load import WristLoadModel
+    for seen in wrenches.values():
+        seen.clear()
+    spin_until(lambda: min(map(len, wrenches.values())) >= 20, 20.0, "wrist wrenches")
+    for arm, seen in wrenches.items():
+        assert {m.header.frame_id for m in seen} == {f"wrist_{arm}_ft_link"}
+        assert stamp(seen[0]) in js_stamps
+    scale = WristLoadModel(RobotModel(got["urdf"]))
+    for arm, mass in (("right", res.object_mass), ("left", 0.0)):
+        f, t = np.mean([wrench_msg_to_arrays(m) for m in wrenches[arm][-20:]], axis=0)
+        assert scale.load(arm, got["js"].name, got["js"].position, f, t).mass == pytest.approx(mass, abs=0.04), arm
     spin_until(lambda: "info" in got and "depth" in got and len(clocks) > 20, 20.0, "images and /clock")
     assert got["info"].header.frame_id == "rgbd_optical_frame" and got["info"].k[0] > 0
     assert got["depth"].encoding == "32FC1" and np.all(np.diff(clocks) >= 0) and clocks[-1] > clocks[0]
@@ -176,13 +196,17 @@ def test_state_keeps_coming_while_a_reset_holds_the_world(run_node, ros_node):
     /joint_states keeps arriving meanwhile, so a watcher can tell a busy sim from a dead one."""
     import time
 
+    from geometry_msgs.msg import WrenchStamped
     from regrasp_testing import package_config, wait_for
     from sensor_msgs.msg import JointState
 
     *_, ResetSim = _client_types()
     run_node("regrasp_sim", "sim_node", params_file=package_config("regrasp_sim", "sim.yaml"))
-    arrivals = []
+    arrivals, wrench_arrivals = [], {"left": [], "right": []}
     ros_node.create_subscription(JointState, "/joint_states", lambda m: arrivals.append(time.monotonic()), 10)
+    for arm, seen in wrench_arrivals.items():
+        ros_node.create_subscription(WrenchStamped, f"/wrist_ft/{arm}",
+                                     lambda m, seen=seen: seen.append(time.monotonic()), 10)
     reset = ros_node.create_client(ResetSim, "/regrasp/sim/reset")
     assert reset.wait_for_service(timeout_sec=60.0)
 
@@ -196,7 +220,8 @@ def test_state_keeps_coming_while_a_reset_holds_the_world(run_node, ros_node):
              what="the box's reset")
     t1 = time.monotonic()
     assert future.result().success, future.result().message
-    during = [t0] + [t for t in arrivals if t0 <= t <= t1] + [t1]
-    gaps = [b - a for a, b in zip(during, during[1:])]
     # The heartbeat repeats the state every 0.1-0.3 s; 1 s leaves room for a loaded CPU.
-    assert max(gaps) < 1.0, f"/joint_states silent for {max(gaps):.1f} s during a {t1 - t0:.1f} s reset"
+    for topic, times in [("/joint_states", arrivals)] + [(f"/wrist_ft/{a}", t) for a, t in wrench_arrivals.items()]:
+        during = [t0] + [t for t in times if t0 <= t <= t1] + [t1]
+        gaps = [b - a for a, b in zip(during, during[1:])]
+        assert max(gaps) < 1.0, f"{topic} silent for {max(gaps):.1f} s during a {t1 - t0:.1f} s reset"

@@ -606,3 +606,72 @@ def test_reset_refuses_an_object_too_small_for_two_hands(world, tmp_path):
     with pytest.raises(ObjectError, match="too small for two hands side by side: 45 mm across"):
         world.reset(str(path), "left", seed=0)
     assert world.obj is not None and world.object_in_hand(world.grasp.arm)   # the world is unchanged
+
+
+# -- wrist force/torque sensors ------------------------------------------------------------
+def _weigh(world, scale, samples):
+    """Mean held mass per arm over `samples` physics steps, noise-free and noisy, from the
+    measured joints (as the planner would weigh it: regrasp_common.core.wrist_load)."""
+    exact, noisy = {arm: [] for arm in rd.ARMS}, {arm: [] for arm in rd.ARMS}
+    for _ in range(samples):
+        world.step(1)
+        names, q, _, _ = world.measured_joint_state()
+        for out, wrenches in ((exact, world.wrist_wrenches(noise=False)), (noisy, world.wrist_wrenches())):
+            for arm, (f, t) in wrenches.items():
+                out[arm].append(scale.load(arm, names, q, f, t).mass)
+    return {arm: float(np.mean(v)) for arm, v in exact.items()}, {arm: float(np.mean(v)) for arm, v in noisy.items()}
+
+
+def test_wrist_sensors_weigh_the_held_object_at_two_postures(world):
+    """A corpus object in the left hand weighs its mass at the wrist, the empty right hand
+    nothing, at the reset posture and after both arms turn the wrists elsewhere. Noise-free,
+    15 corpus objects x 2 arms x 2 postures were within 0.1 g: 1 g allowed; noisy (0.3 N per
+    axis) the mean of 50 samples has a standard deviation of 4.3 g: 20 g allowed."""
+    import mujoco
+
+    from regrasp_common.core.robot_model import RobotModel
+    from regrasp_common.core.wrist_load import WristLoadModel
+    from regrasp_sim.core.corpus import corpus_object
+
+    obj = corpus_object(0)
+    world.reset(obj, "left", seed=1)
+    scale = WristLoadModel(RobotModel(world.urdf), gravity=world.model.opt.gravity)
+    for arm in rd.ARMS:   # the sim's hand is the URDF's
+        body = mujoco.mj_name2id(world.model, mujoco.mjtObj.mjOBJ_BODY, rd.WRIST_FT_FRAME[arm])
+        assert scale.hand_mass[arm] == pytest.approx(world.model.body_subtreemass[body], abs=1e-9)
+    sensors = [world.frame_pose(rd.WRIST_FT_FRAME[arm]) for arm in rd.ARMS]
+    for posture in range(2):
+        if posture:
+            names = list(rd.ARM_JOINTS["left"] + rd.ARM_JOINTS["right"])
+            idx = [JOINT_NAMES.index(n) for n in names]
+            delta = np.array([0.3, 0.2, 0.5, 0.3, 0.8, 0.4, 1.0])
+            q1 = np.clip(world.true_positions()[idx] + np.concatenate([delta, -delta]),
+                         world.lower[idx], world.upper[idx])
+            f = world.run_trajectory(names, [1.5], [q1.tolist()])
+            assert f.status == TrajectoryStatus.SUCCESSFUL, f.message
+            for arm, before in zip(rd.ARMS, sensors):   # the sensors really turned
+                R = before[:3, :3].T @ world.frame_pose(rd.WRIST_FT_FRAME[arm])[:3, :3]
+                assert math.degrees(math.acos((np.trace(R) - 1) / 2)) > 40, arm
+        world.step_for(0.3)   # the arm still
+        assert world.object_in_hand("left")
+        exact, noisy = _weigh(world, scale, 50)
+        assert exact["left"] == pytest.approx(obj.mass, abs=1e-3), posture
+        assert exact["right"] == pytest.approx(0.0, abs=1e-3), posture
+        assert noisy["left"] == pytest.approx(obj.mass, abs=0.02), posture
+        assert noisy["right"] == pytest.approx(0.0, abs=0.02), posture
+
+
+def test_wrist_force_points_up_and_its_noise_leaves_the_other_sensors_alone(world):
+    """Still, the wrist force (sensor frame, turned into the world) is the support of what hangs
+    below the sensor link: up. Its noise has an RNG of its own: reading the wrists draws
+    nothing from the encoders' or the images' streams."""
+    world.reset("box", "right", seed=0)
+    world.step_for(0.2)
+    enc, img = world.encoders.rng.bit_generator.state, world.image_rng.bit_generator.state
+    for arm, (f, t) in world.wrist_wrenches(noise=False).items():
+        up = world.frame_pose(rd.WRIST_FT_FRAME[arm])[:3, :3] @ f
+        assert up[2] > 10.0 and np.linalg.norm(up[:2]) < 0.1, (arm, up)
+    a = world.wrist_wrenches()
+    b = world.wrist_wrenches()
+    assert not np.array_equal(a["left"][0], b["left"][0])   # white noise, sample to sample
+    assert world.encoders.rng.bit_generator.state == enc and world.image_rng.bit_generator.state == img

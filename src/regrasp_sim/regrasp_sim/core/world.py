@@ -269,7 +269,7 @@ class TalosWorld:
         self.lower = np.array([model.jnt_range[self.jid[n]][0] for n in JOINT_NAMES])
         self.upper = np.array([model.jnt_range[self.jid[n]][1] for n in JOINT_NAMES])
         self.body = {f: name(mujoco.mjtObj.mjOBJ_BODY, f) for f in
-                     [rd.CAMERA_FRAME, *rd.HAND_FRAME.values(), OBJECT_BODY]}
+                     [rd.CAMERA_FRAME, *rd.HAND_FRAME.values(), *rd.WRIST_FT_FRAME.values(), OBJECT_BODY]}
         self.camera_id = name(mujoco.mjtObj.mjOBJ_CAMERA, CAMERA_NAME)
         self.ft_adr = {arm: tuple(int(model.sensor_adr[name(mujoco.mjtObj.mjOBJ_SENSOR, s)]) for s in FT_SENSORS[arm])
                        for arm in rd.ARMS}
