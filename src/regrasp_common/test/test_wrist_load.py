@@ -50,6 +50,7 @@ def test_an_empty_hand_weighs_nothing_and_a_lighter_reading_is_negative():
     ([0, 0, 12.0], [math.inf, 0, 0], np.eye(3), HAND, "torque .* not finite"),
     ([0, 12.0], [0, 0, 0], np.eye(3), HAND, "force must be 3 numbers"),
     ([0, 0, 12.0], [0, 0, 0], 2 * np.eye(3), HAND, "not a finite 3x3 rotation"),
+    ([0, 0, 12.0], [0, 0, 0], np.diag([1.0, 1.0, -1.0]), HAND, "not a finite 3x3 rotation"),   # a mirror
     ([0, 0, 12.0], [0, 0, 0], np.eye(3), math.nan, "hand mass"),
 ])
 def test_a_reading_that_cannot_give_a_mass_is_refused(force, torque, rotation, hand, match):

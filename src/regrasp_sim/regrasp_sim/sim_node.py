@@ -82,8 +82,8 @@ class SimNode(Node):
 
         self._next = {"joints": 0.0, "clock": 0.0, "gt": 0.0}
         self._next_wall = {}
-        # The last /clock, /joint_states and wrenches sent, and when the physics loop last ran: the
-        # heartbeat repeats them while a reset or a long computation holds the world.
+        # The last /clock, /joint_states and wrenches sent, and when the physics loop last ran:
+        # the heartbeat repeats them while a reset or a long computation holds the world.
         self._last_state: dict = {}
         self._loop_wall = self._published_wall = time.monotonic()
         self._stop = threading.Event()
@@ -136,8 +136,8 @@ class SimNode(Node):
 
     def heartbeat_loop(self) -> None:
         """While the world is held (a reset of many seconds, a render), repeat the last
-        /clock, /joint_states and wrist wrenches, stamps unchanged: a listener sees a sim that is alive but
-        whose time stands still, not one that is gone. Never takes the lock."""
+        /clock, /joint_states and wrist wrenches, stamps unchanged: a listener sees a sim that
+        is alive but whose time stands still, not one that is gone. Never takes the lock."""
         while not self._stop.wait(self.HEARTBEAT_AFTER / 2):
             if not self.context.ok():
                 return

@@ -630,6 +630,7 @@ def test_wrist_sensors_weigh_the_held_object_at_two_postures(world):
     import mujoco
 
     from regrasp_common.core.robot_model import RobotModel
+    from regrasp_common.core.transforms import angle_between
     from regrasp_common.core.wrist_load import WristLoadModel
     from regrasp_sim.core.corpus import corpus_object
 
@@ -650,8 +651,7 @@ def test_wrist_sensors_weigh_the_held_object_at_two_postures(world):
             f = world.run_trajectory(names, [1.5], [q1.tolist()])
             assert f.status == TrajectoryStatus.SUCCESSFUL, f.message
             for arm, before in zip(rd.ARMS, sensors):   # the sensors really turned
-                R = before[:3, :3].T @ world.frame_pose(rd.WRIST_FT_FRAME[arm])[:3, :3]
-                assert math.degrees(math.acos((np.trace(R) - 1) / 2)) > 40, arm
+                assert math.degrees(angle_between(before, world.frame_pose(rd.WRIST_FT_FRAME[arm]))) > 40, arm
         world.step_for(0.3)   # the arm still
         assert world.object_in_hand("left")
         exact, noisy = _weigh(world, scale, 50)
@@ -665,7 +665,8 @@ def test_wrist_force_points_up_and_its_noise_leaves_the_other_sensors_alone(worl
     """Still, the wrist force (sensor frame, turned into the world) is the support of what hangs
     below the sensor link: up. Its noise has an RNG of its own: reading the wrists draws
     nothing from the encoders' or the images' streams."""
-    world.reset("box", "right", seed=0)
+    from regrasp_sim.core.corpus import corpus_object
+    world.reset(corpus_object(0), "right", seed=1)
     world.step_for(0.2)
     enc, img = world.encoders.rng.bit_generator.state, world.image_rng.bit_generator.state
     for arm, (f, t) in world.wrist_wrenches(noise=False).items():

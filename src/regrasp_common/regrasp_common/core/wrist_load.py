@@ -18,6 +18,7 @@ import numpy as np
 
 from .robot import ARM_JOINTS, ARMS, WRIST_FT_FRAME
 from .robot_model import RobotModel
+from .transforms import homogeneous, is_rigid
 
 GRAVITY = (0.0, 0.0, -9.81)   # m/s^2 in base_link (the sim's world)
 
@@ -36,9 +37,9 @@ class WristLoad:
 def _vector(v, what: str) -> np.ndarray:
     a = np.asarray(v, dtype=float)
     if a.shape != (3,):
-        raise WristLoadError(f"wrist {what} must be 3 numbers, got shape {a.shape}")
+        raise WristLoadError(f"{what} must be 3 numbers, got shape {a.shape}")
     if not np.all(np.isfinite(a)):
-        raise WristLoadError(f"wrist {what} {a.tolist()} is not finite")
+        raise WristLoadError(f"{what} {a.tolist()} is not finite")
     return a
 
 
@@ -48,10 +49,10 @@ def load_from_wrench(force, torque, sensor_rotation, hand_mass: float, gravity=G
 
     The torque is not needed for the mass, but it is half of the same reading: a
     non-finite one means the sample is broken."""
-    f = _vector(force, "force")
-    _vector(torque, "torque")
+    f = _vector(force, "wrist force")
+    _vector(torque, "wrist torque")
     R = np.asarray(sensor_rotation, dtype=float)
-    if R.shape != (3, 3) or not np.all(np.isfinite(R)) or not np.allclose(R.T @ R, np.eye(3), atol=1e-6):
+    if R.shape != (3, 3) or not is_rigid(homogeneous(R, np.zeros(3))):
         raise WristLoadError("sensor orientation is not a finite 3x3 rotation")
     if not np.isfinite(hand_mass) or hand_mass < 0:
         raise WristLoadError(f"hand mass {hand_mass} is not a finite mass")
