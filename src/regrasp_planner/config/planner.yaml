@@ -57,5 +57,10 @@ regrasp_planner:
     min_model_points: 30
     # Planning time after which the search stops once it has a handover plan; every search stops at 1.6 times it, which must stay below the executive's planning_timeout (checked when a session starts). (s; range [0.1, 3600.0]; can change at run time)
     time_budget: 25.0
+    wrist_ft:
+      # Weigh the held object with the holding wrist's force/torque sensor (wrist_ft/<arm>) for the stability model; false, or no reading: its weight is assumed from the model's volume (grasps.assumed_density). (can change at run time)
+      weigh: true
+      # Latest wrist readings whose median mass is the object's weight (one reading is about +-30 g: 50 of them, 1 s at the sim's 50 Hz, about +-4 g). (range [1, 10000]; read-only)
+      samples: 50
     # Ranked handover plans returned (choice + alternatives). (range [1, 100]; can change at run time)
     max_plans: 5

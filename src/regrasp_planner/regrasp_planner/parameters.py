@@ -82,7 +82,7 @@ class PlannerParams:
                                  "(wrist_ft/<arm>) for the stability model; false, or no reading: its weight is "
                                  "assumed from the model's volume (grasps.assumed_density).", dynamic=True,
                                  name="wrist_ft.weigh")
-    wrist_ft_samples: int = param(25, "Latest wrist readings whose median mass is the object's weight.", "",
+    wrist_ft_samples: int = param(50, "Latest wrist readings whose median mass is the object's weight (one reading is about +-30 g: 50 of them, 1 s at the sim's 50 Hz, about +-4 g).", "",
                                   (1, 10000), name="wrist_ft.samples")
     max_plans: int = param(5, "Ranked handover plans returned (choice + alternatives).", "", (1, 100), dynamic=True)
     dump_dir: str = param("", "When set, every planned graph is also written there as JSON and Graphviz .dot.",
