@@ -279,12 +279,32 @@ def test_the_search_stops_after_its_alternative_tries_once_it_has_a_plan(planner
     r = planner.plan_next_grasp(cloud, cur, [cur], "paper", seed=1)
     assert r.success and len(r.plans) == 1, r.message
     assert len(calls) == found[0] + 1 + 3, (calls, found)
-    # Nothing found: every ranked grasp is tried (within the hard stop).
+    # Nothing found: every ranked grasp is tried (within the hard stop); one stage here.
+    monkeypatch.setattr(planner.config, "firm_hold_margin", -1.0)
     calls, _ = _plans_found(planner, monkeypatch, 0)
     r = planner.plan_next_grasp(cloud, cur, [cur], "paper", seed=1)
     assert not r.success and "no handover has collision-free" in r.message
     ranked = [n for n in r.graph.nodes if r.graph.edge(0, n.index) is not None]
     assert len(calls) == len(ranked) > 4, (len(calls), len(ranked))
+
+
+def test_firm_grasps_are_searched_before_any_other_is_assessed(planner, scene, monkeypatch):
+    """The grasps below firm_hold_margin come after every firm one in the ranking: their
+    handovers are planned only once no firm grasp has motions."""
+    from regrasp_planner.core.handover_motion import HandoverMotionPlanner
+    cloud, cur = scene
+    monkeypatch.setattr(planner.config, "time_budget", 1e9)
+    margins = []
+    monkeypatch.setattr(HandoverMotionPlanner, "plan",
+                        lambda self, graph, giver, receiver, *a, **k: margins.append(receiver.hold.margin))
+    r = planner.plan_next_grasp(cloud, cur, [cur], "paper", seed=1, object_mass=0.25)
+    assert not r.success
+    firm = planner.config.firm_hold_margin
+    n_firm = sum(m >= firm for m in margins)
+    assert 0 < n_firm < len(margins), margins            # both stages ran
+    assert all(m >= firm for m in margins[:n_firm]) and all(m < firm for m in margins[n_firm:]), margins
+    rest = margins[n_firm:]
+    assert rest == sorted(rest, reverse=True)             # the others steadiest first
 
 
 def test_planning_stops_at_its_first_plan_once_the_budget_is_spent(planner, scene, monkeypatch):

@@ -430,6 +430,24 @@ class Planner:
             return NextGraspResult(False, f"no candidate: none of {len(cands)} grasps would hold ({weight}): the "
                                           f"best has hold margin {best.margin:+.2f} < {floor:+.2f}: {best.why()}",
                                    [], None)
+        # The firm grasps are searched first, alone: the others come after every firm one in
+        # the ranking, so their graph nodes (handover IK) and views are computed only when no
+        # firm grasp can be handed over.
+        firm = [(cnd, h) for cnd, h in kept if h.margin >= c.firm_hold_margin]
+        rest = [(cnd, h) for cnd, h in kept if h.margin < c.firm_hold_margin]
+        result = None
+        for stage in ([firm, rest] if firm and rest else [kept]):
+            result = self._search(stage, pts, hull, current, hist, sel, name, seed, q, max_plans, t0, observed,
+                                  mass, measured)
+            if result.success or self._out_of_time(t0, False):
+                break
+        return result
+
+    def _search(self, kept, pts, hull, current: HeldGrasp, hist, sel, name, seed, q, max_plans, t0, observed,
+                mass: float, measured: bool) -> NextGraspResult:
+        """Graph, selector and handover motions over the candidates `kept` ((candidate, Hold))."""
+        c = self.config
+        held_width = self._per_call["held_width"]
         cur = Node(0, -1, current.arm, np.asarray(current.pose, float), held_width,
                    wall=self._holds_wall(current, hull))
         nodes = [cur]
