@@ -5,7 +5,7 @@ from typing import Optional
 
 import numpy as np
 from geometry_msgs.msg import Pose
-from regrasp_common.conversions import matrix_to_pose_msg, pose_msg_to_matrix
+from regrasp_common.conversions import matrix_to_pose_msg, pose_msg_to_matrix, wrench_msg_to_arrays  # noqa: F401
 from regrasp_interfaces.msg import Grasp, HandoverPlan, ModelingResult, ModelingStatus, ViewPoint
 
 from regrasp_executive.core.session import GraspSpec, Handover, SessionStats, View

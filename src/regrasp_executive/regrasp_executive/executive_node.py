@@ -30,6 +30,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rcl_interfaces.msg import ParameterType
 from rcl_interfaces.srv import GetParameters
 from rosgraph_msgs.msg import Clock
+from geometry_msgs.msg import WrenchStamped
 from sensor_msgs.msg import JointState, PointCloud2
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
@@ -230,6 +231,21 @@ class RosPorts:
             raise PortError(f"observer picture: {r.message}")
         return conv.rgb_from_image_msg(r.image)
 
+    def wrist_loads(self):
+        """Each wrist's load (kg): the median over the readings that arrive in the next
+        wrist_window seconds (fresh ones: the arms are still when the session asks)."""
+        scale = self.n.wrist_scale()
+        js = self._js_msg()
+        readings = self.n.collect_wrenches(float(self.n.p("wrist_window")))
+        out = {}
+        for arm, rs in readings.items():
+            if rs:
+                out[arm] = float(np.median([scale.load(arm, list(js.name), list(js.position), f, t).mass
+                                            for f, t in rs]))
+        if not out:
+            raise PortError("no /wrist_ft readings")
+        return out
+
     def _js_msg(self) -> JointState:
         js = self.n.latest_joint_state
         if js is None:
@@ -283,6 +299,17 @@ class ExecutiveNode(Node):
         self.create_subscription(PointCloud2, "/regrasp/perception/model", self._on_model, latched,
                                  callback_group=cb)
         self.create_subscription(Clock, "/clock", self._on_clock, 10, callback_group=cb)
+        # The wrists' force/torque sensors: who carries the object at a handover's release.
+        self._robot_description = ""
+        self._wrist_scale = None
+        self._wrench_lock = threading.Lock()
+        self._wrench_since: Optional[float] = None
+        self._wrenches: dict = {}
+        self.create_subscription(String, "/robot_description", self._on_robot_description, latched,
+                                 callback_group=cb)
+        for arm in ("left", "right"):
+            self.create_subscription(WrenchStamped, f"/wrist_ft/{arm}",
+                                     lambda msg, arm=arm: self._on_wrench(arm, msg), 10, callback_group=cb)
         # Ground truth: evaluation only (after the session), never used by the loop.
         self.create_subscription(String, "/regrasp/sim/ground_truth/mesh_path", self._on_true_mesh, latched,
                                  callback_group=cb)
@@ -344,6 +371,46 @@ class ExecutiveNode(Node):
 
     def _on_model(self, msg):
         self.latest_model = msg
+
+    def _on_robot_description(self, msg):
+        if msg.data and msg.data != self._robot_description:
+            self._robot_description, self._wrist_scale = msg.data, None
+
+    def wrist_scale(self):
+        """The wrist load model on the robot of /robot_description (built at first use)."""
+        from regrasp_common.core.robot_model import RobotModel
+        from regrasp_common.core.wrist_load import WristLoadModel
+        if self._wrist_scale is None:
+            if not self._robot_description:
+                raise PortError("no /robot_description: the wrists cannot be weighed")
+            try:
+                self._wrist_scale = WristLoadModel(RobotModel(self._robot_description))
+            except Exception as e:   # a robot without wrist sensors in its description
+                raise PortError(f"no wrist load model: {e}") from None
+        return self._wrist_scale
+
+    def _on_wrench(self, arm: str, msg) -> None:
+        with self._wrench_lock:
+            if self._wrench_since is None:
+                return
+        try:
+            reading = conv.wrench_msg_to_arrays(msg)
+        except ValueError:
+            return
+        with self._wrench_lock:
+            if self._wrench_since is not None:
+                self._wrenches.setdefault(arm, []).append(reading)
+
+    def collect_wrenches(self, seconds: float) -> dict:
+        """The wrist readings that arrive within the next `seconds` (wall time), per arm."""
+        with self._wrench_lock:
+            self._wrench_since, self._wrenches = time.monotonic(), {}
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline and not self.fault:
+            time.sleep(0.01)
+        with self._wrench_lock:
+            out, self._wrench_since, self._wrenches = self._wrenches, None, {}
+        return out
 
     def _on_clock(self, msg):
         self.sim_time = msg.clock.sec + msg.clock.nanosec * 1e-9

@@ -32,6 +32,15 @@ class ExecutiveParams:
                                                "the object ends its plan: the holding hand tours its views again, "
                                                "registration re-locates the object in it, and the planner plans "
                                                "from there.", dynamic=True)
+    release_load_share: float = param(C.release_load_share, "At a handover, once the giver has loosened its grip "
+                                      "the taker's wrist must carry this share of the object's weight (both wrists' "
+                                      "force/torque sensors), or the giver takes it back; 0: not weighed.", "",
+                                      (0.0, 1.0), dynamic=True)
+    release_min_weight: float = param(C.release_min_weight, "Objects lighter than this are not weighed at a "
+                                      "handover (the wrists' noise is their weight).", "kg", (0.0, 100.0),
+                                      dynamic=True)
+    wrist_window: float = param(0.5, "Wall time over which the wrists' force/torque readings are gathered for one "
+                                "weighing (their median).", "s", (0.05, 10.0), dynamic=True)
     finish_rule: str = param(C.finish_rule, "When a session is finished: prediction = no reachable grasp is "
                              "predicted to add >= r of new surface (the measured update ratio where the selector "
                              "predicts nothing); update_ratio = the paper's Algorithm 3 (u < r); auto = "

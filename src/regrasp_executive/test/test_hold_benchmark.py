@@ -21,7 +21,9 @@ def test_each_grasp_is_tried_in_the_sim_at_every_mass_and_its_margin_scales_with
         assert heavy["mass"] == pytest.approx(4.0 * light["mass"], rel=1e-3)
         if light["margin"] > -1.0:   # a grasp that touches: (1 + margin) is proportional to 1 / mass
             assert 1.0 + heavy["margin"] == pytest.approx((1.0 + light["margin"]) / 4.0, rel=0.02, abs=2e-3)
-        assert heavy["predicted_hold"] == (heavy["margin"] >= 0.0)
+        assert heavy["predicted"] == ("unscored" if heavy["margin"] <= -1 else
+                                      "hold" if heavy["nominal"] >= 0.0 else "slip")
+        assert heavy["nominal"] >= heavy["margin"]       # the center-of-mass bound only lowers it
     assert all(r["outcome"] in ("held", "slipped", "fell", "not placed") for r in tried)
     assert any(r["outcome"] in ("held", "slipped", "fell") for r in tried), rows   # the sim ran some
     table = hb.confusion(rows)

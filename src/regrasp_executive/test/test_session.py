@@ -302,6 +302,49 @@ def test_taker_not_holding_when_the_giver_loosens_is_a_grasp_failure_and_the_giv
     assert taker[:3] == [(2.0, False), (3.0, False), (2.0, True)]
 
 
+class WeighingPorts(ScriptedPorts):
+    """ScriptedPorts whose wrists are weighed: each call returns the next of `loads`
+    ({arm: kg}), or raises PortError for an entry that is an exception."""
+
+    def __init__(self, *a, loads=(), **k):
+        super().__init__(*a, **k)
+        self.loads = list(loads)
+
+    def wrist_loads(self):
+        self._log("wrist_loads")
+        out = self.loads.pop(0)
+        if isinstance(out, Exception):
+            raise out
+        return out
+
+
+def test_a_taker_whose_wrist_does_not_carry_the_weight_gives_it_back_to_the_giver():
+    # Candidate 1: the taker's fingers stay put when the giver loosens, but its wrist carries
+    # 10 % of the object's weight: it does not hold it, the giver takes it back. Candidate 2's
+    # taker carries 90 %: the giver lets go.
+    logs = []
+    ports = WeighingPorts([1.0, 0.01], [[plan("right", 1), plan("right", 2)]], [-0.6, -0.6],
+                          loads=[{"left": 0.27, "right": 0.03}, {"left": 0.03, "right": 0.27}])
+    stats = ModelingSession(SessionConfig("mug", relocalize_after_disturbance=False), ports, log=logs.append).run()
+    assert stats.state == State.DONE and stats.regrasps == 1 and stats.grasp_failures == 1
+    assert stats.grasp_sequence[-1]["id"] == 2
+    assert "the right wrist carries 10% of the object's 300 g" in stats.failures[0]["why"], stats.failures
+    left = [c[2] for c in ports.calls if c[0] == "gripper" and c[1] == "left"]
+    loosen = left.index(pytest.approx(-0.55))
+    assert left[loosen + 1] < -0.9                       # taken back before anything opens
+    assert any("the right wrist carries 90%" in m for m in logs), logs
+
+
+@pytest.mark.parametrize("reading", [{"left": 0.01, "right": 0.005},          # too light to tell
+                                     PortError("no /wrist_ft readings")])     # no sensor
+def test_without_a_weight_to_read_the_fingers_decide(reading):
+    logs = []
+    ports = WeighingPorts([1.0, 0.01], [[plan("right", 1)]], [-0.6], loads=[reading])
+    stats = ModelingSession(SessionConfig("mug"), ports, log=logs.append).run()
+    assert stats.state == State.DONE and stats.grasp_failures == 0 and stats.regrasps == 1
+    assert ("the fingers decide" in " ".join(logs)) == isinstance(reading, Exception)
+
+
 @pytest.mark.parametrize("settles, reprobe, held", [((-0.75, -0.75), True, True),     # settled, then held
                                                     ((-0.75, -0.85), True, False),    # kept sliding
                                                     ((-0.75,), False, False)])        # no second probe

@@ -63,11 +63,13 @@ def trials_for(name: str, planner, world, per_object: int, seed: int, min_margin
             # hold does whatever it does -- the model's boundary is where both are tried.
             obj = dataclasses.replace(true, mass=float(true.mass) * scale)
             h = hold_margin(pts, pose, gm, g.width, grip, obj.mass, com, com_error)
+            nominal = hold_margin(pts, pose, gm, g.width, grip, obj.mass, com).margin
             out.append(trial(world, obj, pose, seed, {
                 "object": name, "mass_scale": scale, "mass": round(float(obj.mass), 4),
-                "margin": round(float(h.margin), 3), "limits": h.limits, "patch": round(float(h.patch), 3),
-                "lever_mm": round(1000 * float(h.lever), 1), "width_mm": round(1000 * float(g.width), 1),
-                "backed_off_mm": back, "predicted_hold": bool(h.margin >= min_margin)}))
+                "margin": round(float(h.margin), 3), "nominal": round(float(nominal), 3), "limits": h.limits,
+                "patch": round(float(h.patch), 3), "lever_mm": round(1000 * float(h.lever), 1),
+                "width_mm": round(1000 * float(g.width), 1), "backed_off_mm": back,
+                "predicted": prediction(h.margin, nominal, min_margin)}))
     return out
 
 
@@ -104,12 +106,20 @@ def placeable(world, pts: np.ndarray, pose: np.ndarray, approach: np.ndarray, mo
     return None, None
 
 
+def prediction(margin: float, nominal: float, min_margin: float) -> str:
+    """The planner's reading of a grasp (core/planner.py): unscored when a side's pads touch
+    nothing or the object reaches the open pads; otherwise it holds when the margin with the
+    center of mass at its estimate reaches min_margin."""
+    if margin <= -1.0:
+        return "unscored"
+    return "hold" if nominal >= min_margin else "slip"
+
+
 def confusion(rows: list[dict]) -> dict:
-    table = {"predicted hold": {"held": 0, "slipped": 0, "fell": 0},
-             "predicted slip": {"held": 0, "slipped": 0, "fell": 0}}
+    table = {f"predicted {p}": {"held": 0, "slipped": 0, "fell": 0} for p in ("hold", "slip", "unscored")}
     for r in rows:
         if r.get("outcome") in ("held", "slipped", "fell"):
-            table["predicted hold" if r["predicted_hold"] else "predicted slip"][r["outcome"]] += 1
+            table[f"predicted {r['predicted']}"][r["outcome"]] += 1
     return table
 
 

@@ -138,13 +138,16 @@ class Ports(Protocol):
     # Optional (a Ports without it gets no pictures): an observer's RGB picture (H x W x 3
     # uint8) of the robot holding the object, for the session report.
     def render_observer(self) -> np.ndarray: ...
+    # Optional (a Ports without it weighs nothing): the mass (kg) each wrist's force/torque
+    # sensor carries besides its own hand, from readings taken after the call, the arms still.
+    def wrist_loads(self) -> dict[str, float]: ...
 
 
 # What each port call spends its time on, for the session's timeline (report).
 PORT_ACTIVITY = {"plan_views": "planning", "plan_next_grasp": "planning", "move": "motion", "gripper": "motion",
                  "reset_sim": "motion", "capture_and_add": "perception", "check_finish": "perception",
                  "commit_grasp": "perception", "reset_model": "perception", "save_model": "perception",
-                 "render_observer": "report"}
+                 "render_observer": "report", "wrist_loads": "motion"}
 
 
 class TimedPorts:
@@ -209,6 +212,12 @@ class SessionConfig:
     # object that moved in the new hand): taking an object back through a loosened giver
     # often drops it. False: taken back at once.
     release_reprobe: bool = True
+    # Once the giver has loosened, the taker must carry the object's weight: the two wrists'
+    # force/torque sensors share it, and a taker whose share is below this does not hold it
+    # (the loosened giver still does): the giver takes it back. 0 = not weighed. Objects
+    # lighter than release_min_weight (kg) are not weighed: the wrists' noise is their weight.
+    release_load_share: float = 0.5
+    release_min_weight: float = 0.03
     # A handover attempt that may have pushed the object in the holding hand (the taker's
     # fingers closed past or stopped before the grasp width, the release probe failed, the
     # reach collided) ends that plan: the holding hand tours its views again, registration
@@ -590,20 +599,50 @@ class ModelingSession:
         self.ports.gripper(giver, self._loosened(hold.measured_position, cfg.release_probe))
         t = self.ports.gripper(taker, cfg.gripper_closed)
         if self._stayed(t.measured_position, taker_position):
-            return None
+            return self._taken_back_unless_carried(giver, taker)
         if cfg.release_reprobe and not self._closed_on_nothing(t.measured_position):
             self.ports.gripper(giver, self._loosened(hold.measured_position, 2.0 * cfg.release_probe))
             t2 = self.ports.gripper(taker, cfg.gripper_closed)
             if self._stayed(t2.measured_position, t.measured_position):
                 self.log(f"the {taker} fingers settled from {taker_position:.3f} to {t.measured_position:.3f} rad "
                          f"when the {giver} hand loosened its grip, and held when it loosened further")
-                return None
+                return self._taken_back_unless_carried(giver, taker)
             t = t2
-        back = self.ports.gripper(giver, cfg.gripper_closed)
-        if self._closed_on_nothing(back.measured_position):
-            raise ObjectLost(f"the object slipped out of both hands when the {giver} hand loosened its grip")
+        self._take_back(giver)
         return (f"the {taker} fingers closed from {taker_position:.3f} to {t.measured_position:.3f} rad when "
                 f"the {giver} hand loosened its grip: not held; the {giver} hand took it back")
+
+    def _take_back(self, giver: str) -> None:
+        """The giver closes on the object again, as firmly as it held it (the same command)."""
+        back = self.ports.gripper(giver, self.cfg.gripper_closed)
+        if self._closed_on_nothing(back.measured_position):
+            raise ObjectLost(f"the object slipped out of both hands when the {giver} hand loosened its grip")
+
+    def _taken_back_unless_carried(self, giver: str, taker: str) -> Optional[str]:
+        """With the giver loosened, who carries the object's weight? The two wrists share it;
+        a taker carrying less than release_load_share of it does not hold the object, whatever
+        its fingers say (they can stop on an edge that gives way). None: the taker carries it."""
+        cfg = self.cfg
+        weigh = getattr(self.ports, "wrist_loads", None)
+        if weigh is None or cfg.release_load_share <= 0:
+            return None
+        try:
+            loads = weigh()
+        except (PortError, AttributeError) as e:
+            self.log(f"release: the wrists could not be read ({e}); the fingers decide")
+            return None
+        if not loads or taker not in loads or giver not in loads:
+            return None
+        total = float(loads[taker]) + float(loads[giver])
+        if not np.isfinite(total) or total < cfg.release_min_weight:
+            return None
+        share = float(loads[taker]) / total
+        if share >= cfg.release_load_share:
+            self.log(f"the {taker} wrist carries {share:.0%} of the object's {total * 1000:.0f} g")
+            return None
+        self._take_back(giver)
+        return (f"the {taker} wrist carries {share:.0%} of the object's {total * 1000:.0f} g when the {giver} hand "
+                f"loosened its grip (< {cfg.release_load_share:.0%}): not held; the {giver} hand took it back")
 
     def _stayed(self, position: float, before: float) -> bool:
         """The taker's fingers, re-closed, still stop on the object near where they were."""

@@ -40,6 +40,7 @@ class InProcessPorts:
         self.truth = None
         self.snapshots = []      # the model after every view (the report's per-view plots)
         self._grasp = 0
+        self._scale = None       # the wrist load model, built at the first weighing
 
     def _q(self):
         names, q, _, _ = self.world.measured_joint_state()
@@ -123,6 +124,23 @@ class InProcessPorts:
 
     def render_observer(self):
         return self.world.render_observer()
+
+    # Wrist readings per weighing (the sim's 2 ms steps: 0.2 s of them).
+    WEIGH_STEPS = 100
+
+    def wrist_loads(self):
+        """Each wrist's load (kg), the median over WEIGH_STEPS physics steps with the arms still."""
+        from regrasp_common.core.robot import ARMS
+        from regrasp_common.core.wrist_load import WristLoadModel
+        if self._scale is None:
+            self._scale = WristLoadModel(self.planner.robot)
+        masses = {arm: [] for arm in ARMS}
+        for _ in range(self.WEIGH_STEPS):
+            self.world.step()
+            names, q, _, _ = self.world.measured_joint_state()
+            for arm, (f, t) in self.world.wrist_wrenches().items():
+                masses[arm].append(self._scale.load(arm, list(names), list(q), f, t).mass)
+        return {arm: float(np.median(m)) for arm, m in masses.items() if m}
 
     def save_model(self, out_dir):
         Path(out_dir).mkdir(parents=True, exist_ok=True)

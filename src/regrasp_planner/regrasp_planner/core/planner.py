@@ -23,7 +23,7 @@ from .grasps import GraspError, Hull, grasp_candidates
 from .graph import ARMS, GraphBuilder, Node, ObservationGraph, other_arm
 from .handover_motion import HandoverMotionPlanner, HandoverPlanData
 from .model_cleaning import clean_model, inside_pieces
-from .stability import GripModel, com_estimate, hold_margin, hull_volume
+from .stability import GRAVITY, GripModel, com_estimate, hold_margin, hull_volume
 from .selectors import HeldGrasp, SelectionContext, UnknownSelector, make_selector
 from .view_sphere import NodeViews, ViewPlanner
 from .visibility import OcclusionScene, hand_meshes
@@ -384,7 +384,9 @@ class Planner:
                                                  covered=lambda s: inside_pieces(s, held, self.TOURED_HAND_MARGIN))
         com, com_error = self._per_call["com"]
         grip = self._grip(gm)
-        holds = [hold_margin(pts, cnd.pose, gm, cnd.width, grip, mass, com, com_error) for cnd in cands]
+        holds = [dataclasses.replace(hold_margin(pts, cnd.pose, gm, cnd.width, grip, mass, com, com_error),
+                                     nominal=hold_margin(pts, cnd.pose, gm, cnd.width, grip, mass, com).margin)
+                 for cnd in cands]
         return holds, mass, measured
 
     def _grip(self, gm) -> GripModel:
@@ -422,14 +424,21 @@ class Planner:
         if not cands:
             why = hull_error or "no grasp candidate"
             return NextGraspResult(False, f"no candidate: {why}; no grasp across a wall either", [], None)
-        floor = c.min_hold_margin if measured else -1.0 + 1e-9
-        kept = [(cnd, h) for cnd, h in zip(cands, holds) if h.margin >= floor]
+        # Refused: grasps predicted to slip with the measured weight and the center of mass
+        # where it is estimated. Kept, ranked last: those the model cannot score (a side's
+        # pads touch nothing it has seen, or the object reaches the open pads): in the sim's
+        # hold test about half of them held (hold_benchmark), the object shifting into the pads.
+        # (Unscored grasps too when the pads could not carry the weight even on their whole
+        # faces: 2 mu F.)
+        floor = c.min_hold_margin if measured else -np.inf
+        grip = self._grip(self.grippers[current.arm])
+        liftable = not measured or mass * GRAVITY <= 2.0 * grip.friction * grip.pinch_force
+        kept = [(cnd, h) for cnd, h in zip(cands, holds) if (h.margin <= -1.0 and liftable) or h.nominal >= floor]
         if not kept:
-            best = max(holds, key=lambda h: h.margin)
-            weight = f"{mass:.3f} kg measured" if measured else f"{mass:.3f} kg assumed"
-            return NextGraspResult(False, f"no candidate: none of {len(cands)} grasps would hold ({weight}): the "
-                                          f"best has hold margin {best.margin:+.2f} < {floor:+.2f}: {best.why()}",
-                                   [], None)
+            best = max(holds, key=lambda h: h.nominal)
+            return NextGraspResult(False, f"no candidate: none of {len(cands)} grasps would hold the measured "
+                                          f"{mass:.3f} kg: the best has hold margin {best.nominal:+.2f} < "
+                                          f"{floor:+.2f}: {best.why()}", [], None)
         # The firm grasps are searched first, alone: the others come after every firm one in
         # the ranking, so their graph nodes (handover IK) and views are computed only when no
         # firm grasp can be handed over.

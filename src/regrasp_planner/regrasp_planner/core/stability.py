@@ -195,6 +195,9 @@ class Hold:
     worst_rotation: int       # index of the worst orientation given (-1: the worst of all directions)
     lever: float              # the worst lever of the weight about the contact line, error bound included (m)
     reasons: list = dataclasses.field(default_factory=list)
+    # The margin with the center of mass at its estimate (no error bound): whether the grasp
+    # is predicted to hold, where `margin` says how robustly (set by the planner).
+    nominal: float = float("nan")
 
     def why(self) -> str:
         return "; ".join(self.reasons)
