@@ -318,6 +318,21 @@ class WeighingPorts(ScriptedPorts):
         return out
 
 
+def test_no_next_grasp_with_little_left_unseen_is_done():
+    # After one handover the planner finds no next grasp; the grasp's own update ratio is
+    # high (0.3 >= r), but the last plan predicted only 2 % of the surface unseen: done.
+    import dataclasses
+    first = dataclasses.replace(plan("right", 1), predicted_update_ratio=0.5, predicted_unseen_fraction=0.02)
+    ports = ScriptedPorts([1.0, 0.3], [[first]], [-0.6])
+    stats = ModelingSession(SessionConfig("mug"), ports, log=lambda m: None).run()
+    assert stats.state == State.DONE and stats.regrasps == 1, stats.detail
+    assert "less than r = 0.1 of the surface is left unseen" in stats.detail
+    # The paper's rule (Algorithm 3) does not look at the prediction: no candidate, u >= r.
+    ports = ScriptedPorts([1.0, 0.3], [[first]], [-0.6])
+    stats = ModelingSession(SessionConfig("mug", finish_rule="update_ratio"), ports, log=lambda m: None).run()
+    assert stats.state == State.GAVE_UP, stats.detail
+
+
 def test_a_taker_whose_wrist_does_not_carry_the_weight_gives_it_back_to_the_giver():
     # Candidate 1: the taker's fingers stay put when the giver loosens, but its wrist carries
     # 10 % of the object's weight: it does not hold it, the giver takes it back. Candidate 2's

@@ -43,3 +43,11 @@ def test_a_regrasp_that_cannot_happen_ends_by_the_update_ratio():
     assert d.finished and d.reason == "update ratio 0.0600 < r = 0.1 and no grasp candidate"
     d = finish.without_regrasp(0.2, 0.1, 3, "no grasp candidate")
     assert not d.finished and d.reason == "no grasp candidate"
+
+
+def test_without_a_regrasp_a_model_with_less_than_r_unseen_is_finished():
+    d = finish.without_regrasp(0.3, 0.1, 1, "no grasp candidate", unseen=0.02)
+    assert d.finished and "less than r = 0.1 of the surface is left unseen (predicted 0.0200" in d.reason
+    assert not finish.without_regrasp(0.3, 0.1, 1, "no grasp candidate", unseen=0.15).finished
+    assert not finish.without_regrasp(0.3, 0.1, 1, "no grasp candidate", unseen=-1.0).finished
+    assert not finish.without_regrasp(0.3, 0.1, 0, "no grasp candidate", unseen=0.02).finished   # first grasp

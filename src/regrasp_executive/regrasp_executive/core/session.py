@@ -343,7 +343,8 @@ class ModelingSession:
                         break
                 if s.regrasps >= cfg.max_regrasps:
                     d = finish.without_regrasp(fc.update_ratio, r, s.regrasps,
-                                               f"the re-grasp limit {cfg.max_regrasps} is reached")
+                                               f"the re-grasp limit {cfg.max_regrasps} is reached",
+                                               s.predicted_unseen_fraction if rule == "prediction" else -1.0)
                     if d.finished:
                         self._enter(State.DONE, d.reason + done_note)
                     else:
@@ -394,7 +395,8 @@ class ModelingSession:
                                f"planning again found none: {reason}")
                     else:
                         why = f"every handover candidate failed in {attempt + 1} plans ({s.grasp_failures} grasp failures)"
-                    d = finish.without_regrasp(fc.update_ratio, r, s.regrasps, why)
+                    d = finish.without_regrasp(fc.update_ratio, r, s.regrasps, why,
+                                               s.predicted_unseen_fraction if rule == "prediction" else -1.0)
                     if d.finished:
                         extra = f"; the best candidate predicted {best:.4f}" if best >= 0.0 else ""
                         self._enter(State.DONE, d.reason + extra + done_note)
