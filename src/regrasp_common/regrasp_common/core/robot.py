@@ -19,6 +19,9 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+# Gravity (m/s^2) along -z of base_link: the world the sim builds, the wrists weigh in and
+# the stability model loads the grasps with.
+GRAVITY = 9.81
 URDF_RELATIVE = "robots/talos_data/robots/talos_full_v2.urdf"
 SRDF_RELATIVE = "robots/talos_data/srdf/talos.srdf"
 

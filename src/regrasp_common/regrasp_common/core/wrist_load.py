@@ -16,11 +16,11 @@ from typing import Sequence
 
 import numpy as np
 
-from .robot import ARM_JOINTS, ARMS, WRIST_FT_FRAME
+from .robot import ARM_JOINTS, ARMS, GRAVITY as G, WRIST_FT_FRAME
 from .robot_model import RobotModel
 from .transforms import homogeneous, is_rigid
 
-GRAVITY = (0.0, 0.0, -9.81)   # m/s^2 in base_link (the sim's world)
+GRAVITY = (0.0, 0.0, -G)   # m/s^2 in base_link
 
 
 class WristLoadError(ValueError):

@@ -44,7 +44,7 @@ from typing import Sequence
 
 import numpy as np
 
-GRAVITY = 9.81   # m/s^2 (the sim's: regrasp_sim.core.limits.GRAVITY)
+from regrasp_common.core.robot import GRAVITY  # m/s^2
 DOWN = np.array([0.0, 0.0, -1.0])   # gravity's direction in the world frame
 # A contact patch below this share of a fingertip's face is a sliver (a rim, an edge): the
 # hull's contact plane is then a guess, reported as a reason.

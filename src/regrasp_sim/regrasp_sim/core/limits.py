@@ -28,7 +28,7 @@ from regrasp_common.core import robot as rd
 from regrasp_sim.core import kinematics as kin
 from regrasp_sim.core.objects import MAX_DIAGONAL, MAX_GRASP_WIDTH, ObjectError, ObjectModel, maximum_width
 
-GRAVITY = 9.81   # m/s^2, as in the MuJoCo model
+GRAVITY = rd.GRAVITY   # m/s^2, as in the MuJoCo model
 
 
 @dataclasses.dataclass(frozen=True)
