@@ -13,8 +13,8 @@ regrasp_executive:
     replans: 3
     # A handover attempt that pushed the object ends its plan: the holding hand tours its views again, registration re-locates the object in it, and the planner plans from there. (can change at run time)
     relocalize_after_disturbance: true
-    # At a handover, once the giver has loosened its grip the taker's wrist must carry this share of the object's weight (both wrists' force/torque sensors), or the giver takes it back; 0: not weighed. (range [0.0, 1.0]; can change at run time)
-    release_load_share: 0.5
+    # At a handover, once the giver has loosened its grip the taker's wrist must carry this share of the object's weight (both wrists' force/torque sensors), or the giver takes it back; 0 (default): not weighed -- both hands closed on the object also push each other through it. (range [0.0, 1.0]; can change at run time)
+    release_load_share: 0.0
     # Objects lighter than this are not weighed at a handover (the wrists' noise is their weight). (kg; range [0.0, 100.0]; can change at run time)
     release_min_weight: 0.03
     # Wall time over which the wrists' force/torque readings are gathered for one weighing (their median). (s; range [0.05, 10.0]; can change at run time)

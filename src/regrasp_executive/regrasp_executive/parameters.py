@@ -34,7 +34,8 @@ class ExecutiveParams:
                                                "from there.", dynamic=True)
     release_load_share: float = param(C.release_load_share, "At a handover, once the giver has loosened its grip "
                                       "the taker's wrist must carry this share of the object's weight (both wrists' "
-                                      "force/torque sensors), or the giver takes it back; 0: not weighed.", "",
+                                      "force/torque sensors), or the giver takes it back; 0 (default): not weighed -- both "
+                                      "hands closed on the object also push each other through it.", "",
                                       (0.0, 1.0), dynamic=True)
     release_min_weight: float = param(C.release_min_weight, "Objects lighter than this are not weighed at a "
                                       "handover (the wrists' noise is their weight).", "kg", (0.0, 100.0),

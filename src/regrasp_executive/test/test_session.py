@@ -340,7 +340,8 @@ def test_a_taker_whose_wrist_does_not_carry_the_weight_gives_it_back_to_the_give
     logs = []
     ports = WeighingPorts([1.0, 0.01], [[plan("right", 1), plan("right", 2)]], [-0.6, -0.6],
                           loads=[{"left": 0.27, "right": 0.03}, {"left": 0.03, "right": 0.27}])
-    stats = ModelingSession(SessionConfig("mug", relocalize_after_disturbance=False), ports, log=logs.append).run()
+    stats = ModelingSession(SessionConfig("mug", relocalize_after_disturbance=False, release_load_share=0.5), ports,
+                            log=logs.append).run()
     assert stats.state == State.DONE and stats.regrasps == 1 and stats.grasp_failures == 1
     assert stats.grasp_sequence[-1]["id"] == 2
     assert "the right wrist carries 10% of the object's 300 g" in stats.failures[0]["why"], stats.failures
@@ -355,7 +356,7 @@ def test_a_taker_whose_wrist_does_not_carry_the_weight_gives_it_back_to_the_give
 def test_without_a_weight_to_read_the_fingers_decide(reading):
     logs = []
     ports = WeighingPorts([1.0, 0.01], [[plan("right", 1)]], [-0.6], loads=[reading])
-    stats = ModelingSession(SessionConfig("mug"), ports, log=logs.append).run()
+    stats = ModelingSession(SessionConfig("mug", release_load_share=0.5), ports, log=logs.append).run()
     assert stats.state == State.DONE and stats.grasp_failures == 0 and stats.regrasps == 1
     assert ("the fingers decide" in " ".join(logs)) == isinstance(reading, Exception)
 
@@ -595,3 +596,10 @@ def test_the_report_trace_and_the_observer_pictures_of_every_grasp(tmp_path):
     assert [c[1] for c in stats.port_calls if c[1] != "render_observer"] == names
     assert {c[0] for c in stats.port_calls} == {"planning", "motion", "perception", "report"}
     assert all(0.0 <= c[2] <= c[3] for c in stats.port_calls)
+
+
+def test_the_release_is_not_weighed_by_default():
+    ports = WeighingPorts([1.0, 0.01], [[plan("right", 1)]], [-0.6], loads=[{"left": 0.3, "right": 0.0}])
+    stats = ModelingSession(SessionConfig("mug"), ports, log=lambda m: None).run()
+    assert stats.state == State.DONE and stats.grasp_failures == 0
+    assert not any(c[0] == "wrist_loads" for c in ports.calls)

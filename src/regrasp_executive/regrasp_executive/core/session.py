@@ -212,11 +212,14 @@ class SessionConfig:
     # object that moved in the new hand): taking an object back through a loosened giver
     # often drops it. False: taken back at once.
     release_reprobe: bool = True
-    # Once the giver has loosened, the taker must carry the object's weight: the two wrists'
-    # force/torque sensors share it, and a taker whose share is below this does not hold it
-    # (the loosened giver still does): the giver takes it back. 0 = not weighed. Objects
-    # lighter than release_min_weight (kg) are not weighed: the wrists' noise is their weight.
-    release_load_share: float = 0.5
+    # Once the giver has loosened, the taker must carry this share of the object's weight
+    # (the two wrists' force/torque sensors), or the giver takes it back. 0 = not weighed,
+    # the default: with both hands closed on a rigid object the hands also push each other
+    # through it, and a wrist's vertical force is not its share of the weight (measured on
+    # the built-in benchmark: shares of -489 % to 46 % with a loosened giver, and every one of
+    # the six grasp failures it called in 18 sessions was such a reading). Objects lighter
+    # than release_min_weight (kg) are not weighed: the wrists' noise is their weight.
+    release_load_share: float = 0.0
     release_min_weight: float = 0.03
     # A handover attempt that may have pushed the object in the holding hand (the taker's
     # fingers closed past or stopped before the grasp width, the release probe failed, the
