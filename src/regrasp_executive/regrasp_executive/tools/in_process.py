@@ -98,8 +98,11 @@ class InProcessPorts:
         return FinishCheck(f.finished, f.update_ratio, f.new_voxels, f.model_voxels)
 
     def plan_next_grasp(self, current, history, selector, seed):
+        # Weighed at the holding wrist, as the planner node does from /wrist_ft.
+        mass = max(self.wrist_loads().get(current.arm, 0.0), 0.0)
         out = self.planner.plan_next_grasp(self._model_points(), self._held(current),
-                                           [self._held(h) for h in history], selector, int(seed), self._q())
+                                           [self._held(h) for h in history], selector, int(seed), self._q(),
+                                           object_mass=mass)
         if not out.success:
             return [], out.message
         plans = []
