@@ -34,7 +34,9 @@ class InProcessPorts:
         from regrasp_planner.core.planner import Planner, PlannerConfig
         from regrasp_sim.core.world import TalosWorld
         self.world = TalosWorld()
-        self.planner = Planner(self.world.urdf, self.world.srdf, PlannerConfig())
+        # No wall-clock budget: the search ends by its counts (max_plans, alternative_tries), so an
+        # in-process session is the same on a quiet and a loaded machine.
+        self.planner = Planner(self.world.urdf, self.world.srdf, PlannerConfig(time_budget=3600.0))
         self.model = ModelBuilder(self.world.urdf)
         self.speed, self.min_time, self.noise_seed = max_joint_speed, min_motion_time, noise_seed
         self.truth = None
