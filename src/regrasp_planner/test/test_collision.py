@@ -59,6 +59,31 @@ def test_attached_object_hits_the_robot_not_its_hand(planner):
     assert hits and not hits & set(g.hand_links)
 
 
+def test_attached_box_skips_only_links_it_cannot_touch(planner):
+    """The held object's box in the world only skips links fcl calls apart: an object at
+    random around one link (the only one it may not touch), the arm anywhere, hits it
+    exactly when fcl says so of that link without the box test."""
+    import dataclasses
+    cm, robot = planner.collision, planner.robot
+    g = planner.grippers["left"]
+    rng = np.random.default_rng(7)
+    hits = 0
+    for _ in range(150):
+        q = rng.uniform(robot.lower, robot.upper)
+        i = int(rng.integers(len(cm.links)))
+        if cm.links[i] == g.hand_frame:
+            continue
+        place = np.eye(4)
+        place[:3, 3] = cm.link_poses(q)[i][:3, 3] + rng.uniform(-0.12, 0.12, 3)
+        pose_in_hand = np.linalg.inv(robot.hand_pose(q, "left")) @ place
+        held = cm.attach(g.hand_frame, rng.uniform(-0.04, 0.04, (12, 3)), set(cm.links) - {cm.links[i]},
+                         pose_in_hand)
+        found = cm.attached_collisions(q, [held])
+        assert found == cm.attached_collisions(q, [dataclasses.replace(held, box=None)])
+        hits += bool(found)
+    assert 15 < hits < 135, hits           # both outcomes exercised
+
+
 def test_gripper_placements(planner):
     pc = planner.placement
     g = planner.grippers["left"]

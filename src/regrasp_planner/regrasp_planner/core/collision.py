@@ -1,9 +1,13 @@
 """The planner's one collision layer (python-fcl).
 
 - Robot links: convex hulls of the URDF collision elements, posed by the full
-  Pinocchio model (finger mimic joints follow the gripper joint), kept in a
-  broad-phase manager (dynamic AABB tree).
+  Pinocchio model (finger mimic joints follow the gripper joint).
 - Allowed pairs: the SRDF's disabled pairs plus parent/child links.
+- Broad phase: each piece's box in its link frame, moved to the world in one array
+  operation per configuration; only pairs that are not allowed and whose boxes meet are
+  asked of fcl, each piece posed when first asked. (fcl's own manager calls back into
+  Python for every pair its spheres' boxes put near each other, allowed or not: 700-900
+  per configuration of TALOS, against a handful here.)
 - The two hands keep a clearance from each other (their links inflated by half of it):
   where they meet at a handover, a joint encoder's bias puts the real hands a few
   millimeters from where the model has them.
@@ -49,11 +53,11 @@ _GROW = np.array([(x, y, z) for x in (-1, 0, 1) for y in (-1, 0, 1) for z in (-1
 _GROW /= np.linalg.norm(_GROW, axis=1, keepdims=True)
 
 
-def inflated_convex(vertices: np.ndarray, distance: float) -> fcl.Convex:
-    """The convex hull of `vertices` grown by `distance` on every side (each vertex moved
-    along 26 directions)."""
+def grown(vertices: np.ndarray, distance: float) -> np.ndarray:
+    """Each vertex moved `distance` along 26 directions: their hull is the vertices' hull
+    grown by `distance` on every side."""
     v = np.asarray(vertices, float).reshape(-1, 3)
-    return convex((v[:, None, :] + distance * _GROW[None]).reshape(-1, 3))
+    return (v[:, None, :] + distance * _GROW[None]).reshape(-1, 3)
 
 
 def transform(T: np.ndarray) -> fcl.Transform:
@@ -105,6 +109,62 @@ class Attached:
     geometry: fcl.Convex
     pose_in_link: np.ndarray         # 4x4
     allowed_links: frozenset         # links it may touch
+    # (lo, hi) of the body in its own frame: links whose boxes are away from it are not
+    # asked of fcl (None: every link is).
+    box: tuple | None = None
+
+
+def _world_boxes(M: np.ndarray, center: np.ndarray, half: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(lo, hi) in the world of boxes (center, half extents in their frames, (n, 3)) on
+    frames at poses M (n, 4, 4): each holds its rotated box."""
+    c = np.einsum("nij,nj->ni", M[:, :3, :3], center) + M[:, :3, 3]
+    h = np.einsum("nij,nj->ni", np.abs(M[:, :3, :3]), half)
+    return c - h, c + h
+
+
+class _RobotPieces:
+    """Convex pieces fixed to robot links, with their boxes in the link frames. `place`
+    moves every box to a configuration in one array operation; a piece's fcl object gets
+    the configuration's pose only when first asked for (most pairs are decided by their
+    boxes)."""
+
+    def __init__(self, geoms: list, vertices: list[np.ndarray], links: list[str]):
+        self.geoms, self.links = geoms, links
+        self.objects = [fcl.CollisionObject(g, fcl.Transform()) for g in geoms]
+        lo = np.array([np.min(v, axis=0) for v in vertices]).reshape(-1, 3)
+        hi = np.array([np.max(v, axis=0) for v in vertices]).reshape(-1, 3)
+        self._center, self._half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+        self.lo, self.hi = lo, hi
+        self._M = np.tile(np.eye(4), (len(geoms), 1, 1))
+        self._posed = np.ones(len(geoms), bool)
+
+    def place(self, M: np.ndarray) -> None:
+        """The pieces on their links at poses M (n, 4, 4)."""
+        self.lo, self.hi = _world_boxes(M, self._center, self._half)
+        self._M = M
+        self._posed[:] = False
+
+    def obj(self, i: int) -> fcl.CollisionObject:
+        o = self.objects[i]
+        if not self._posed[i]:
+            o.setRotation(self._M[i, :3, :3])
+            o.setTranslation(self._M[i, :3, 3])
+            self._posed[i] = True
+        return o
+
+    def colliding(self, other: "_RobotPieces", I: np.ndarray, J: np.ndarray,
+                  first_only: bool) -> list[tuple[str, str]]:
+        """Link pairs of the candidate pairs (pieces I of self, J of other) that collide;
+        pairs whose boxes are apart are not asked of fcl (a box holds its piece)."""
+        meet = (np.all(self.lo[I] <= other.hi[J] + _BOX_SLACK, axis=1)
+                & np.all(other.lo[J] <= self.hi[I] + _BOX_SLACK, axis=1))
+        found = []
+        for i, j in zip(I[meet].tolist(), J[meet].tolist()):
+            if _collide(self.obj(i), other.obj(j)):
+                found.append(tuple(sorted((self.links[i], other.links[j]))))
+                if first_only:
+                    break
+        return found
 
 
 class CollisionModel:
@@ -121,7 +181,6 @@ class CollisionModel:
         # Own data: the configuration cache below must not be invalidated by others' FK.
         self.data = full.createData()
         self.links: list[str] = []
-        self.objects: list[fcl.CollisionObject] = []
         self.geoms: list[fcl.Convex] = []
         self._frame_ids: list[int] = []
         vertices = []
@@ -129,12 +188,10 @@ class CollisionModel:
             if not full.existFrame(s.link):
                 continue
             vertices.append(s.vertices)
-            g = convex(s.vertices, s.faces)
-            self.geoms.append(g)
-            self.objects.append(fcl.CollisionObject(g, fcl.Transform()))
+            self.geoms.append(convex(s.vertices, s.faces))
             self.links.append(s.link)
             self._frame_ids.append(full.getFrameId(s.link))
-        self._link_of_geom = {id(g): l for g, l in zip(self.geoms, self.links)}
+        self._pieces = _RobotPieces(self.geoms, vertices, self.links)
         parent, children = link_tree(robot.urdf)
         self.allowed = disabled_pairs(srdf) | {frozenset((c, p)) for c, p in parent.items()}
         # The links of one gripper (its finger linkage, driven by one joint) never collide
@@ -144,26 +201,22 @@ class CollisionModel:
                             for frame in HAND_FRAME.values()]
         for grip in self._hand_links:
             self.allowed |= {frozenset((a, b)) for a in grip for b in grip if a != b}
-        self.manager = fcl.DynamicAABBTreeCollisionManager()
-        self.manager.registerObjects(self.objects)
-        self.manager.setup()
-        self._q = None   # the configuration the objects are posed at
-        # Each hand's links inflated by half the clearance, one broad phase per hand: the
-        # two are tested against each other only.
-        self._hands: list[tuple[fcl.DynamicAABBTreeCollisionManager, list]] = []
+        n = len(self.links)
+        self._pairs = self._unallowed(self.links, self.links, lambda i, j: i < j)
+        self._allowed_masks: dict[frozenset, np.ndarray] = {}
+        self._q = None   # the configuration the pieces are placed at
+        # Each hand's links inflated by half the clearance, tested against the other hand's.
+        self._hands: list[tuple[_RobotPieces, np.ndarray]] = []   # (pieces, their index in self.links)
         if self.hand_clearance > 0:
             for grip in self._hand_links:
-                members = []
-                for v, link, f in zip(vertices, self.links, self._frame_ids):
-                    if link in grip:
-                        big = inflated_convex(v, 0.5 * self.hand_clearance)
-                        self._link_of_geom[id(big)] = link
-                        members.append((fcl.CollisionObject(big, fcl.Transform()), f, big))
+                members = [i for i in range(n) if self.links[i] in grip]
                 if members:
-                    m = fcl.DynamicAABBTreeCollisionManager()
-                    m.registerObjects([o for o, _, _ in members])
-                    m.setup()
-                    self._hands.append((m, members))
+                    big = [grown(vertices[i], 0.5 * self.hand_clearance) for i in members]
+                    pieces = _RobotPieces([convex(v) for v in big], big, [self.links[i] for i in members])
+                    self._hands.append((pieces, np.array(members)))
+            if len(self._hands) == 2:
+                self._hand_pairs = self._unallowed(self._hands[0][0].links, self._hands[1][0].links,
+                                                   lambda i, j: True)
             # Hands farther apart than twice their reach (from the hand frame to the farthest
             # point of a link, at the neutral opening, plus 2 cm for any other opening) cannot
             # meet: most path samples skip the narrow phase.
@@ -179,6 +232,13 @@ class CollisionModel:
             self._hand_reach = reach + 0.02
         self._hull_cache: dict = {}
 
+    def _unallowed(self, links_a: list[str], links_b: list[str], keep) -> tuple[np.ndarray, np.ndarray]:
+        """Index arrays (I, J) of the piece pairs (links_a[i], links_b[j]) that may not touch."""
+        pairs = [(i, j) for i, a in enumerate(links_a) for j, b in enumerate(links_b)
+                 if keep(i, j) and not self.is_allowed(a, b)]
+        I, J = np.array(pairs, int).reshape(-1, 2).T
+        return I, J
+
     # -- configuration ---------------------------------------------------------------
     def link_poses(self, q: np.ndarray) -> list[np.ndarray]:
         full = self.robot.full_model
@@ -192,17 +252,10 @@ class CollisionModel:
             return
         full, data = self.robot.full_model, self.data
         pin.framesForwardKinematics(full, data, self.robot.full_configuration(q))
-        for o, f in zip(self.objects, self._frame_ids):
-            M = data.oMf[f]
-            o.setRotation(M.rotation)
-            o.setTranslation(M.translation)
-        self.manager.update()
-        for m, members in self._hands:
-            for o, f, _ in members:
-                M = data.oMf[f]
-                o.setRotation(M.rotation)
-                o.setTranslation(M.translation)
-            m.update()
+        M = np.array([data.oMf[f].homogeneous for f in self._frame_ids])
+        self._pieces.place(M)
+        for pieces, members in self._hands:
+            pieces.place(M[members])
         self._q = q.copy()
 
     def is_allowed(self, a: str, b: str) -> bool:
@@ -211,25 +264,13 @@ class CollisionModel:
     # -- queries -----------------------------------------------------------------------
     def self_collisions(self, q: np.ndarray, first_only: bool = False,
                         hands_apart: bool = True) -> list[tuple[str, str]]:
-        """Colliding link pairs (not allowed by the SRDF) at q, via the broad phase; with
-        `hands_apart`, the two hands closer than the hand clearance count too."""
+        """Colliding link pairs (not allowed by the SRDF) at q; with `hands_apart`, the two
+        hands closer than the hand clearance count too. `first_only`: stop at the first pair
+        found (which one is then left to the search order)."""
         self.set_configuration(q)
-        found: list[tuple[str, str]] = []
-        req = fcl.CollisionRequest(num_max_contacts=1, enable_contact=False)
-
-        def cb(o1, o2, cdata):
-            res = fcl.CollisionResult()
-            if fcl.collide(o1, o2, req, res) > 0 and res.contacts:
-                c = res.contacts[0]
-                a, b = self._link_of_geom.get(id(c.o1)), self._link_of_geom.get(id(c.o2))
-                if a is not None and b is not None and not self.is_allowed(a, b):
-                    found.append(tuple(sorted((a, b))))
-                    return first_only
-            return False
-
-        self.manager.collide(fcl.CollisionData(), cb)
+        found = self._pieces.colliding(self._pieces, *self._pairs, first_only)
         if hands_apart and len(self._hands) == 2 and not (first_only and found) and self._hands_near():
-            self._hands[0][0].collide(self._hands[1][0], fcl.CollisionData(), cb)
+            found += self._hands[0][0].colliding(self._hands[1][0], *self._hand_pairs, first_only)
         return sorted(set(found))
 
     def _hands_near(self) -> bool:
@@ -240,28 +281,28 @@ class CollisionModel:
         """Every pair tested directly (reference for the broad phase)."""
         self.set_configuration(q)
         found = set()
-        n = len(self.objects)
+        n = len(self.links)
         for i in range(n):
             for j in range(i + 1, n):
                 a, b = self.links[i], self.links[j]
-                if not self.is_allowed(a, b) and _collide(self.objects[i], self.objects[j]):
+                if not self.is_allowed(a, b) and _collide(self._pieces.obj(i), self._pieces.obj(j)):
                     found.add(tuple(sorted((a, b))))
         if len(self._hands) == 2:
-            for oa, _, ga in self._hands[0][1]:
-                for ob, _, gb in self._hands[1][1]:
-                    a, b = self._link_of_geom[id(ga)], self._link_of_geom[id(gb)]
-                    if not self.is_allowed(a, b) and _collide(oa, ob):
+            (A, _), (B, _) = self._hands
+            for i, a in enumerate(A.links):
+                for j, b in enumerate(B.links):
+                    if not self.is_allowed(a, b) and _collide(A.obj(i), B.obj(j)):
                         found.add(tuple(sorted((a, b))))
         return sorted(found)
 
     def hand_distance(self, q: np.ndarray) -> float:
         """Smallest distance (m) between the two hands' links at q (0 when they touch)."""
         self.set_configuration(q)
-        sides = [[(o, l) for o, l in zip(self.objects, self.links) if l in hand] for hand in self._hand_links]
+        sides = [[self._pieces.obj(i) for i, l in enumerate(self.links) if l in hand] for hand in self._hand_links]
         best = np.inf
         req = fcl.DistanceRequest()
-        for oa, _ in sides[0]:
-            for ob, _ in sides[1]:
+        for oa in sides[0]:
+            for ob in sides[1]:
                 best = min(best, max(fcl.distance(oa, ob, req, fcl.DistanceResult()), 0.0))
         return float(best)
 
@@ -277,39 +318,47 @@ class CollisionModel:
             if len(self._hull_cache) > 64:
                 self._hull_cache.clear()
             self._hull_cache[key] = geom
-        return self.attach_geometry(link, geom, allowed_links, pose_in_link)
+        v = v.reshape(-1, 3)
+        return self.attach_geometry(link, geom, allowed_links, pose_in_link, box=(v.min(axis=0), v.max(axis=0)))
 
     @staticmethod
     def attach_geometry(link: str, geometry, allowed_links: Iterable[str],
-                        pose_in_link: np.ndarray | None = None) -> Attached:
-        """Attach any fcl geometry (a non-convex skin of the object, say)."""
+                        pose_in_link: np.ndarray | None = None, box: tuple | None = None) -> Attached:
+        """Attach any fcl geometry (a non-convex skin of the object, say); `box`: its (lo, hi)
+        in its own frame, when known."""
         T = np.eye(4) if pose_in_link is None else np.asarray(pose_in_link, float)
-        return Attached(link, geometry, T, frozenset(allowed_links) | {link})
+        return Attached(link, geometry, T, frozenset(allowed_links) | {link}, box)
 
     def attached_collisions(self, q: np.ndarray, attached: Sequence[Attached]) -> list[tuple[str, str]]:
-        """Links hit by attached bodies (held object) at q."""
+        """Links hit by attached bodies (held object) at q: the first one found per body."""
         self.set_configuration(q)
-        full, data = self.robot.full_model, self.data
+        full, data, pieces = self.robot.full_model, self.data, self._pieces
         found = []
         for at in attached:
             T = data.oMf[full.getFrameId(at.link)].homogeneous @ at.pose_in_link
-            obj = fcl.CollisionObject(at.geometry, transform(T))
-            hits = []
-            req = fcl.CollisionRequest(num_max_contacts=1, enable_contact=False)
-
-            def cb(o1, o2, cdata, at=at, hits=hits):
-                res = fcl.CollisionResult()
-                if fcl.collide(o1, o2, req, res) > 0 and res.contacts:
-                    c = res.contacts[0]
-                    name = self._link_of_geom.get(id(c.o1)) or self._link_of_geom.get(id(c.o2))
-                    if name is not None and name not in at.allowed_links:
-                        hits.append(name)
-                        return True
-                return False
-
-            self.manager.collide(obj, fcl.CollisionData(), cb)
-            found.extend(("attached:" + at.link, h) for h in hits)
+            asked = self._not_allowed_for(at.allowed_links)
+            if at.box is not None:
+                lo, hi = (np.asarray(b, float) for b in at.box)
+                (lo,), (hi,) = _world_boxes(T[None], 0.5 * (lo + hi)[None], 0.5 * (hi - lo)[None])
+                asked = asked & (np.all(pieces.lo <= hi + _BOX_SLACK, axis=1)
+                                 & np.all(lo <= pieces.hi + _BOX_SLACK, axis=1))
+            obj = None
+            for i in np.flatnonzero(asked).tolist():
+                obj = obj or fcl.CollisionObject(at.geometry, transform(T))
+                if _collide(obj, pieces.obj(i)):
+                    found.append(("attached:" + at.link, self.links[i]))
+                    break
         return found
+
+    def _not_allowed_for(self, allowed_links: frozenset) -> np.ndarray:
+        """Which pieces a body allowed to touch `allowed_links` may not touch (a few sets
+        per planner: kept)."""
+        mask = self._allowed_masks.get(allowed_links)
+        if mask is None:
+            if len(self._allowed_masks) > 64:
+                self._allowed_masks.clear()
+            mask = self._allowed_masks[allowed_links] = np.array([l not in allowed_links for l in self.links])
+        return mask
 
     def in_collision(self, q: np.ndarray, attached: Sequence[Attached] = (), hands_apart: bool = True) -> bool:
         if self.self_collisions(q, first_only=True, hands_apart=hands_apart):
