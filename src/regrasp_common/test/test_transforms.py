@@ -76,3 +76,18 @@ def test_invert_and_transform_points():
     np.testing.assert_allclose(tf.invert(T) @ T, np.eye(4), atol=1e-12)
     p = rng.normal(size=(5, 3))
     np.testing.assert_allclose(tf.transform_points(tf.invert(T), tf.transform_points(T, p)), p, atol=1e-12)
+
+
+def test_small_vector_helpers_equal_numpy_bit_for_bit():
+    """cross3 and vector_norm stand in for np.cross and np.linalg.norm in the IK loops:
+    the solvers' iterates stay the same only if every result is numpy's to the last bit."""
+    rng = np.random.default_rng(0)
+    for scale in (1e-7, 1.0, 1e5):
+        a, b = rng.normal(0.0, scale, (2, 3000, 3))
+        for x, y in zip(a, b):
+            assert tf.cross3(x, y).tobytes() == np.cross(x, y).tobytes()
+            assert tf.vector_norm(x) == np.linalg.norm(x)
+        assert tf.cross3(a[0], [1.0, 0, 0]).tobytes() == np.cross(a[0], [1.0, 0, 0]).tobytes()
+        for n in (6, 9):                      # the solvers' error vectors
+            for e in rng.normal(0.0, scale, (1000, n)):
+                assert tf.vector_norm(e) == np.linalg.norm(e)

@@ -23,6 +23,7 @@ import pinocchio as pin
 
 from .robot import ARM_JOINTS, CAMERA_FRAME, HAND_FRAME, HEAD_JOINTS
 from .robot_model import RobotModel
+from .transforms import cross3, vector_norm
 
 LOCAL = pin.ReferenceFrame.LOCAL
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -90,6 +91,7 @@ class Kinematics:
         lo, hi = self.lower[qi], self.upper[qi]
         best = None
         total = 0
+        eye = None
         starts = [np.array(q0, float)] + [np.array(s, float) for s in seeds]
         for attempt in range(restarts + 1):
             if attempt < len(starts):
@@ -103,14 +105,15 @@ class Kinematics:
             for it in range(max_it):
                 e, J, ok = residual(q)
                 total += 1
-                n = float(np.linalg.norm(e))
+                n = vector_norm(e)
                 if ok:
                     return IKResult(True, q, n, total, attempt)
                 if best is None or n < best[0]:
                     best = (n, q.copy())
                 JJt = J @ J.T
                 lam = self.damping + 1e-2 * min(n, 1.0) ** 2
-                dq = J.T @ np.linalg.solve(JJt + lam * np.eye(len(e)), e)
+                eye = np.eye(len(e)) if eye is None else eye
+                dq = J.T @ np.linalg.solve(JJt + lam * eye, e)
                 m = np.abs(dq).max()
                 if m > self.step_cap:
                     dq *= self.step_cap / m
@@ -158,6 +161,10 @@ class Kinematics:
         c = np.asarray(center, float)
         G = _se3(hand_in_object)
         z_des = -v
+        cos_tol = np.cos(angle_tol)
+        n_arm = len(vi_arm)
+        Rd = np.empty((3, 3))
+        Rd[:, 2] = z_des
 
         def residual(q):
             Jh, Jc = self._jacobians(q, [fid_h, fid_c])
@@ -169,17 +176,18 @@ class Kinematics:
             lateral = (p - c) - d * v
             d_des = min(max(d, min_distance), max_distance)
             x = R[:, 0] - (R[:, 0] @ z_des) * z_des
-            if np.linalg.norm(x) < 1e-6:
-                x = np.cross(z_des, [1.0, 0, 0]) if abs(z_des[0]) < 0.9 else np.cross(z_des, [0, 1.0, 0])
-            x /= np.linalg.norm(x)
-            Rd = np.column_stack([x, np.cross(z_des, x), z_des])
+            if vector_norm(x) < 1e-6:
+                x = cross3(z_des, [1.0, 0, 0]) if abs(z_des[0]) < 0.9 else cross3(z_des, [0, 1.0, 0])
+            x /= vector_norm(x)
+            Rd[:, 0], Rd[:, 1] = x, cross3(z_des, x)
             Td = pin.SE3(Rd, c + d_des * v)
             iMd = T.actInv(Td)
             e = pin.log6(iMd).vector
             # Camera velocity relative to the hand, in the camera frame.
             Ad = hMc.inverse().action
-            J = np.hstack([-(Ad @ Jh[:, vi_arm]), Jc[:, vi_head]])
-            ok = (np.linalg.norm(lateral) < lateral_tol and float(R[:, 2] @ z_des) > np.cos(angle_tol)
+            J = np.empty((6, n_arm + len(vi_head)))
+            J[:, :n_arm], J[:, n_arm:] = -(Ad @ Jh[:, vi_arm]), Jc[:, vi_head]
+            ok = (vector_norm(lateral) < lateral_tol and float(R[:, 2] @ z_des) > cos_tol
                   and min_distance - 1e-3 <= d <= max_distance + 1e-3)
             return e, pin.Jlog6(iMd) @ J, ok
 

@@ -7,6 +7,8 @@ geometry_msgs; MuJoCo's (w, x, y, z) is converted with `scalar_first`.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy.spatial.transform import Rotation
 
@@ -122,3 +124,18 @@ def fraction_of(T: np.ndarray, fraction: float, about: np.ndarray) -> np.ndarray
     moved = c + fraction * (T[:3, :3] @ c + T[:3, 3] - c)
     out[:3, 3] = moved - out[:3, :3] @ c
     return out
+
+
+# Solvers and samplers call these thousands of times per planning call on 3- and 6-vectors,
+# where numpy's general functions cost more than the arithmetic. They do the same
+# operations in the same order (same roundings: results equal numpy's bit for bit).
+def vector_norm(x: np.ndarray) -> float:
+    """np.linalg.norm of a 1-D float array (numpy computes sqrt(x.dot(x)))."""
+    return math.sqrt(x.dot(x))
+
+
+def cross3(a, b) -> np.ndarray:
+    """np.cross of two 3-vectors (numpy's products and differences)."""
+    a0, a1, a2 = a
+    b0, b1, b2 = b
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
