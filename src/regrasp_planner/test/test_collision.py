@@ -19,6 +19,28 @@ def test_broad_phase_agrees_with_brute_force(planner):
     assert 5 < colliding < 60          # both outcomes were exercised
 
 
+def test_broad_phase_agrees_along_one_arm_motions(planner):
+    """Along a motion one arm moves: fcl's answers kept for the pairs that did not move
+    since they were asked still give brute force's pairs, first_only its verdict."""
+    cm, robot = planner.collision, planner.robot
+    rng = np.random.default_rng(12)
+    colliding = 0
+    for k in range(8):
+        q0 = planner.rest_configuration()
+        qi = planner.kin.arm_q["left" if k % 2 else "right"]
+        q0[qi] = rng.uniform(robot.lower[qi], robot.upper[qi])
+        q1 = q0.copy()
+        q1[qi] = rng.uniform(robot.lower[qi], robot.upper[qi])
+        for s in np.linspace(0.0, 1.0, 12):
+            q = q0 + s * (q1 - q0)
+            fast = cm.self_collisions(q)
+            slow = cm.self_collisions_brute_force(q)
+            assert fast == slow
+            assert bool(cm.self_collisions(q + 0.0, first_only=True)) == bool(slow)
+            colliding += bool(slow)
+    assert 5 < colliding < 90          # both outcomes were exercised
+
+
 def test_known_self_collisions(planner):
     cm, robot = planner.collision, planner.robot
     # Arms hanging straight (neutral): the hands are inside the thighs.

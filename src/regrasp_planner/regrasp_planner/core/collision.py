@@ -123,10 +123,12 @@ def _world_boxes(M: np.ndarray, center: np.ndarray, half: np.ndarray) -> tuple[n
 
 
 class _RobotPieces:
-    """Convex pieces fixed to robot links, with their boxes in the link frames. `place`
-    moves every box to a configuration in one array operation; a piece's fcl object gets
-    the configuration's pose only when first asked for (most pairs are decided by their
-    boxes)."""
+    """Convex pieces fixed to robot links, with their boxes in the link frames.
+
+    `place` moves every box to a configuration in one array operation. A piece's fcl
+    object is posed only when asked about, and only if the piece moved since it was last
+    posed; fcl's answer for a pair is kept while neither piece moves (along a motion one
+    arm moves: the other arm's and the torso's pairs are answered once)."""
 
     def __init__(self, geoms: list, vertices: list[np.ndarray], links: list[str]):
         self.geoms, self.links = geoms, links
@@ -135,14 +137,22 @@ class _RobotPieces:
         hi = np.array([np.max(v, axis=0) for v in vertices]).reshape(-1, 3)
         self._center, self._half = 0.5 * (lo + hi), 0.5 * (hi - lo)
         self.lo, self.hi = lo, hi
-        self._M = np.tile(np.eye(4), (len(geoms), 1, 1))
-        self._posed = np.ones(len(geoms), bool)
+        self._M = np.tile(np.eye(4), (len(geoms), 1, 1))   # where the fcl objects are (identity)
+        self._posed = [True] * len(geoms)
+        # The placement count at which each piece last moved, and fcl's answers per pair
+        # (i, j) -> (the two pieces' counts then, collide?).
+        self._placed = 0
+        self._moved_at = [0] * len(geoms)
+        self._answers: dict = {}
 
     def place(self, M: np.ndarray) -> None:
         """The pieces on their links at poses M (n, 4, 4)."""
+        self._placed += 1
+        for i in np.flatnonzero(np.any(M != self._M, axis=(1, 2))).tolist():
+            self._moved_at[i] = self._placed
+            self._posed[i] = False
         self.lo, self.hi = _world_boxes(M, self._center, self._half)
         self._M = M
-        self._posed[:] = False
 
     def obj(self, i: int) -> fcl.CollisionObject:
         o = self.objects[i]
@@ -152,15 +162,25 @@ class _RobotPieces:
             self._posed[i] = True
         return o
 
-    def colliding(self, other: "_RobotPieces", I: np.ndarray, J: np.ndarray,
-                  first_only: bool) -> list[tuple[str, str]]:
-        """Link pairs of the candidate pairs (pieces I of self, J of other) that collide;
-        pairs whose boxes are apart are not asked of fcl (a box holds its piece)."""
-        meet = (np.all(self.lo[I] <= other.hi[J] + _BOX_SLACK, axis=1)
-                & np.all(other.lo[J] <= self.hi[I] + _BOX_SLACK, axis=1))
+    def colliding(self, other: "_RobotPieces", pairs: np.ndarray, first_only: bool) -> list[tuple[str, str]]:
+        """Link pairs that collide among the piece pairs `pairs` (bool, len(self) x
+        len(other)): pairs whose boxes are apart (x first, over all pairs; then y and z of
+        those left) are not asked of fcl (a box holds its piece)."""
+        near = (pairs & (self.lo[:, None, 0] <= other.hi[None, :, 0] + _BOX_SLACK)
+                & (other.lo[None, :, 0] <= self.hi[:, None, 0] + _BOX_SLACK))
+        I, J = np.nonzero(near)
+        meet = (np.all(self.lo[I, 1:] <= other.hi[J, 1:] + _BOX_SLACK, axis=1)
+                & np.all(other.lo[J, 1:] <= self.hi[I, 1:] + _BOX_SLACK, axis=1))
         found = []
         for i, j in zip(I[meet].tolist(), J[meet].tolist()):
-            if _collide(self.obj(i), other.obj(j)):
+            when = (self._moved_at[i], other._moved_at[j])
+            known = self._answers.get((i, j))
+            if known is not None and known[0] == when:
+                hit = known[1]
+            else:
+                hit = _collide(self.obj(i), other.obj(j))
+                self._answers[(i, j)] = (when, hit)
+            if hit:
                 found.append(tuple(sorted((self.links[i], other.links[j]))))
                 if first_only:
                     break
@@ -192,6 +212,9 @@ class CollisionModel:
             self.links.append(s.link)
             self._frame_ids.append(full.getFrameId(s.link))
         self._pieces = _RobotPieces(self.geoms, vertices, self.links)
+        # Pieces share link frames (100 pieces on 52 links): each frame's pose is read once.
+        frames, self._frame_of_piece = np.unique(self._frame_ids, return_inverse=True)
+        self._frames = frames.tolist()
         parent, children = link_tree(robot.urdf)
         self.allowed = disabled_pairs(srdf) | {frozenset((c, p)) for c, p in parent.items()}
         # The links of one gripper (its finger linkage, driven by one joint) never collide
@@ -232,12 +255,10 @@ class CollisionModel:
             self._hand_reach = reach + 0.02
         self._hull_cache: dict = {}
 
-    def _unallowed(self, links_a: list[str], links_b: list[str], keep) -> tuple[np.ndarray, np.ndarray]:
-        """Index arrays (I, J) of the piece pairs (links_a[i], links_b[j]) that may not touch."""
-        pairs = [(i, j) for i, a in enumerate(links_a) for j, b in enumerate(links_b)
-                 if keep(i, j) and not self.is_allowed(a, b)]
-        I, J = np.array(pairs, int).reshape(-1, 2).T
-        return I, J
+    def _unallowed(self, links_a: list[str], links_b: list[str], keep) -> np.ndarray:
+        """Which piece pairs (links_a[i], links_b[j]) may not touch (bool matrix)."""
+        return np.array([[keep(i, j) and not self.is_allowed(a, b) for j, b in enumerate(links_b)]
+                         for i, a in enumerate(links_a)], bool).reshape(len(links_a), len(links_b))
 
     # -- configuration ---------------------------------------------------------------
     def link_poses(self, q: np.ndarray) -> list[np.ndarray]:
@@ -252,11 +273,20 @@ class CollisionModel:
             return
         full, data = self.robot.full_model, self.data
         pin.framesForwardKinematics(full, data, self.robot.full_configuration(q))
-        M = np.array([data.oMf[f].homogeneous for f in self._frame_ids])
+        oMf = data.oMf
+        M = np.array([oMf[f].homogeneous for f in self._frames])[self._frame_of_piece]
         self._pieces.place(M)
-        for pieces, members in self._hands:
-            pieces.place(M[members])
+        self._M, self._hands_placed = M, False
         self._q = q.copy()
+
+    def _grown_hands(self) -> tuple[_RobotPieces, _RobotPieces]:
+        """The two hands' grown pieces at the configuration (placed when first asked: most
+        configurations have the hands far apart)."""
+        if not self._hands_placed:
+            for pieces, members in self._hands:
+                pieces.place(self._M[members])
+            self._hands_placed = True
+        return self._hands[0][0], self._hands[1][0]
 
     def is_allowed(self, a: str, b: str) -> bool:
         return a == b or frozenset((a, b)) in self.allowed
@@ -268,9 +298,10 @@ class CollisionModel:
         hands closer than the hand clearance count too. `first_only`: stop at the first pair
         found (which one is then left to the search order)."""
         self.set_configuration(q)
-        found = self._pieces.colliding(self._pieces, *self._pairs, first_only)
+        found = self._pieces.colliding(self._pieces, self._pairs, first_only)
         if hands_apart and len(self._hands) == 2 and not (first_only and found) and self._hands_near():
-            found += self._hands[0][0].colliding(self._hands[1][0], *self._hand_pairs, first_only)
+            left, right = self._grown_hands()
+            found += left.colliding(right, self._hand_pairs, first_only)
         return sorted(set(found))
 
     def _hands_near(self) -> bool:
@@ -288,7 +319,7 @@ class CollisionModel:
                 if not self.is_allowed(a, b) and _collide(self._pieces.obj(i), self._pieces.obj(j)):
                     found.add(tuple(sorted((a, b))))
         if len(self._hands) == 2:
-            (A, _), (B, _) = self._hands
+            A, B = self._grown_hands()
             for i, a in enumerate(A.links):
                 for j, b in enumerate(B.links):
                     if not self.is_allowed(a, b) and _collide(A.obj(i), B.obj(j)):
