@@ -137,16 +137,42 @@ def test_hand_boxes_skip_only_pieces_that_cannot_touch(planner, monkeypatch):
         T[:3, 3] = rng.uniform(-0.12, 0.12, 3)
         poses.append(T)
     boxed = [pc.grippers_collide("left", np.eye(4), 0.05, "right", T, 0.04) for T in poses]
+    # The same for a hand against an object whose extent is given.
+    box = rng.uniform(-0.04, 0.04, (30, 3))
+    geom, extent = convex(box), collision.Extent(box)
+    hits = [pc.gripper_hits_object("left", T, 0.05, geom, extent=extent) for T in poses]
     monkeypatch.setattr(collision, "_BOX_SLACK", np.inf)        # every pair asked of fcl
     brute = [pc.grippers_collide("left", np.eye(4), 0.05, "right", T, 0.04) for T in poses]
     assert boxed == brute
     assert 10 < sum(boxed) < 140, sum(boxed)
-    # The same for a hand against an object whose box is given.
-    box = rng.uniform(-0.04, 0.04, (30, 3))
-    geom, corners = convex(box), (box.min(axis=0), box.max(axis=0))
-    hits = [pc.gripper_hits_object("left", T, 0.05, geom, box=corners) for T in poses]
     assert hits == [pc.gripper_hits_object("left", T, 0.05, geom) for T in poses]
     assert 10 < sum(hits) < 140, sum(hits)
+
+
+def test_extent_says_apart_only_of_boxes_fcl_calls_apart():
+    """A box the hull's extent puts beyond one of its planes does not touch the hull (so the
+    hand pieces it skips would not have collided): random boxes whose corner nearest to the
+    hull sits within 2 mm of a plane, at the hull vertex the plane touches."""
+    import fcl
+    from scipy.spatial.transform import Rotation
+    from regrasp_planner.core.collision import _GROW, Extent, _collide, transform
+    rng = np.random.default_rng(4)
+    pts = rng.normal(0.0, [0.04, 0.03, 0.06], (200, 3))
+    extent, body = Extent(pts), fcl.CollisionObject(convex(pts), fcl.Transform())
+    apart = touching = 0
+    for _ in range(2000):
+        d = _GROW[rng.integers(len(_GROW))]
+        R = Rotation.random(random_state=rng).as_matrix()
+        half = rng.uniform(0.002, 0.02, 3)
+        corner = -(half * np.sign(d @ R)) @ R.T              # the box's corner farthest along -d
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = R, pts[np.argmax(pts @ d)] + rng.uniform(-0.002, 0.002) * d - corner
+        said_apart = extent.apart(T, np.zeros((1, 3)), half[None])[0]
+        touches = _collide(fcl.CollisionObject(fcl.Box(*(2.0 * half)), transform(T)), body)
+        assert not (said_apart and touches)
+        apart += said_apart
+        touching += touches
+    assert apart > 500 and touching > 500, (apart, touching)     # both outcomes exercised
 
 
 def test_closed_grippers_are_not_self_collisions(planner):

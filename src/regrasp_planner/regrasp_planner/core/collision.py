@@ -71,34 +71,70 @@ def disabled_pairs(srdf: str | None) -> set[frozenset]:
 
 # A piece's box may miss a touching neighbour by rounding: boxes this close (m) are asked of fcl.
 _BOX_SLACK = 1e-6
-_NO_BOX = (np.full(3, -np.inf), np.full(3, np.inf))
 
 
-def _box_corners(vertices: np.ndarray) -> np.ndarray:
-    """The 8 corners of the vertices' axis-aligned box (moved with a pose, they bound the piece)."""
-    lo, hi = np.asarray(vertices, float).min(axis=0), np.asarray(vertices, float).max(axis=0)
-    return np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+def _boxes_meet(lo_a: np.ndarray, hi_a: np.ndarray, lo_b: np.ndarray, hi_b: np.ndarray) -> np.ndarray:
+    """Which boxes of a meet those of b (broadcast over the leading axes; x y z last)."""
+    near = (lo_a <= hi_b + _BOX_SLACK) & (lo_b <= hi_a + _BOX_SLACK)
+    return near[..., 0] & near[..., 1] & near[..., 2]    # np.all(axis=-1), five times faster
+
+
+def _moved_boxes(T: np.ndarray, center: np.ndarray, half: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(lo, hi) of boxes (centers, half extents (n, 3)) moved by T: each holds its moved box."""
+    c = center @ T[:3, :3].T + T[:3, 3]
+    h = half @ np.abs(T[:3, :3]).T
+    return c - h, c + h
+
+
+def _world_boxes(M: np.ndarray, center: np.ndarray, half: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(lo, hi) in the world of boxes (center, half extents in their frames, (n, 3)) on
+    frames at poses M (n, 4, 4): each holds its rotated box."""
+    c = np.einsum("nij,nj->ni", M[:, :3, :3], center) + M[:, :3, 3]
+    h = np.einsum("nij,nj->ni", np.abs(M[:, :3, :3]), half)
+    return c - h, c + h
+
+
+class Extent:
+    """How far a convex body reaches along the 26 directions of _GROW: the planes of a
+    26-sided polytope that holds it (its box is the 6 axis planes). A box beyond one of the
+    planes cannot touch the body."""
+
+    def __init__(self, vertices: np.ndarray):
+        self.reach = (np.asarray(vertices, float).reshape(-1, 3) @ _GROW.T).max(axis=0)
+
+    def apart(self, T: np.ndarray, center: np.ndarray, half: np.ndarray) -> np.ndarray:
+        """Which boxes (centers, half extents (n, 3) in a frame at pose T) lie beyond a plane."""
+        R = T[:3, :3]
+        nearest = (center @ R.T + T[:3, 3]) @ _GROW.T - half @ np.abs(_GROW @ R).T
+        return (nearest > self.reach + _BOX_SLACK).any(axis=1)
 
 
 class _PlacedPieces:
-    """Convex pieces at one pose with their boxes (n, 3); a piece's fcl object is made when
-    first asked for (most pairs are decided by their boxes alone)."""
+    """Convex pieces at one pose T (object frame) with their boxes there (lo, hi), from their
+    boxes in their own frame (centers, half extents (n, 3)); a piece's fcl object is made
+    when first asked for (most pairs are decided by their boxes alone)."""
 
-    __slots__ = ("geoms", "tips", "lo", "hi", "T", "_objs")
+    __slots__ = ("geoms", "T", "lo", "hi", "_objs", "_tf")
 
-    def __init__(self, geoms: list, tips: np.ndarray, lo: np.ndarray, hi: np.ndarray, T: np.ndarray):
-        self.geoms, self.tips, self.lo, self.hi, self.T = geoms, tips, lo, hi, T
+    def __init__(self, geoms: list, T: np.ndarray, center: np.ndarray, half: np.ndarray):
+        self.geoms, self.T = geoms, T
+        self.lo, self.hi = _moved_boxes(T, center, half)
         self._objs = [None] * len(geoms)
+        self._tf = None
 
     def obj(self, i: int):
         if self._objs[i] is None:
-            self._objs[i] = fcl.CollisionObject(self.geoms[i], transform(self.T))
+            if self._tf is None:
+                self._tf = transform(self.T)
+            self._objs[i] = fcl.CollisionObject(self.geoms[i], self._tf)
         return self._objs[i]
 
 
+_YES_OR_NO = fcl.CollisionRequest(num_max_contacts=1, enable_contact=False)   # read, never changed, by fcl
+
+
 def _collide(o1, o2) -> bool:
-    req = fcl.CollisionRequest(num_max_contacts=1, enable_contact=False)
-    return fcl.collide(o1, o2, req, fcl.CollisionResult()) > 0
+    return fcl.collide(o1, o2, _YES_OR_NO, fcl.CollisionResult()) > 0
 
 
 @dataclasses.dataclass
@@ -112,14 +148,6 @@ class Attached:
     # (lo, hi) of the body in its own frame: links whose boxes are away from it are not
     # asked of fcl (None: every link is).
     box: tuple | None = None
-
-
-def _world_boxes(M: np.ndarray, center: np.ndarray, half: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(lo, hi) in the world of boxes (center, half extents in their frames, (n, 3)) on
-    frames at poses M (n, 4, 4): each holds its rotated box."""
-    c = np.einsum("nij,nj->ni", M[:, :3, :3], center) + M[:, :3, 3]
-    h = np.einsum("nij,nj->ni", np.abs(M[:, :3, :3]), half)
-    return c - h, c + h
 
 
 class _RobotPieces:
@@ -169,8 +197,7 @@ class _RobotPieces:
         near = (pairs & (self.lo[:, None, 0] <= other.hi[None, :, 0] + _BOX_SLACK)
                 & (other.lo[None, :, 0] <= self.hi[:, None, 0] + _BOX_SLACK))
         I, J = np.nonzero(near)
-        meet = (np.all(self.lo[I, 1:] <= other.hi[J, 1:] + _BOX_SLACK, axis=1)
-                & np.all(other.lo[J, 1:] <= self.hi[I, 1:] + _BOX_SLACK, axis=1))
+        meet = _boxes_meet(self.lo[I], self.hi[I], other.lo[J], other.hi[J])
         found = []
         for i, j in zip(I[meet].tolist(), J[meet].tolist()):
             when = (self._moved_at[i], other._moved_at[j])
@@ -369,10 +396,9 @@ class CollisionModel:
             T = data.oMf[full.getFrameId(at.link)].homogeneous @ at.pose_in_link
             asked = self._not_allowed_for(at.allowed_links)
             if at.box is not None:
-                lo, hi = (np.asarray(b, float) for b in at.box)
-                (lo,), (hi,) = _world_boxes(T[None], 0.5 * (lo + hi)[None], 0.5 * (hi - lo)[None])
-                asked = asked & (np.all(pieces.lo <= hi + _BOX_SLACK, axis=1)
-                                 & np.all(lo <= pieces.hi + _BOX_SLACK, axis=1))
+                lo, hi = (np.asarray(b, float).reshape(1, 3) for b in at.box)
+                lo, hi = _moved_boxes(T, 0.5 * (lo + hi), 0.5 * (hi - lo))
+                asked = asked & _boxes_meet(pieces.lo, pieces.hi, lo, hi)
             obj = None
             for i in np.flatnonzero(asked).tolist():
                 obj = obj or fcl.CollisionObject(at.geometry, transform(T))
@@ -408,35 +434,31 @@ class PlacementChecker:
         self._pieces: dict = {}
 
     def _hand(self, arm: str, width: float, clearance: float = 0.0):
-        """The pieces' convexes, which are fingertips (n,), and their box corners (n, 8, 3),
-        hand frame."""
+        """The pieces' convexes, which are fingertips (n,), and their boxes (centers, half
+        extents (n, 3)), hand frame."""
         gm = self.grippers[arm]
         # Hand geometry per 0.5 mm of opening (rounded up: never narrower than asked).
         key = (arm, int(np.ceil((width + clearance) * 2000 - 1e-9)))
         if key not in self._pieces:
             g = gm.position_for_width(min(key[1] / 2000.0, gm.max_width))
             pieces = gm.pieces(g)
+            lo = np.array([p.vertices.min(axis=0) for p in pieces])
+            hi = np.array([p.vertices.max(axis=0) for p in pieces])
             self._pieces[key] = ([convex(p.vertices, p.faces) for p in pieces],
-                                 np.array([p.fingertip for p in pieces], bool),
-                                 np.array([_box_corners(p.vertices) for p in pieces]))
+                                 np.array([p.fingertip for p in pieces], bool), 0.5 * (lo + hi), 0.5 * (hi - lo))
         return self._pieces[key]
 
     def hand_objects(self, arm: str, pose: np.ndarray, width: float, clearance: float = 0.0) -> "_PlacedPieces":
         """The hand at a grasp pose (object frame), fingers at width+clearance: its pieces'
-        convexes, which are fingertips, and their axis-aligned boxes in the object frame."""
-        geoms, tips, corners = self._hand(arm, width, clearance)
-        T = np.asarray(pose, float)
-        c = corners @ T[:3, :3].T + T[:3, 3]
-        return _PlacedPieces(geoms, tips, c.min(axis=1), c.max(axis=1), T)
+        convexes and boxes."""
+        geoms, _, center, half = self._hand(arm, width, clearance)
+        return _PlacedPieces(geoms, np.asarray(pose, float), center, half)
 
     @staticmethod
-    def _pieces_collide(A: "_PlacedPieces", B: "_PlacedPieces", skip_fingertips_of_a: bool = False) -> bool:
+    def _pieces_collide(A: "_PlacedPieces", B: "_PlacedPieces") -> bool:
         """Any piece of A in any of B; pairs whose boxes are apart are not asked of fcl (a box
         holds its piece, so the answer is the same)."""
-        meet = (np.all(A.lo[:, None] <= B.hi[None] + _BOX_SLACK, axis=2)
-                & np.all(B.lo[None] <= A.hi[:, None] + _BOX_SLACK, axis=2))
-        if skip_fingertips_of_a:
-            meet &= ~A.tips[:, None]
+        meet = _boxes_meet(A.lo[:, None], A.hi[:, None], B.lo[None], B.hi[None])
         return any(_collide(A.obj(i), B.obj(j)) for i, j in zip(*np.nonzero(meet)))
 
     def grippers_collide(self, arm_a: str, pose_a: np.ndarray, width_a: float,
@@ -450,16 +472,22 @@ class PlacementChecker:
     def fingertips_in_object(self, arm: str, pose: np.ndarray, width: float, hull: fcl.Convex) -> bool:
         """Does a fingertip of the hand (closed at width) enter the hull? (Its twin below
         checks everything but the fingertips.)"""
-        obj = fcl.CollisionObject(hull, fcl.Transform())
-        A = self.hand_objects(arm, pose, width)
-        return any(_collide(A.obj(i), obj) for i in np.flatnonzero(A.tips))
+        return self._pieces_in(arm, pose, width, 0.0, hull, fingertips=True)
 
     def gripper_hits_object(self, arm: str, pose: np.ndarray, width: float, hull: fcl.Convex,
-                            clearance: float = 0.0, box: tuple | None = None) -> bool:
+                            clearance: float = 0.0, extent: Extent | None = None) -> bool:
         """Does the hand (other than its fingertips, which hold the object) enter the hull?
-        `box`: the hull's (lo, hi) corners, when known (pieces away from it are skipped)."""
-        lo, hi = box if box is not None else _NO_BOX
-        obj = _PlacedPieces([hull], np.zeros(1, bool), np.asarray(lo, float)[None], np.asarray(hi, float)[None],
-                            np.eye(4))
-        A = self.hand_objects(arm, pose, width, clearance)
-        return self._pieces_collide(A, obj, skip_fingertips_of_a=True)
+        `extent`: the hull's, when known (pieces beyond it are not asked of fcl)."""
+        return self._pieces_in(arm, pose, width, clearance, hull, fingertips=False, extent=extent)
+
+    def _pieces_in(self, arm: str, pose: np.ndarray, width: float, clearance: float, body,
+                   fingertips: bool, extent: Extent | None = None) -> bool:
+        """Does a fingertip (or any other piece) of the hand enter `body` (object frame)?"""
+        geoms, tips, center, half = self._hand(arm, width, clearance)
+        T = np.asarray(pose, float)
+        asked = tips if fingertips else ~tips
+        if extent is not None:
+            asked = asked & ~extent.apart(T, center, half)
+        A = _PlacedPieces(geoms, T, center, half)
+        obj = fcl.CollisionObject(body, fcl.Transform())
+        return any(_collide(A.obj(i), obj) for i in np.flatnonzero(asked).tolist())

@@ -17,7 +17,7 @@ from scipy.spatial import ConvexHull, QhullError
 
 from regrasp_common.core.transforms import angle_between
 
-from .collision import PlacementChecker, convex
+from .collision import Extent, PlacementChecker, convex
 
 
 @dataclasses.dataclass
@@ -171,7 +171,7 @@ def grasp_candidates(cloud: np.ndarray, grippers: dict, placement: PlacementChec
     max_w = gm.max_width - width_margin
     rng = np.random.default_rng(seed)
     eroded = hull.eroded_points(contact_tolerance)
-    hull_geom, hull_box = convex(eroded), (eroded.min(axis=0), eroded.max(axis=0))
+    hull_geom, hull_extent = convex(eroded), Extent(eroded)
     cone = np.arctan(friction)
     # Contacts: area-weighted samples on hull faces.
     idx = rng.choice(len(hull.faces), size=samples, p=hull.areas / hull.areas.sum())
@@ -255,8 +255,9 @@ def grasp_candidates(cloud: np.ndarray, grippers: dict, placement: PlacementChec
                 Td = T.copy()
                 Td[:3, 3] += a * d
                 # Closed on the object (only the pads touch it) and opened for the approach.
-                if placement.gripper_hits_object("left", Td, w, hull_geom, box=hull_box) or \
-                        placement.gripper_hits_object("left", Td, w, hull_geom, clearance=clearance, box=hull_box):
+                if placement.gripper_hits_object("left", Td, w, hull_geom, extent=hull_extent) or \
+                        placement.gripper_hits_object("left", Td, w, hull_geom, clearance=clearance,
+                                                      extent=hull_extent):
                     continue
                 if any(placement.grippers_collide("left", Td, w, arm, P, pw) for arm, P, pw in avoid):
                     continue
