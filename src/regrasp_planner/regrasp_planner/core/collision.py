@@ -190,13 +190,13 @@ class _RobotPieces:
             self._posed[i] = True
         return o
 
-    def colliding(self, other: "_RobotPieces", pairs: np.ndarray, first_only: bool) -> list[tuple[str, str]]:
-        """Link pairs that collide among the piece pairs `pairs` (bool, len(self) x
-        len(other)): pairs whose boxes are apart (x first, over all pairs; then y and z of
-        those left) are not asked of fcl (a box holds its piece)."""
-        near = (pairs & (self.lo[:, None, 0] <= other.hi[None, :, 0] + _BOX_SLACK)
-                & (other.lo[None, :, 0] <= self.hi[:, None, 0] + _BOX_SLACK))
-        I, J = np.nonzero(near)
+    def colliding(self, other: "_RobotPieces", I: np.ndarray, J: np.ndarray, first_only: bool) -> list[tuple[str, str]]:
+        """Link pairs that collide among the piece pairs (I of self, J of other): pairs whose
+        boxes are apart (along x first, over all pairs; then y and z of those left) are not
+        asked of fcl (a box holds its piece)."""
+        near = np.flatnonzero((self.lo[:, 0][I] <= other.hi[:, 0][J] + _BOX_SLACK)
+                              & (other.lo[:, 0][J] <= self.hi[:, 0][I] + _BOX_SLACK))
+        I, J = I[near], J[near]
         meet = _boxes_meet(self.lo[I], self.hi[I], other.lo[J], other.hi[J])
         found = []
         for i, j in zip(I[meet].tolist(), J[meet].tolist()):
@@ -282,10 +282,12 @@ class CollisionModel:
             self._hand_reach = reach + 0.02
         self._hull_cache: dict = {}
 
-    def _unallowed(self, links_a: list[str], links_b: list[str], keep) -> np.ndarray:
-        """Which piece pairs (links_a[i], links_b[j]) may not touch (bool matrix)."""
-        return np.array([[keep(i, j) and not self.is_allowed(a, b) for j, b in enumerate(links_b)]
-                         for i, a in enumerate(links_a)], bool).reshape(len(links_a), len(links_b))
+    def _unallowed(self, links_a: list[str], links_b: list[str], keep) -> tuple[np.ndarray, np.ndarray]:
+        """Index arrays (I, J) of the piece pairs (links_a[i], links_b[j]) that may not touch."""
+        pairs = [(i, j) for i, a in enumerate(links_a) for j, b in enumerate(links_b)
+                 if keep(i, j) and not self.is_allowed(a, b)]
+        I, J = np.array(pairs, int).reshape(-1, 2).T
+        return I, J
 
     # -- configuration ---------------------------------------------------------------
     def link_poses(self, q: np.ndarray) -> list[np.ndarray]:
@@ -325,10 +327,10 @@ class CollisionModel:
         hands closer than the hand clearance count too. `first_only`: stop at the first pair
         found (which one is then left to the search order)."""
         self.set_configuration(q)
-        found = self._pieces.colliding(self._pieces, self._pairs, first_only)
+        found = self._pieces.colliding(self._pieces, *self._pairs, first_only)
         if hands_apart and len(self._hands) == 2 and not (first_only and found) and self._hands_near():
             left, right = self._grown_hands()
-            found += left.colliding(right, self._hand_pairs, first_only)
+            found += left.colliding(right, *self._hand_pairs, first_only)
         return sorted(set(found))
 
     def _hands_near(self) -> bool:
