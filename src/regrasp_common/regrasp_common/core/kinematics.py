@@ -117,7 +117,7 @@ class Kinematics:
                 m = np.abs(dq).max()
                 if m > self.step_cap:
                     dq *= self.step_cap / m
-                q[qi] = np.clip(q[qi] + dq, lo, hi)
+                q[qi] = np.clip(q.take(qi) + dq, lo, hi)
                 # Early exit: a clear stall (limits or singularity) will not converge.
                 if n > 0.98 * prev:
                     stall += 1
@@ -186,7 +186,7 @@ class Kinematics:
             # Camera velocity relative to the hand, in the camera frame.
             Ad = hMc.inverse().action
             J = np.empty((6, n_arm + len(vi_head)))
-            J[:, :n_arm], J[:, n_arm:] = -(Ad @ Jh[:, vi_arm]), Jc[:, vi_head]
+            J[:, :n_arm], J[:, n_arm:] = -(Ad @ Jh.take(vi_arm, axis=1)), Jc.take(vi_head, axis=1)
             ok = (vector_norm(lateral) < lateral_tol and float(R[:, 2] @ z_des) > cos_tol
                   and min_distance - 1e-3 <= d <= max_distance + 1e-3)
             return e, pin.Jlog6(iMd) @ J, ok

@@ -135,7 +135,7 @@ def vector_norm(x: np.ndarray) -> float:
 
 
 def cross3(a, b) -> np.ndarray:
-    """np.cross of two 3-vectors (numpy's products and differences)."""
-    a0, a1, a2 = a
-    b0, b1, b2 = b
+    """np.cross of two 3-vectors (numpy's products and differences, on Python floats)."""
+    a0, a1, a2 = a.tolist() if isinstance(a, np.ndarray) else a
+    b0, b1, b2 = b.tolist() if isinstance(b, np.ndarray) else b
     return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
