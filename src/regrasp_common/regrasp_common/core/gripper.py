@@ -23,6 +23,7 @@ import pinocchio as pin
 
 from regrasp_common.core.robot import GRIPPER_JOINT, HAND_FRAME
 from regrasp_common.core.robot_model import RobotModel
+from regrasp_common.core.transforms import cross3, vector_norm
 
 from regrasp_common.core.urdf_geometry import LinkShape, joint_types, link_tree, robot_shapes, subtree
 
@@ -239,15 +240,15 @@ class GripperModel:
         """Hand pose (in the frame of p1, p2) that puts the pads on p1 (side A) and p2
         (side B), fingers extending along `approach`; returns (pose, width)."""
         p1, p2 = np.asarray(p1, float), np.asarray(p2, float)
-        w = float(np.linalg.norm(p1 - p2))
+        w = vector_norm(p1 - p2)
         u = (p1 - p2) / w
         a = np.asarray(approach, float)
         a = a - (a @ u) * u
-        a /= np.linalg.norm(a)
+        a /= vector_norm(a)
         # Rotation mapping hand axes (closing, approach) onto (u, a).
         hc, ha = self.closing_axis, self.approach_axis
-        Rh = np.column_stack([hc, ha, np.cross(hc, ha)])
-        Rw = np.column_stack([u, a, np.cross(u, a)])
+        Rh = np.column_stack([hc, ha, cross3(hc, ha)])
+        Rw = np.column_stack([u, a, cross3(u, a)])
         R = Rw @ Rh.T
         c = self.grasp_center_for_width(min(w + clearance, self.max_width))
         T = np.eye(4)

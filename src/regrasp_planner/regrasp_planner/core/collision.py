@@ -104,9 +104,9 @@ class Extent:
 
     def apart(self, T: np.ndarray, center: np.ndarray, half: np.ndarray) -> np.ndarray:
         """Which boxes (centers, half extents (n, 3) in a frame at pose T) lie beyond a plane."""
-        R = T[:3, :3]
-        nearest = (center @ R.T + T[:3, 3]) @ _GROW.T - half @ np.abs(_GROW @ R).T
-        return (nearest > self.reach + _BOX_SLACK).any(axis=1)
+        D = _GROW @ T[:3, :3]                 # the directions in the boxes' frame
+        nearest = center @ D.T - half @ np.abs(D).T
+        return (nearest > self.reach - _GROW @ T[:3, 3] + _BOX_SLACK).any(axis=1)
 
 
 class _PlacedPieces:
@@ -434,6 +434,7 @@ class PlacementChecker:
     def __init__(self, grippers: dict):
         self.grippers = grippers
         self._pieces: dict = {}
+        self._body, self._body_obj = None, None   # the last body asked about, and its fcl object
 
     def _hand(self, arm: str, width: float, clearance: float = 0.0):
         """The pieces' convexes, which are fingertips (n,), and their boxes (centers, half
@@ -490,6 +491,7 @@ class PlacementChecker:
         asked = tips if fingertips else ~tips
         if extent is not None:
             asked = asked & ~extent.apart(T, center, half)
-        A = _PlacedPieces(geoms, T, center, half)
-        obj = fcl.CollisionObject(body, fcl.Transform())
-        return any(_collide(A.obj(i), obj) for i in np.flatnonzero(asked).tolist())
+        if self._body is not body:      # grasp sampling asks about one body many times
+            self._body, self._body_obj = body, fcl.CollisionObject(body, fcl.Transform())
+        tf = transform(T)
+        return any(_collide(fcl.CollisionObject(geoms[i], tf), self._body_obj) for i in np.flatnonzero(asked).tolist())
