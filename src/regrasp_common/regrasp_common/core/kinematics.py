@@ -138,10 +138,10 @@ class Kinematics:
         oMdes = _se3(target)
 
         def residual(q):
-            J = self._jacobians(q, [fid])[0][:, vi]
+            J = self._jacobians(q, [fid])[0].take(vi, axis=1)
             iMd = self.data.oMf[fid].actInv(oMdes)
             e = pin.log6(iMd).vector
-            ok = np.linalg.norm(e[:3]) < self.pos_tol and np.linalg.norm(e[3:]) < self.rot_tol
+            ok = vector_norm(e[:3]) < self.pos_tol and vector_norm(e[3:]) < self.rot_tol
             return e, pin.Jlog6(iMd) @ J, ok
 
         return self._solve(q0, qi, vi, residual, np.random.default_rng(seed), restarts, max_iterations, seeds)

@@ -372,14 +372,14 @@ class CollisionModel:
         `pose_in_link` in the link frame); hulls are cached, one per point set."""
         v = np.ascontiguousarray(vertices, dtype=np.float64)
         key = (v.shape, hash(v.tobytes()))
-        geom = self._hull_cache.get(key)
-        if geom is None:
-            geom = convex(v)
+        cached = self._hull_cache.get(key)
+        if cached is None:
             if len(self._hull_cache) > 64:
                 self._hull_cache.clear()
-            self._hull_cache[key] = geom
-        v = v.reshape(-1, 3)
-        return self.attach_geometry(link, geom, allowed_links, pose_in_link, box=(v.min(axis=0), v.max(axis=0)))
+            v = v.reshape(-1, 3)
+            cached = self._hull_cache[key] = (convex(v), (v.min(axis=0), v.max(axis=0)))
+        geom, box = cached
+        return self.attach_geometry(link, geom, allowed_links, pose_in_link, box=box)
 
     @staticmethod
     def attach_geometry(link: str, geometry, allowed_links: Iterable[str],
