@@ -56,6 +56,36 @@ def test_view_ik_looks_at_the_center_from_the_view_direction(planner):
     assert solved >= 8          # a grasp in front of the head reaches 12-14 of 20 (docs/architecture.md)
 
 
+def test_a_failed_start_is_not_solved_again(planner):
+    """An attempt from a start that already failed follows the same iterates: it is not run
+    again, but its iterations still count, so the answer is the one of running it."""
+    from regrasp_common.core.kinematics import Kinematics
+    kin = Kinematics(planner.robot)
+    evaluated, jacobians = [], kin._jacobians
+
+    def counted(*args):                                   # once per iteration
+        evaluated.append(1)
+        return jacobians(*args)
+    kin._jacobians = counted
+    g = planner.grippers["left"]
+    G = np.eye(4)
+    G[:3, 3] = -g.grasp_center_for_width(0.05)
+    q0 = planner.rest_configuration()
+    failing = 0
+    for i, d in enumerate(view_directions()):
+        once = kin.view_ik("left", G, np.zeros(3), d, q0, seed=i, restarts=0)
+        evaluated.clear()
+        twice = kin.view_ik("left", G, np.zeros(3), d, q0, seed=i, restarts=1, seeds=[q0])
+        if once.success:
+            assert twice.success and twice.q.tobytes() == once.q.tobytes() and twice.iterations == once.iterations
+            continue
+        failing += 1
+        assert not twice.success and twice.q.tobytes() == once.q.tobytes() and twice.error == once.error
+        assert twice.iterations == 2 * once.iterations and twice.restarts == 1
+        assert len(evaluated) == once.iterations          # the second attempt was not run
+    assert failing >= 3                                   # the fingertip side is out of sight
+
+
 def test_handover_ik_holds_the_relative_pose(planner):
     rng = np.random.default_rng(3)
     g = planner.grippers["left"]

@@ -92,6 +92,10 @@ class Kinematics:
         best = None
         total = 0
         eye = None
+        # The iterates depend on the start alone: an attempt from a start that already failed
+        # fails the same way (view IK with no solved neighbour gets q0 as a seed too), and
+        # only its iterations are counted.
+        failed: dict[bytes, int] = {}
         starts = [np.array(q0, float)] + [np.array(s, float) for s in seeds]
         for attempt in range(restarts + 1):
             if attempt < len(starts):
@@ -100,6 +104,10 @@ class Kinematics:
                 q = np.array(q0, float)
                 q[qi] = rng.uniform(lo, hi)
             q[qi] = np.clip(q[qi], lo, hi)
+            start, before = q.tobytes(), total
+            if start in failed:
+                total += failed[start]
+                continue
             prev = np.inf
             stall = 0
             for it in range(max_it):
@@ -126,6 +134,7 @@ class Kinematics:
                 else:
                     stall = 0
                 prev = n
+            failed[start] = total - before
         return IKResult(False, best[1] if best else np.array(q0, float), best[0] if best else np.inf, total,
                         restarts)
 
