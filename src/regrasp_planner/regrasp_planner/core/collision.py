@@ -255,6 +255,7 @@ class CollisionModel:
         self._pairs = self._unallowed(self.links, self.links, lambda i, j: i < j)
         self._allowed_masks: dict[frozenset, np.ndarray] = {}
         self._q = None   # the configuration the pieces are placed at
+        self._answers: dict = {}   # (q bytes, first_only, hands_apart) -> self_collisions' pairs
         # Each hand's links inflated by half the clearance, tested against the other hand's.
         self._hands: list[tuple[_RobotPieces, np.ndarray]] = []   # (pieces, their index in self.links)
         if self.hand_clearance > 0:
@@ -326,12 +327,24 @@ class CollisionModel:
         """Colliding link pairs (not allowed by the SRDF) at q; with `hands_apart`, the two
         hands closer than the hand clearance count too. `first_only`: stop at the first pair
         found (which one is then left to the search order)."""
+        q = np.asarray(q, float)
+        # Motions are checked sample by sample, and their ends are configurations already
+        # checked (the posture a motion starts from, the backed-off posture just found):
+        # four in ten calls of a plan_next_grasp ask about a configuration asked before.
+        key = (q.tobytes(), first_only, hands_apart)
+        known = self._answers.get(key)
+        if known is not None:
+            return list(known)
         self.set_configuration(q)
         found = self._pieces.colliding(self._pieces, *self._pairs, first_only)
         if hands_apart and len(self._hands) == 2 and not (first_only and found) and self._hands_near():
             left, right = self._grown_hands()
             found += left.colliding(right, *self._hand_pairs, first_only)
-        return sorted(set(found))
+        found = sorted(set(found))
+        if len(self._answers) >= 4096:
+            self._answers.clear()
+        self._answers[key] = tuple(found)
+        return found
 
     def _hands_near(self) -> bool:
         a, b = (self.data.oMf[h].translation for h in self._hand_ids)
