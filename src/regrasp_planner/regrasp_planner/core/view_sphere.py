@@ -67,6 +67,7 @@ class ViewPlanner:
         self.neighbors = view_neighbors()
         self._cache: dict[str, NodeViews] = {}
         self.cache_size = cache_size
+        self._faces: dict = {}
         self.joint_names = {a: list(ARM_JOINTS[a]) + list(HEAD_JOINTS) for a in ARM_JOINTS}
 
     def plan(self, arm: str, hand_in_object: np.ndarray, width: float, center: np.ndarray,
@@ -121,12 +122,9 @@ class ViewPlanner:
         if model_points is not None and len(model_points) and solved:
             meshes = []
             if hull_points is not None and len(hull_points) >= 4:
-                try:
-                    from scipy.spatial import ConvexHull
-                    h = ConvexHull(hull_points)
-                    meshes.append((hull_points, h.simplices))
-                except Exception:
-                    pass
+                faces = self._hull_faces(hull_points)
+                if faces is not None:
+                    meshes.append((hull_points, faces))
             meshes += hand_meshes(self.grippers[arm].pieces(self.grippers[arm].position_for_width(width)), G)
             scene = OcclusionScene(meshes)
             for s in solved.values():
@@ -139,3 +137,19 @@ class ViewPlanner:
             self._cache.pop(next(iter(self._cache)))
         self._cache[key] = out
         return out
+
+    def _hull_faces(self, hull_points: np.ndarray) -> np.ndarray | None:
+        """Triangles of the hull of `hull_points` (None: degenerate); kept per point set, as
+        every node of a next-grasp search asks about the same hull."""
+        pts = np.ascontiguousarray(hull_points, dtype=float)
+        key = (pts.shape, pts.tobytes())
+        if key not in self._faces:
+            from scipy.spatial import ConvexHull
+            try:
+                faces = ConvexHull(pts).simplices
+            except Exception:
+                faces = None
+            if len(self._faces) >= 8:
+                self._faces.clear()
+            self._faces[key] = faces
+        return self._faces[key]
