@@ -447,7 +447,7 @@ class PlacementChecker:
     def __init__(self, grippers: dict):
         self.grippers = grippers
         self._pieces: dict = {}
-        self._convexes: dict = {}
+        self._first: dict = {}   # arm -> (piece, convex) of the first opening built
         self._body, self._body_obj = None, None   # the last body asked about, and its fcl object
 
     def _hand(self, arm: str, width: float, clearance: float = 0.0):
@@ -461,18 +461,23 @@ class PlacementChecker:
             pieces = gm.pieces(g)
             lo = np.array([p.vertices.min(axis=0) for p in pieces])
             hi = np.array([p.vertices.max(axis=0) for p in pieces])
-            self._pieces[key] = ([self._convex(p) for p in pieces],
-                                 np.array([p.fingertip for p in pieces], bool), 0.5 * (lo + hi), 0.5 * (hi - lo))
+            geoms = [self._convex(arm, i, p) for i, p in enumerate(pieces)]
+            self._first.setdefault(arm, list(zip(pieces, geoms)))
+            self._pieces[key] = (geoms, np.array([p.fingertip for p in pieces], bool), 0.5 * (lo + hi),
+                                 0.5 * (hi - lo))
         return self._pieces[key]
 
-    def _convex(self, piece) -> fcl.Convex:
-        """A hand piece's convex, shared by the openings where the piece does not move (palm,
-        wrist: a third of the hand's vertices; python-fcl builds a convex at ~5 us a vertex)."""
-        key = (piece.vertices.tobytes(), np.asarray(piece.faces).tobytes())
-        geom = self._convexes.get(key)
-        if geom is None:
-            geom = self._convexes[key] = convex(piece.vertices, piece.faces)
-        return geom
+    def _convex(self, arm: str, i: int, piece) -> fcl.Convex:
+        """Piece i's convex: the one of the first opening built when the piece is where it was
+        then (palm, wrist: a third of the hand's vertices; python-fcl builds a convex at ~5 us
+        a vertex)."""
+        first = self._first.get(arm, ())
+        if i < len(first):
+            p, geom = first[i]
+            if p.vertices.shape == piece.vertices.shape and p.vertices.tobytes() == piece.vertices.tobytes() \
+                    and np.array_equal(p.faces, piece.faces):
+                return geom
+        return convex(piece.vertices, piece.faces)
 
     def hand_objects(self, arm: str, pose: np.ndarray, width: float, clearance: float = 0.0) -> "_PlacedPieces":
         """The hand at a grasp pose (object frame), fingers at width+clearance: its pieces'
