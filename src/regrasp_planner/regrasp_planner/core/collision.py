@@ -79,6 +79,17 @@ def _boxes_meet(lo_a: np.ndarray, hi_a: np.ndarray, lo_b: np.ndarray, hi_b: np.n
     return near[..., 0] & near[..., 1] & near[..., 2]    # np.all(axis=-1), five times faster
 
 
+def _all_boxes_meet(lo_a: np.ndarray, hi_a: np.ndarray, lo_b: np.ndarray, hi_b: np.ndarray) -> np.ndarray:
+    """(n, m): which of n boxes (lo, hi (n, 3)) meet which of m; _boxes_meet's test by outer
+    comparisons per axis (twice as fast as broadcasting over a last axis of 3)."""
+    la, ha, lb, hb = lo_a.T, (hi_a + _BOX_SLACK).T, lo_b.T, (hi_b + _BOX_SLACK).T
+    meet = np.less_equal.outer(la[0], hb[0]) & np.greater_equal.outer(ha[0], lb[0])
+    for k in (1, 2):
+        meet &= np.less_equal.outer(la[k], hb[k])
+        meet &= np.greater_equal.outer(ha[k], lb[k])
+    return meet
+
+
 def _moved_boxes(T: np.ndarray, center: np.ndarray, half: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(lo, hi) of boxes (centers, half extents (n, 3)) moved by T: each holds its moved box."""
     c = center @ T[:3, :3].T + T[:3, 3]
@@ -489,8 +500,8 @@ class PlacementChecker:
     def _pieces_collide(A: "_PlacedPieces", B: "_PlacedPieces") -> bool:
         """Any piece of A in any of B; pairs whose boxes are apart are not asked of fcl (a box
         holds its piece, so the answer is the same)."""
-        meet = _boxes_meet(A.lo[:, None], A.hi[:, None], B.lo[None], B.hi[None])
-        return any(_collide(A.obj(i), B.obj(j)) for i, j in zip(*np.nonzero(meet)))
+        I, J = np.nonzero(_all_boxes_meet(A.lo, A.hi, B.lo, B.hi))
+        return any(_collide(A.obj(i), B.obj(j)) for i, j in zip(I.tolist(), J.tolist()))
 
     def grippers_collide(self, arm_a: str, pose_a: np.ndarray, width_a: float,
                          arm_b: str, pose_b: np.ndarray, width_b: float) -> bool:
