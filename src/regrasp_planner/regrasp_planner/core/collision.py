@@ -266,7 +266,7 @@ class CollisionModel:
         self._pairs = self._unallowed(self.links, self.links, lambda i, j: i < j)
         self._allowed_masks: dict[frozenset, np.ndarray] = {}
         self._q = None   # the configuration the pieces are placed at
-        self._answers: dict = {}   # (q bytes, first_only, hands_apart) -> self_collisions' pairs
+        self._by_configuration: dict = {}   # (q bytes, first_only, hands_apart) -> self_collisions' pairs
         # Each hand's links inflated by half the clearance, tested against the other hand's.
         self._hands: list[tuple[_RobotPieces, np.ndarray]] = []   # (pieces, their index in self.links)
         if self.hand_clearance > 0:
@@ -343,7 +343,7 @@ class CollisionModel:
         # checked (the posture a motion starts from, the backed-off posture just found):
         # four in ten calls of a plan_next_grasp ask about a configuration asked before.
         key = (q.tobytes(), first_only, hands_apart)
-        known = self._answers.get(key)
+        known = self._by_configuration.get(key)
         if known is not None:
             return list(known)
         self.set_configuration(q)
@@ -352,9 +352,9 @@ class CollisionModel:
             left, right = self._grown_hands()
             found += left.colliding(right, *self._hand_pairs, first_only)
         found = sorted(set(found))
-        if len(self._answers) >= 4096:
-            self._answers.clear()
-        self._answers[key] = tuple(found)
+        if len(self._by_configuration) >= 4096:
+            self._by_configuration.clear()
+        self._by_configuration[key] = tuple(found)
         return found
 
     def _hands_near(self) -> bool:
