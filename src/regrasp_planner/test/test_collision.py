@@ -19,6 +19,28 @@ def test_broad_phase_agrees_with_brute_force(planner):
     assert 5 < colliding < 60          # both outcomes were exercised
 
 
+def test_broad_phase_agrees_along_one_arm_motions(planner):
+    """Along a motion one arm moves: fcl's answers kept for the pairs that did not move
+    since they were asked still give brute force's pairs, first_only its verdict."""
+    cm, robot = planner.collision, planner.robot
+    rng = np.random.default_rng(12)
+    colliding = 0
+    for k in range(8):
+        q0 = planner.rest_configuration()
+        qi = planner.kin.arm_q["left" if k % 2 else "right"]
+        q0[qi] = rng.uniform(robot.lower[qi], robot.upper[qi])
+        q1 = q0.copy()
+        q1[qi] = rng.uniform(robot.lower[qi], robot.upper[qi])
+        for s in np.linspace(0.0, 1.0, 12):
+            q = q0 + s * (q1 - q0)
+            fast = cm.self_collisions(q)
+            slow = cm.self_collisions_brute_force(q)
+            assert fast == slow
+            assert bool(cm.self_collisions(q + 0.0, first_only=True)) == bool(slow)
+            colliding += bool(slow)
+    assert 5 < colliding < 90          # both outcomes were exercised
+
+
 def test_known_self_collisions(planner):
     cm, robot = planner.collision, planner.robot
     # Arms hanging straight (neutral): the hands are inside the thighs.
@@ -59,6 +81,31 @@ def test_attached_object_hits_the_robot_not_its_hand(planner):
     assert hits and not hits & set(g.hand_links)
 
 
+def test_attached_box_skips_only_links_it_cannot_touch(planner):
+    """The held object's box in the world only skips links fcl calls apart: an object at
+    random around one link (the only one it may not touch), the arm anywhere, hits it
+    exactly when fcl says so of that link without the box test."""
+    import dataclasses
+    cm, robot = planner.collision, planner.robot
+    g = planner.grippers["left"]
+    rng = np.random.default_rng(7)
+    hits = 0
+    for _ in range(150):
+        q = rng.uniform(robot.lower, robot.upper)
+        i = int(rng.integers(len(cm.links)))
+        if cm.links[i] == g.hand_frame:
+            continue
+        place = np.eye(4)
+        place[:3, 3] = cm.link_poses(q)[i][:3, 3] + rng.uniform(-0.12, 0.12, 3)
+        pose_in_hand = np.linalg.inv(robot.hand_pose(q, "left")) @ place
+        held = cm.attach(g.hand_frame, rng.uniform(-0.04, 0.04, (12, 3)), set(cm.links) - {cm.links[i]},
+                         pose_in_hand)
+        found = cm.attached_collisions(q, [held])
+        assert found == cm.attached_collisions(q, [dataclasses.replace(held, box=None)])
+        hits += bool(found)
+    assert 15 < hits < 135, hits           # both outcomes exercised
+
+
 def test_gripper_placements(planner):
     pc = planner.placement
     g = planner.grippers["left"]
@@ -90,16 +137,42 @@ def test_hand_boxes_skip_only_pieces_that_cannot_touch(planner, monkeypatch):
         T[:3, 3] = rng.uniform(-0.12, 0.12, 3)
         poses.append(T)
     boxed = [pc.grippers_collide("left", np.eye(4), 0.05, "right", T, 0.04) for T in poses]
+    # The same for a hand against an object whose extent is given.
+    box = rng.uniform(-0.04, 0.04, (30, 3))
+    geom, extent = convex(box), collision.Extent(box)
+    hits = [pc.gripper_hits_object("left", T, 0.05, geom, extent=extent) for T in poses]
     monkeypatch.setattr(collision, "_BOX_SLACK", np.inf)        # every pair asked of fcl
     brute = [pc.grippers_collide("left", np.eye(4), 0.05, "right", T, 0.04) for T in poses]
     assert boxed == brute
     assert 10 < sum(boxed) < 140, sum(boxed)
-    # The same for a hand against an object whose box is given.
-    box = rng.uniform(-0.04, 0.04, (30, 3))
-    geom, corners = convex(box), (box.min(axis=0), box.max(axis=0))
-    hits = [pc.gripper_hits_object("left", T, 0.05, geom, box=corners) for T in poses]
     assert hits == [pc.gripper_hits_object("left", T, 0.05, geom) for T in poses]
     assert 10 < sum(hits) < 140, sum(hits)
+
+
+def test_extent_says_apart_only_of_boxes_fcl_calls_apart():
+    """A box the hull's extent puts beyond one of its planes does not touch the hull (so the
+    hand pieces it skips would not have collided): random boxes whose corner nearest to the
+    hull sits within 2 mm of a plane, at the hull vertex the plane touches."""
+    import fcl
+    from scipy.spatial.transform import Rotation
+    from regrasp_planner.core.collision import _GROW, Extent, _collide, transform
+    rng = np.random.default_rng(4)
+    pts = rng.normal(0.0, [0.04, 0.03, 0.06], (200, 3))
+    extent, body = Extent(pts), fcl.CollisionObject(convex(pts), fcl.Transform())
+    apart = touching = 0
+    for _ in range(2000):
+        d = _GROW[rng.integers(len(_GROW))]
+        R = Rotation.random(random_state=rng).as_matrix()
+        half = rng.uniform(0.002, 0.02, 3)
+        corner = -(half * np.sign(d @ R)) @ R.T              # the box's corner farthest along -d
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = R, pts[np.argmax(pts @ d)] + rng.uniform(-0.002, 0.002) * d - corner
+        said_apart = extent.apart(T, np.zeros((1, 3)), half[None])[0]
+        touches = _collide(fcl.CollisionObject(fcl.Box(*(2.0 * half)), transform(T)), body)
+        assert not (said_apart and touches)
+        apart += said_apart
+        touching += touches
+    assert apart > 500 and touching > 500, (apart, touching)     # both outcomes exercised
 
 
 def test_closed_grippers_are_not_self_collisions(planner):
