@@ -173,3 +173,12 @@ def test_surface_a_hand_covers_does_not_widen_the_center_of_mass_bound():
     _, e_open = st.com_estimate(hull, pts)
     _, e_covered = st.com_estimate(hull, pts, covered=lambda x: np.abs(x[:, 1]) < 0.04)
     assert e_open > 0.01 and e_covered == pytest.approx(0.005)
+
+
+def test_the_nominal_margin_is_the_margin_without_the_center_of_mass_bound(gm, grip):
+    pose, w = box_grasp(gm, y=0.03)
+    pts = box_surface()
+    bounded = st.hold_margin(pts, pose, gm, w, grip, mass_of(), np.zeros(3), 0.02, tour_rotations())
+    exact = st.hold_margin(pts, pose, gm, w, grip, mass_of(), np.zeros(3), 0.0, tour_rotations())
+    assert bounded.nominal == pytest.approx(exact.margin) and exact.nominal == exact.margin
+    assert bounded.nominal > bounded.margin

@@ -63,7 +63,7 @@ def trials_for(name: str, planner, world, per_object: int, seed: int, min_margin
             # hold does whatever it does -- the model's boundary is where both are tried.
             obj = dataclasses.replace(true, mass=float(true.mass) * scale)
             h = hold_margin(pts, pose, gm, g.width, grip, obj.mass, com, com_error)
-            nominal = hold_margin(pts, pose, gm, g.width, grip, obj.mass, com).margin
+            nominal = h.nominal
             out.append(trial(world, obj, pose, seed, {
                 "object": name, "mass_scale": scale, "mass": round(float(obj.mass), 4),
                 "margin": round(float(h.margin), 3), "nominal": round(float(nominal), 3), "limits": h.limits,

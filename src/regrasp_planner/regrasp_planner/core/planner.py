@@ -384,9 +384,7 @@ class Planner:
                                                  covered=lambda s: inside_pieces(s, held, self.TOURED_HAND_MARGIN))
         com, com_error = self._per_call["com"]
         grip = self._grip(gm)
-        holds = [dataclasses.replace(hold_margin(pts, cnd.pose, gm, cnd.width, grip, mass, com, com_error),
-                                     nominal=hold_margin(pts, cnd.pose, gm, cnd.width, grip, mass, com).margin)
-                 for cnd in cands]
+        holds = [hold_margin(pts, cnd.pose, gm, cnd.width, grip, mass, com, com_error) for cnd in cands]
         return holds, mass, measured
 
     def _grip(self, gm) -> GripModel:

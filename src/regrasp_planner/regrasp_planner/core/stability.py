@@ -196,8 +196,8 @@ class Hold:
     lever: float              # the worst lever of the weight about the contact line, error bound included (m)
     reasons: list = dataclasses.field(default_factory=list)
     # The margin with the center of mass at its estimate (no error bound): whether the grasp
-    # is predicted to hold, where `margin` says how robustly (set by the planner).
-    nominal: float = float("nan")
+    # is predicted to hold, where `margin` says how robustly (-1 with it when nothing holds).
+    nominal: float = -1.0
 
     def why(self) -> str:
         return "; ".join(self.reasons)
@@ -244,24 +244,32 @@ def hold_margin(points: np.ndarray, pose: np.ndarray, gripper, width: float, gri
     c_ba = np.array([c_h @ ba, c_h @ aa + gripper.grasp_center_for_width(width) @ aa])
     r = np.r_[c_ba - pivot]                          # lever in the (b, a) plane
     weight = max(float(mass), 1e-6) * GRAVITY
-    if rotations is None or len(rotations) == 0:
-        loads = [(weight, weight * (float(np.linalg.norm(r)) + com_error), 0.0)]
-    else:
-        loads = []
+    def loads_with(error: float) -> list:
+        if rotations is None or len(rotations) == 0:
+            return [(weight, weight * (float(np.linalg.norm(r)) + error), 0.0)]
+        out = []
         for Rw in rotations:
             g = np.asarray(Rw, float)[:3, :3].T @ DOWN               # gravity in the hand frame
             g_b, g_a, g_y = g @ ba, g @ aa, g @ ca
             across = math.hypot(g_b, g_a)                            # |g x closing axis|
-            tau = abs(r[0] * g_a - r[1] * g_b) + com_error * across  # about the closing axis
-            loads.append((weight * across, weight * tau, weight * abs(g_y)))
-    worst, s_min = 0, math.inf
-    for k, (f, tau, f_axial) in enumerate(loads):
-        load = math.hypot(f / f_max, tau / max(t_max, 1e-12))
-        s = 1.0 / load if load > 0 else math.inf
-        if f_axial > 0:   # along the closing axis one pad pushes: it must not overcome the squeeze
-            s = min(s, 2.0 * F / f_axial)
-        if s < s_min:
-            worst, s_min = k, s
+            tau = abs(r[0] * g_a - r[1] * g_b) + error * across      # about the closing axis
+            out.append((weight * across, weight * tau, weight * abs(g_y)))
+        return out
+
+    def weakest(loads: list) -> tuple[int, float]:
+        worst, s_min = 0, math.inf
+        for k, (f, tau, f_axial) in enumerate(loads):
+            load = math.hypot(f / f_max, tau / max(t_max, 1e-12))
+            s = 1.0 / load if load > 0 else math.inf
+            if f_axial > 0:   # along the closing axis one pad pushes: it must not overcome the squeeze
+                s = min(s, 2.0 * F / f_axial)
+            if s < s_min:
+                worst, s_min = k, s
+        return worst, s_min
+
+    loads = loads_with(com_error)
+    worst, s_min = weakest(loads)
+    s_nominal = weakest(loads_with(0.0))[1] if com_error > 0 else s_min
     f, tau, _ = loads[worst]
     limit = "force" if f / f_max >= tau / max(t_max, 1e-12) else "torque"
     lever = tau / weight
@@ -274,7 +282,7 @@ def hold_margin(points: np.ndarray, pose: np.ndarray, gripper, width: float, gri
     if least < SMALL_PATCH:
         reasons.append(f"small contact patch ({least:.0%} of a fingertip's face)")
     return Hold(float(min(s_min, 1e6) - 1.0), limit, float(least), worst if rotations is not None and len(rotations)
-                else -1, float(lever), reasons)
+                else -1, float(lever), reasons, nominal=float(min(s_nominal, 1e6) - 1.0))
 
 
 @dataclasses.dataclass(frozen=True)
