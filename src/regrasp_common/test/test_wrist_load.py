@@ -119,3 +119,20 @@ def test_the_model_refuses_what_cannot_orient_the_sensor(robot):
         model.load("left", names, [math.nan] + q[1:], [0, 0, 12.0], [0, 0, 0])
     with pytest.raises(WristLoadError, match="7 joint names but 6 positions"):
         model.load("left", names, q[:6], [0, 0, 12.0], [0, 0, 0])
+
+
+def test_the_median_mass_of_readings_and_none_to_weigh_with():
+    import numpy as np
+    import pytest
+    from regrasp_common.core.robot import talos_urdf
+    from regrasp_common.core.robot_model import RobotModel
+    from regrasp_common.core.wrist_load import WristLoadError, WristLoadModel
+    scale = WristLoadModel(RobotModel(talos_urdf()))
+    names = list(scale.robot.joint_names)
+    q = [0.0] * len(names)
+    one = scale.load("left", names, q, np.array([0.0, 0.0, 10.0]), np.zeros(3)).mass
+    readings = [(np.array([0.0, 0.0, 10.0 + d]), np.zeros(3)) for d in (-0.3, 0.0, 5.0)]
+    # The median is robust to one outlier; with no reading there is nothing to weigh.
+    assert scale.median_mass("left", names, q, readings) == pytest.approx(one, abs=0.05)
+    with pytest.raises(WristLoadError, match="no left wrist readings"):
+        scale.median_mass("left", names, q, [])

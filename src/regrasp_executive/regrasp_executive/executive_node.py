@@ -237,11 +237,7 @@ class RosPorts:
         scale = self.n.wrist_scale()
         js = self._js_msg()
         readings = self.n.collect_wrenches(float(self.n.p("wrist_window")))
-        out = {}
-        for arm, rs in readings.items():
-            if rs:
-                out[arm] = float(np.median([scale.load(arm, list(js.name), list(js.position), f, t).mass
-                                            for f, t in rs]))
+        out = {arm: scale.median_mass(arm, list(js.name), list(js.position), rs) for arm, rs in readings.items() if rs}
         if not out:
             raise PortError("no /wrist_ft readings")
         return out

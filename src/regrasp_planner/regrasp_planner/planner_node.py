@@ -11,7 +11,6 @@ import os
 import traceback
 import xml.etree.ElementTree as ET
 
-import numpy as np
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -135,12 +134,12 @@ class PlannerNode(Node):
         if self.wrist_load is None or not self.p("wrist_ft.weigh") or not self._wrenches.get(arm):
             return None
         try:
-            masses = [self.wrist_load.load(arm, list(joint_state.name), list(joint_state.position), f, t).mass
-                      for f, t in list(self._wrenches[arm])]
+            mass = self.wrist_load.median_mass(arm, list(joint_state.name), list(joint_state.position),
+                                               list(self._wrenches[arm]))
         except WristLoadError as e:
             self.get_logger().warn(f"cannot weigh the object in the {arm} hand: {e}")
             return None
-        return max(float(np.median(masses)), 0.0)
+        return max(mass, 0.0)
 
     # -- services ----------------------------------------------------------------------------
     def _plan_views(self, req: PlanViews.Request, res: PlanViews.Response):

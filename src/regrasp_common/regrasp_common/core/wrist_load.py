@@ -93,3 +93,10 @@ class WristLoadModel:
         q = self.robot.configuration(names, positions)
         R = self.robot.frame_pose(q, WRIST_FT_FRAME[arm])[:3, :3]
         return load_from_wrench(force, torque, R, self.hand_mass[arm], self.gravity)
+
+    def median_mass(self, arm: str, names: Sequence[str], positions: Sequence[float], readings) -> float:
+        """The held mass (kg) as the median over `readings` ((force, torque) pairs) at one
+        joint state: a single reading's noise is a few tens of grams."""
+        if not readings:
+            raise WristLoadError(f"no {arm} wrist readings to weigh with")
+        return float(np.median([self.load(arm, names, positions, f, t).mass for f, t in readings]))
