@@ -20,13 +20,6 @@ def box_session(tmp_path_factory):
     return r, out
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "known regression of the stability ranking (issue 14): this session ends DONE at coverage 1.0 but "
-    "F@5mm 0.79 -- after the second handover (a grasp of bounded margin +0.21 chosen after two injected "
-    "failures) the box moves in the hand and those views register offset (F@5mm 0.992 -> 0.776, 9.6k points "
-    "added to a complete model); the rounds chose grasps within 35 mm of the center and passed. The "
-    "in-process planner has no wall-clock budget, so this is the same on every machine. Strict: it fails "
-    "the suite once the cause is fixed, so this mark must go then."))
 def test_box_with_injected_grasp_failures_is_modeled(box_session):
     r, tmp_path = box_session
     assert r["status"] == "DONE", r["detail"]

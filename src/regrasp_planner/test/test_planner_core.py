@@ -79,6 +79,34 @@ def test_model_cleaning_drops_outliers_and_hand_points(planner, scene, box_cloud
     assert (np.linalg.norm(clean - palm, axis=1) > 0.005).all()
 
 
+def test_model_cleaning_drops_the_fringe_a_hand_cut_leaves(planner, scene, box_cloud):
+    """A self-filter leftover reaching just past the holding hand's margin keeps its
+    neighbours until the hand is cut out, then stands alone: it must go with the hand, or it
+    sets where a planned pad stops (a grasp planned on one point closes on something else)."""
+    from scipy.spatial import ConvexHull
+    from regrasp_planner.core.model_cleaning import clean_model, inside_pieces
+    _, cur = scene
+    cloud = box_cloud([0.10, 0.05, 0.10]) + planner.grippers["left"].grasp_center_for_width(0.05) + [0, 0, -0.03]
+    hand = planner.hand_in_object(cur)
+    center = cloud.mean(0)
+    # The hand's outer face most away from the object (the wrist's top): the leftover is far from it.
+    faces = [(v, e) for v in hand for e in ConvexHull(v).equations]
+    piece, e = max(faces, key=lambda f: -(f[1][:3] @ center + f[1][3]))   # the plane farthest from it
+    n, off = e[:3], e[3]
+    on_face = piece.mean(0) - (piece.mean(0) @ n + off) * n
+    u = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
+    u /= np.linalg.norm(u)
+    v = np.cross(n, u)
+    layers = [on_face + d * n + i * u + j * v for d in (0.0, 0.002, 0.004, 0.006)
+              for i in (-0.002, 0.0, 0.002) for j in (-0.002, 0.0, 0.002)]
+    tip = on_face + 0.0086 * n                                       # just past the 8 mm margin
+    assert np.linalg.norm(cloud - tip, axis=1).min() > 0.02
+    assert inside_pieces(np.array(layers), hand, 0.008).all() and not inside_pieces(tip[None], hand, 0.008).any()
+    clean = clean_model(np.vstack([cloud, layers, tip]), hand, margin=0.008)
+    assert (np.linalg.norm(clean - tip, axis=1) > 1e-9).all()
+    assert len(clean) >= 0.8 * len(cloud)
+
+
 def test_plan_views_after_the_object_slipped_out(planner, scene):
     """Regression (box session, seed 0): after a handover whose taker lost the object its
     fingers closed fully (-0.96 rad). That measured posture was flagged as a self collision

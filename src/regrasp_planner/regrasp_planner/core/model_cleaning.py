@@ -8,25 +8,27 @@ import numpy as np
 def clean_model(points: np.ndarray, hand_pieces_in_object: list[np.ndarray], radius: float = 0.01,
                 min_neighbors: int = 4, margin: float = 0.008,
                 earlier_pieces_in_object: list[np.ndarray] = (), earlier_margin: float = 0.005) -> np.ndarray:
-    """Points the hull may be built from: isolated outliers (sensor speckle, stray
-    self-filter leftovers) and points inside the holding hand (inflated by `margin`)
-    would blow the convex hull up around the hand and block every handover. Points
-    inside the hands of earlier grasps (inflated by `earlier_margin`) are those hands'
-    leftovers: the self filter leaves a few millimeters of finger surface (measured on
-    the can: 2 mm keeps clusters 35-50 mm off the object, enough for "too big"). The
-    holding hand's leftovers reach 5.2 mm past its pieces (box, seed 1: two points 30 mm
-    off the object, the hull grew past the giver's opened fingertips and every handover
-    lost its path checks), hence 8 mm."""
+    """Points the hull may be built from: points inside the holding hand (inflated by
+    `margin`), inside the hands of earlier grasps (inflated by `earlier_margin`: the model
+    keeps those hands' self-filter leftovers, a few millimetres of finger surface each),
+    and isolated outliers would blow the convex hull up around a hand and block every
+    handover. The holding hand's leftovers reach a few millimetres past its pieces (the
+    encoders' error), hence the larger margin.
+
+    Isolated points are judged after the hands are cut out: a leftover's neighbours are
+    the finger surface around it, so it is isolated only once they are gone -- a lone
+    point left at the edge of a cut would otherwise set where a pad stops."""
     from scipy.spatial import cKDTree
-    pts = np.asarray(points, float)
+    pts = np.asarray(points, float).reshape(-1, 3)
+    keep = ~inside_pieces(pts, hand_pieces_in_object, margin) & ~inside_pieces(pts, earlier_pieces_in_object,
+                                                                              earlier_margin)
+    pts = pts[keep]
     if len(pts) >= 50:
         tree = cKDTree(pts)
         d, _ = tree.query(pts, k=min_neighbors + 1)
         r = max(radius, 3.0 * float(np.median(d[:, 1])))    # sparse clouds keep their points
         pts = pts[d[:, min_neighbors] <= r]                 # >= min_neighbors others within r
-    keep = ~inside_pieces(pts, hand_pieces_in_object, margin) & ~inside_pieces(pts, earlier_pieces_in_object,
-                                                                              earlier_margin)
-    return pts[keep]
+    return pts
 
 
 def inside_pieces(points: np.ndarray, pieces: list[np.ndarray], margin: float) -> np.ndarray:
