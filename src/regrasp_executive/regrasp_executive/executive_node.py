@@ -644,6 +644,12 @@ class ExecutiveNode(Node):
                                     "this session is not recorded")
             return
         cmd = [ros2, "bag", "record", "-s", "mcap", "-o", str(bag), *RECORDED_TOPICS]
+        # Its own session (a Ctrl-C of the graph must not cut the bag before the last status),
+        # yet it must not outlive this node: a SIGKILLed executive takes it along (SIGINT
+        # closes the bag; util-linux's setpriv, on every Debian and Ubuntu).
+        setpriv = shutil.which("setpriv")
+        if setpriv:
+            cmd = [setpriv, "--pdeathsig", "INT", "--", *cmd]
         before = {t: self.count_subscribers(t) for t in REBUILD_TOPICS}
         log = open(Path(out_dir) / "recorder.log", "w")
         self._recorder = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)

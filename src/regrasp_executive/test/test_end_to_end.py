@@ -209,6 +209,40 @@ def test_killing_the_sim_aborts_within_10_s_with_a_partial_model(graph, tmp_path
     assert procs["regrasp_executive"].alive() and procs["regrasp_perception"].alive()
 
 
+def _processes_with(text: str) -> list[int]:
+    """Pids whose command line contains `text`."""
+    out = []
+    for d in os.listdir("/proc"):
+        try:
+            with open(f"/proc/{d}/cmdline", "rb") as f:
+                if text.encode() in f.read():
+                    out.append(int(d))
+        except (OSError, ValueError):
+            continue
+    return out
+
+
+def test_a_killed_executive_takes_its_bag_recorder_along(graph, tmp_path):
+    """The recorder runs in its own session (a Ctrl-C of the graph must not cut the bag
+    short), but a SIGKILLed executive -- a runner that gave up waiting -- must not leave it
+    recording on: it gets SIGINT, closes the bag and exits."""
+    procs, c = graph
+    out = tmp_path / "recorded"
+    r = c.start(E2E_OBJECT, out)
+    assert r.accepted, r.message
+    c.wait_for_views(r.session_id, 1, timeout=180)
+    bag = str(out / "bag")
+    recorders = _processes_with(bag)
+    assert recorders, "no recorder process while the session records"
+    os.killpg(procs["regrasp_executive"].pid, signal.SIGKILL)
+    try:
+        wait_for(lambda: not _processes_with(bag), 20, what="the recorder to exit after its executive died")
+    finally:
+        for pid in _processes_with(bag):
+            os.kill(pid, signal.SIGKILL)
+    assert any((out / "bag").glob("*.mcap")), "the bag was not written"
+
+
 def test_grasp_failures_are_detected_and_the_session_completes(run_node, ros_node, tmp_path):
     """Paper Fig. 7: some handover closings fail (the sim's failure injection makes the
     fingers slide off); the executive sees the fingers close on nothing, opens, backs off,
