@@ -32,7 +32,7 @@ regrasp_planner:
       # How much deeper than the fingertip pads' centers a grasp's contacts are tried, deepest collision-free kept (deeper holds better). (m; range [0.0, 0.05]; read-only)
       depths: [0.02, 0.01, 0.0]
       # Hold margin below which a grasp is refused: how many times over, less one, it carries the measured weight in its worst orientation (stability model); without a measured weight only grasps touching nothing are refused. (range [-1.0, 100.0]; read-only)
-      min_hold_margin: 0.0
+      min_hold_margin: 0.5
       # Hold margin from which a grasp is firm: firm grasps go in the selector's order, the others after them, steadiest first. (range [-1.0, 100.0]; read-only)
       firm_hold_margin: 1.0
       # Density that turns the model's hull volume into a weight when no weight was measured. (kg/m^3; range [1.0, 20000.0]; read-only)

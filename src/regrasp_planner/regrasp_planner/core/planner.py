@@ -59,8 +59,10 @@ class PlannerConfig:
     # pads touch nothing are); grasps at or above firm_hold_margin count as firm and go in
     # the selector's order, the others after them, steadiest first. The spare of a firm
     # grasp is for what the quasi-static model leaves out: the tour's accelerations and the
-    # release's jolt.
-    min_hold_margin: float = 0.0
+    # release's jolt. The floor is above 0 because the model overrates what the sim's soft
+    # pads carry: on the corpus (hold_benchmark) grasps of nominal margin 0-0.5 held 2 of 14,
+    # 0.5-1 held 16 of 25.
+    min_hold_margin: float = 0.5
     firm_hold_margin: float = 1.0
     # Density (kg/m^3) that turns the model's hull volume into a weight when none was
     # measured (a hull over-counts a hollow object: it only orders grasps then).
