@@ -259,6 +259,10 @@ def test_closing_far_past_the_grasp_width_is_a_failure():
     ports = ScriptedPorts([1.0, 0.01], [[plan("right", 1), plan("right", 2)]], [-0.75, -0.45])
     stats = ModelingSession(SessionConfig("mug", relocalize_after_disturbance=False), ports, log=lambda m: None).run()
     assert stats.state == State.DONE and stats.grasp_failures == 1 and stats.regrasps == 1
+    # Both closings are recorded against the planned position, the failed one with its reason.
+    assert [(c["arm"], c["expected"], c["closed"]) for c in stats.closings] == [("right", -0.4, -0.75),
+                                                                               ("right", -0.4, -0.45)]
+    assert "closed past the grasp width" in stats.closings[0]["failure"] and stats.closings[1]["failure"] == ""
 
 
 def test_object_slipping_out_after_the_giver_opens_aborts_with_the_reason():

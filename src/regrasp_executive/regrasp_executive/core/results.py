@@ -71,9 +71,11 @@ def read_summary(out_dir: str) -> Optional[dict]:
 
 def session_trace(stats) -> dict:
     """What the session report plots, from a session's SessionStats: every view, finish
-    check, grasp failure and port call, with its time (s of wall time since the start)."""
+    check, grasp failure, taker closing and port call, with its time (s of wall time since
+    the start)."""
     return {"views": list(stats.views), "finish_checks": list(stats.finish_checks),
-            "failures": list(stats.failures), "port_calls": list(stats.port_calls)}
+            "failures": list(stats.failures), "closings": list(stats.closings),
+            "port_calls": list(stats.port_calls)}
 
 
 def keep_true_mesh(mesh_path: str, out_dir: str) -> str:

@@ -257,6 +257,9 @@ class SessionStats:
     finish_checks: list = field(default_factory=list)
     failures: list = field(default_factory=list)
     port_calls: list = field(default_factory=list)
+    # Every taker closing {t, arm, expected, closed (rad), failure ("" when it held)}: how far
+    # real closings fall from the planned grasp width, the data grasp_width_margin is set from.
+    closings: list = field(default_factory=list)
 
     def elapsed(self) -> float:
         return time.monotonic() - self.started_wall
@@ -530,6 +533,9 @@ class ModelingSession:
             if why is None:
                 why = self._release_probe(giver, taker, g.measured_position)
                 pushed = why is not None
+            s.closings.append({"t": round(s.elapsed(), 3), "arm": taker,
+                               "expected": round(float(plan.expected_gripper_position), 4),
+                               "closed": round(float(g.measured_position), 4), "failure": why or ""})
             if why is not None:
                 s.grasp_failures += 1
                 s.failures.append({"t": round(s.elapsed(), 3), "arm": taker, "why": why})

@@ -103,6 +103,18 @@ class NextGraspResult:
     predicted_unseen_fraction: float = -1.0   # share of the hull surface still to see (-1: no estimate)
 
 
+@dataclasses.dataclass
+class _Call:
+    """What the stages of one plan_next_grasp call share (the held width, the center of mass,
+    the toured views' visibility, whether the holding hand reaches inside the hull): state of
+    the call, not of the planner -- nothing of it is left behind for the next call."""
+
+    held_width: float
+    com: tuple | None = None                 # (estimate, error bound), object frame
+    toured_see: dict = dataclasses.field(default_factory=dict)
+    holds_wall: bool | None = None
+
+
 class PlannerInputError(ValueError):
     """A request the planner cannot serve (message says why)."""
 
@@ -156,9 +168,6 @@ class Planner:
         # its tour took (grasp key -> array); planned again for a grasp not asked about.
         self._toured: dict = {}
         self._next_id = self.FIRST_ID
-        # Per plan_next_grasp call: the held width, the toured views' visibility and whether
-        # the holding hand reaches inside the hull (asked by several stages of one call).
-        self._per_call: dict = {}
         self._grip_model: GripModel | None = None
 
     # -- helpers --------------------------------------------------------------------------
@@ -286,14 +295,13 @@ class Planner:
     # and an unseen sample is one 6 mm from every point.
     TOURED_HAND_MARGIN = 0.02
 
-    def _toured_see_once(self, hist: list[HeldGrasp], q, pts, hull, targets: np.ndarray) -> np.ndarray:
+    def _toured_see_once(self, call: "_Call", hist: list[HeldGrasp], q, pts, hull, targets: np.ndarray) -> np.ndarray:
         """_toured_see, computed once per plan_next_grasp call: every round ranks the same
         unseen hull samples, and the ray casts (and any tour planned anew) are its costliest part."""
-        memo = self._per_call.setdefault("toured_see", {})
         key = (np.asarray(targets, float).tobytes(), np.asarray(hull.points, float).tobytes())
-        if key not in memo:
-            memo[key] = self._toured_see(hist, q, pts, hull, targets)
-        return memo[key].copy()
+        if key not in call.toured_see:
+            call.toured_see[key] = self._toured_see(hist, q, pts, hull, targets)
+        return call.toured_see[key].copy()
 
     def _toured_see(self, hist: list[HeldGrasp], q, pts, hull, targets: np.ndarray) -> np.ndarray:
         """Which target points a view of a grasp held so far looked at past the hull and that
@@ -366,25 +374,25 @@ class Planner:
         except GraspError as e:
             return NextGraspResult(False, f"no candidate: {e}", [], None)
         q = self.q_rest if q is None else self._within_limits(q)
-        self._per_call = {"held_width": self._held_width(current, q)}
-        result = self._plan_ranked(pts, hull, current, hist, sel, name, seed, q, max_plans, t0, observed,
+        call = _Call(self._held_width(current, q))
+        result = self._plan_ranked(call, pts, hull, current, hist, sel, name, seed, q, max_plans, t0, observed,
                                    object_mass)
         result.seconds = time.perf_counter() - t0
         return result
 
     def hold_margins(self, cands, pts: np.ndarray, hull: Hull, current: HeldGrasp,
-                     object_mass: float | None) -> tuple[list, float, bool]:
+                     object_mass: float | None, call: "_Call | None" = None) -> tuple[list, float, bool]:
         """The stability model's Hold of every candidate (worst orientation of all: a tour
         turns the hand every way), the weight used (kg) and whether it was measured."""
         c = self.config
         measured = object_mass is not None
         mass = float(object_mass) if measured else c.assumed_density * hull_volume(hull)
         gm = self.grippers[current.arm]
-        if "com" not in self._per_call:
+        call = call or _Call(self.grasp_width(current))
+        if call.com is None:
             held = self.hand_in_object(current)
-            self._per_call["com"] = com_estimate(hull, pts,
-                                                 covered=lambda s: inside_pieces(s, held, self.TOURED_HAND_MARGIN))
-        com, com_error = self._per_call["com"]
+            call.com = com_estimate(hull, pts, covered=lambda s: inside_pieces(s, held, self.TOURED_HAND_MARGIN))
+        com, com_error = call.com
         grip = self._grip(gm)
         holds = [hold_margin(pts, cnd.pose, gm, cnd.width, grip, mass, com, com_error) for cnd in cands]
         return holds, mass, measured
@@ -394,12 +402,11 @@ class Planner:
             self._grip_model = GripModel.of(gm)
         return self._grip_model
 
-    def _plan_ranked(self, pts, hull, current: HeldGrasp, hist, sel, name, seed, q, max_plans, t0,
+    def _plan_ranked(self, call: "_Call", pts, hull, current: HeldGrasp, hist, sel, name, seed, q, max_plans, t0,
                      observed, object_mass) -> NextGraspResult:
         # The next grasp must fit beside the hand holding the object now.
         c = self.config
-        held_width = self._per_call["held_width"]
-        avoid = [(current.arm, np.asarray(current.pose, float), held_width)]
+        avoid = [(current.arm, np.asarray(current.pose, float), call.held_width)]
         try:
             cands = grasp_candidates(pts, self.grippers, self.placement, c.max_candidates, seed,
                                      c.grasp_samples, c.approaches, c.friction, hull=hull,
@@ -410,7 +417,7 @@ class Planner:
             cands, hull_error = [], str(e)
         if hull_error and "too big" in hull_error:
             return NextGraspResult(False, f"no candidate: {hull_error}", [], None)
-        holds, mass, measured = self.hold_margins(cands, pts, hull, current, object_mass)
+        holds, mass, measured = self.hold_margins(cands, pts, hull, current, object_mass, call)
         # Grasps across a wall cost seconds to sample: they join when no hull grasp is firm
         # (a hull that is the object needs none; a bowl's or a cup's rim may).
         if c.wall_grasp_max > 0 and c.wall_grasp_tries > 0 and not any(h.margin >= c.firm_hold_margin
@@ -420,7 +427,7 @@ class Planner:
                                           min_support=0.0, approach_distance=c.approach_distance, avoid=avoid)
             if walls:
                 cands = cands + walls
-                holds += self.hold_margins(walls, pts, hull, current, object_mass)[0]
+                holds += self.hold_margins(walls, pts, hull, current, object_mass, call)[0]
         if not cands:
             why = hull_error or "no grasp candidate"
             return NextGraspResult(False, f"no candidate: {why}; no grasp across a wall either", [], None)
@@ -446,19 +453,18 @@ class Planner:
         rest = [(cnd, h) for cnd, h in kept if h.margin < c.firm_hold_margin]
         result = None
         for stage in ([firm, rest] if firm and rest else [kept]):
-            result = self._search(stage, pts, hull, current, hist, sel, name, seed, q, max_plans, t0, observed,
-                                  mass, measured)
+            result = self._search(call, stage, pts, hull, current, hist, sel, name, seed, q, max_plans, t0,
+                                  observed, mass, measured)
             if result.success or self._out_of_time(t0, False):
                 break
         return result
 
-    def _search(self, kept, pts, hull, current: HeldGrasp, hist, sel, name, seed, q, max_plans, t0, observed,
-                mass: float, measured: bool) -> NextGraspResult:
+    def _search(self, call: "_Call", kept, pts, hull, current: HeldGrasp, hist, sel, name, seed, q, max_plans, t0,
+                observed, mass: float, measured: bool) -> NextGraspResult:
         """Graph, selector and handover motions over the candidates `kept` ((candidate, Hold))."""
         c = self.config
-        held_width = self._per_call["held_width"]
-        cur = Node(0, -1, current.arm, np.asarray(current.pose, float), held_width,
-                   wall=self._holds_wall(current, hull))
+        cur = Node(0, -1, current.arm, np.asarray(current.pose, float), call.held_width,
+                   wall=self._holds_wall(call, current, hull))
         nodes = [cur]
         for cnd, h in kept:
             gid = self._next_id
@@ -474,7 +480,7 @@ class Planner:
                                node_views=lambda i: self._node_views(graph, i, q, pts, hull),
                                model_points=pts, hull=hull, observed_points=observed,
                                views_see=lambda i, targets: self._views_see(graph, i, q, pts, hull, targets),
-                               toured_see=lambda targets: self._toured_see_once(hist, q, pts, hull, targets))
+                               toured_see=lambda targets: self._toured_see_once(call, hist, q, pts, hull, targets))
         ranked = firm_first(sel.rank(ctx), graph.nodes, c.firm_hold_margin)
         if not ranked:
             return NextGraspResult(False, f"no candidate: none of {len(kept)} grasp candidates has a "
@@ -567,15 +573,15 @@ class Planner:
             seen |= scene.visible(v.camera_in_object[:3, 3], targets)
         return seen
 
-    def _holds_wall(self, g: HeldGrasp, hull: Hull) -> bool:
+    def _holds_wall(self, call: "_Call", g: HeldGrasp, hull: Hull) -> bool:
         """Does the holding hand reach inside the hull (a wall grasp, the sim's rim grasp of a bowl)?
-        Once per plan_next_grasp call: every round asks about the same grasp and hull."""
-        if "holds_wall" not in self._per_call:
+        Once per plan_next_grasp call: every stage asks about the same grasp and hull."""
+        if call.holds_wall is None:
             try:
                 deep = convex(hull.eroded_points(WALL_DEPTH))
             except Exception:   # a hull too thin to erode: nothing is deep inside it
-                self._per_call["holds_wall"] = False
+                call.holds_wall = False
             else:
-                self._per_call["holds_wall"] = is_wall_grasp(self.placement, g.arm, np.asarray(g.pose, float),
-                                                             self._per_call["held_width"], deep)
-        return self._per_call["holds_wall"]
+                call.holds_wall = is_wall_grasp(self.placement, g.arm, np.asarray(g.pose, float), call.held_width,
+                                                deep)
+        return call.holds_wall
