@@ -355,12 +355,13 @@ def test_a_measured_weight_refuses_the_grasps_that_would_not_hold(planner, scene
     cloud, cur = scene
     heavy = planner.plan_next_grasp(cloud, cur, [cur], "paper", seed=1, object_mass=200.0)
     assert not heavy.success and "would hold the measured 200.000 kg" in heavy.message, heavy.message
-    assert "hold margin" in heavy.message and "<" in heavy.message
+    assert "hold margin" in heavy.message and "floor" in heavy.message
     light = planner.plan_next_grasp(cloud, cur, [cur], "paper", seed=1, object_mass=0.05)
     assert light.success and "0.050 kg measured" in light.message, light.message
-    assert all(p.node.hold.nominal >= planner.config.min_hold_margin or p.node.hold.margin <= -1.0
-               for p in light.plans)
-    # Refused on the margin at the estimated center of mass, ranked on the bounded one.
+    # Kept: it holds with the center of mass at its estimate (with the model's spare) and
+    # anywhere within its error bound -- or the model cannot score it (ranked last).
+    assert all((p.node.hold.nominal >= planner.config.min_hold_margin and p.node.hold.margin >= 0.0)
+               or p.node.hold.margin <= -1.0 for p in light.plans)
     assert all(p.node.hold.nominal >= p.node.hold.margin for p in light.plans)
     bad = planner.plan_next_grasp(cloud, cur, [cur], "paper", seed=1, object_mass=float("nan"))
     assert not bad.success and "not a weight" in bad.message

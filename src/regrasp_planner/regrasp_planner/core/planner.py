@@ -431,21 +431,25 @@ class Planner:
         if not cands:
             why = hull_error or "no grasp candidate"
             return NextGraspResult(False, f"no candidate: {why}; no grasp across a wall either", [], None)
-        # Refused: grasps predicted to slip with the measured weight and the center of mass
-        # where it is estimated. Kept, ranked last: those the model cannot score (a side's
-        # pads touch nothing it has seen, or the object reaches the open pads): in the sim's
-        # hold test about half of them held (hold_benchmark), the object shifting into the pads.
-        # (Unscored grasps too when the pads could not carry the weight even on their whole
-        # faces: 2 mu F.)
-        floor = c.min_hold_margin if measured else -np.inf
+        # Refused, with the measured weight: grasps predicted to slip with the center of mass
+        # where it is estimated (nominal margin below min_hold_margin), and grasps that would
+        # not hold with it somewhere the partial model still allows (bounded margin below 0:
+        # a tall bottle seen from one side, its weight past the hand). Kept, ranked last:
+        # those the model cannot score (a side's pads touch nothing it has seen, or the object
+        # reaches the open pads): in the sim's hold test about half of them held
+        # (hold_benchmark), the object shifting into the pads. (Unscored grasps too when the
+        # pads could not carry the weight even on their whole faces: 2 mu F.)
+        floor, robust = (c.min_hold_margin, 0.0) if measured else (-np.inf, -np.inf)
         grip = self._grip(self.grippers[current.arm])
         liftable = not measured or mass * GRAVITY <= 2.0 * grip.friction * grip.pinch_force
-        kept = [(cnd, h) for cnd, h in zip(cands, holds) if (h.margin <= -1.0 and liftable) or h.nominal >= floor]
+        kept = [(cnd, h) for cnd, h in zip(cands, holds)
+                if (h.margin <= -1.0 and liftable) or (h.nominal >= floor and h.margin >= robust)]
         if not kept:
-            best = max(holds, key=lambda h: h.nominal)
+            best = max(holds, key=lambda h: (min(h.nominal - floor, h.margin - robust), h.nominal))
             return NextGraspResult(False, f"no candidate: none of {len(cands)} grasps would hold the measured "
-                                          f"{mass:.3f} kg: the best has hold margin {best.nominal:+.2f} < "
-                                          f"{floor:+.2f}: {best.why()}", [], None)
+                                          f"{mass:.3f} kg: the best has hold margin {best.nominal:+.2f} "
+                                          f"(floor {floor:+.2f}), {best.margin:+.2f} with the center of mass "
+                                          f"anywhere within its error (floor {robust:+.2f}): {best.why()}", [], None)
         # The firm grasps are searched first, alone: the others come after every firm one in
         # the ranking, so their graph nodes (handover IK) and views are computed only when no
         # firm grasp can be handed over.
