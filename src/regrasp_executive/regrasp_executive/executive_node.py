@@ -198,10 +198,11 @@ class RosPorts:
                                     history=[conv.grasp_to_msg(g) for g in history],
                                     selector=selector, seed=int(seed), joint_state=self._js_msg())
         r = self._call(self.n.cli_plan_next, req, self.slow, "next-grasp planning")
+        unseen = float(r.predicted_unseen_fraction)
         if not r.success:
             self.n.get_logger().warning(f"no next grasp: {r.message}")
-            return [], r.message
-        return [conv.handover_from_msg(h) for h in r.plans], ""
+            return [], r.message, unseen
+        return [conv.handover_from_msg(h) for h in r.plans], "", unseen
 
     def gripper(self, arm, target):
         req = Gripper.Request(arm=arm, target=float(target), effort=float(self.n.p("gripper_effort")))

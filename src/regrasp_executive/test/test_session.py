@@ -34,6 +34,7 @@ class ScriptedPorts:
         self.planned_ids = []          # (current id, history ids) of each plan_next_grasp
         self.registers_after_handover = True   # False: every view after a commit is rejected
         self.committed = False
+        self.unseen_per_call = []      # the selector's unseen estimate per plan_next_grasp (default: plans[0]'s)
 
     def _log(self, name, *args):
         self.calls.append((name, *args))
@@ -73,7 +74,9 @@ class ScriptedPorts:
         self.planned_from.append((np.array(current.pose), [np.array(h.pose) for h in history]))
         self.planned_ids.append((current.id, [h.id for h in history]))
         plans = self.plans_per_call.pop(0) if self.plans_per_call else []
-        return plans, "" if plans else "no candidate: every antipodal grasp overlaps the hand"
+        unseen = self.unseen_per_call.pop(0) if self.unseen_per_call else \
+            (plans[0].predicted_unseen_fraction if plans else -1.0)
+        return plans, "" if plans else "no candidate: every antipodal grasp overlaps the hand", unseen
 
     def gripper(self, arm, target):
         self._log("gripper", arm, target)
@@ -334,6 +337,23 @@ def test_no_next_grasp_with_little_left_unseen_is_done():
     # The paper's rule (Algorithm 3) does not look at the prediction: no candidate, u >= r.
     ports = ScriptedPorts([1.0, 0.3], [[first]], [-0.6])
     stats = ModelingSession(SessionConfig("mug", finish_rule="update_ratio"), ports, log=lambda m: None).run()
+    assert stats.state == State.GAVE_UP, stats.detail
+
+
+def test_no_handover_after_the_last_tour_is_done_by_that_plans_estimate():
+    # The first plan (before its tour) predicted 15 % unseen; after the tour the planner found
+    # no handover with collision-free motions, but its selector saw only 1 % left: DONE on
+    # that estimate, not on the stale one from before the tour (which says GAVE_UP).
+    import dataclasses
+    first = dataclasses.replace(plan("right", 1), predicted_update_ratio=0.5, predicted_unseen_fraction=0.15)
+    ports = ScriptedPorts([1.0, 0.3], [[first], []], [-0.6])
+    ports.unseen_per_call = [0.15, 0.01]
+    stats = ModelingSession(SessionConfig("mug"), ports, log=lambda m: None).run()
+    assert stats.state == State.DONE and stats.regrasps == 1, stats.detail
+    assert "predicted 0.0100" in stats.detail and stats.predicted_unseen_fraction == 0.01
+    ports = ScriptedPorts([1.0, 0.3], [[first], []], [-0.6])
+    ports.unseen_per_call = [0.15, -1.0]          # no estimate from the failed call: the last one stands
+    stats = ModelingSession(SessionConfig("mug"), ports, log=lambda m: None).run()
     assert stats.state == State.GAVE_UP, stats.detail
 
 

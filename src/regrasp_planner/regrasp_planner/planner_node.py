@@ -181,6 +181,7 @@ class PlannerNode(Node):
                                                max_plans=int(self.p("max_plans")), object_mass=mass)
             res.success, res.message = out.success, out.message
             res.plans = [cv.plan_to_msg(p) for p in out.plans]
+            res.predicted_unseen_fraction = float(out.predicted_unseen_fraction)
             if out.graph is not None:
                 res.graph = cv.graph_to_msg(out.graph, stamp=self.get_clock().now().to_msg(),
                                             reachable_views=out.reachable_views,

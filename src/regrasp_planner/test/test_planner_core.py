@@ -365,3 +365,15 @@ def test_a_measured_weight_refuses_the_grasps_that_would_not_hold(planner, scene
     assert all(p.node.hold.nominal >= p.node.hold.margin for p in light.plans)
     bad = planner.plan_next_grasp(cloud, cur, [cur], "paper", seed=1, object_mass=float("nan"))
     assert not bad.success and "not a weight" in bad.message
+
+
+def test_a_failed_motion_search_still_reports_what_is_unseen(planner, scene, monkeypatch):
+    """No handover with collision-free motions: the answer is a failure, but the selector's
+    estimate of the unseen surface is kept in it (the finish rule asks it then)."""
+    cloud, cur = scene
+    ok = planner.plan_next_grasp(cloud, cur, [cur], "view_aware", seed=1)
+    assert ok.success and 0.0 <= ok.predicted_unseen_fraction <= 1.0, ok.message
+    monkeypatch.setattr(planner.handovers, "plan", lambda *a, **k: None)
+    r = planner.plan_next_grasp(cloud, cur, [cur], "view_aware", seed=1)
+    assert not r.success and "no handover has collision-free approach and retreat motions" in r.message
+    assert r.predicted_unseen_fraction == pytest.approx(ok.predicted_unseen_fraction)

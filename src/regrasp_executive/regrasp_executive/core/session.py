@@ -130,8 +130,10 @@ class Ports(Protocol):
              allow_contact: bool = False) -> Motion: ...
     def capture_and_add(self, object_may_have_moved: bool = False) -> ViewAdded: ...
     def check_finish(self, threshold: float) -> FinishCheck: ...
+    # -> (ranked handovers, why there is none, the selector's estimate of the share of the
+    # model's surface still to see: also without a handover; -1: none).
     def plan_next_grasp(self, current: GraspSpec, history: Sequence[GraspSpec], selector: str,
-                        seed: int) -> tuple[list[Handover], str]: ...
+                        seed: int) -> tuple[list[Handover], str, float]: ...
     def gripper(self, arm: str, target: float) -> GripperResult: ...
     def commit_grasp(self, new_arm: str) -> int: ...
     def save_model(self, out_dir: str) -> tuple[str, str, int]: ...
@@ -372,12 +374,12 @@ class ModelingSession:
                             current, self._disturbed = located, False
                         self._enter(State.PLAN_NEXT_GRASP, f"every candidate failed; planning again "
                                                            f"({attempt}/{cfg.replans}, {cfg.selector})")
-                    plans, reason = self.ports.plan_next_grasp(current, history, cfg.selector,
-                                                               cfg.seed + 1000 * len(history) + 97 * attempt)
+                    plans, reason, unseen = self.ports.plan_next_grasp(current, history, cfg.selector,
+                                                                       cfg.seed + 1000 * len(history) + 97 * attempt)
+                    if unseen >= 0.0:
+                        s.predicted_unseen_fraction = unseen
                     if not plans:
                         break
-                    if plans[0].predicted_unseen_fraction >= 0.0:
-                        s.predicted_unseen_fraction = plans[0].predicted_unseen_fraction
                     if rule == "prediction":
                         d = finish.predicted(fc.update_ratio, r, s.regrasps,
                                              [p.predicted_update_ratio for p in plans])

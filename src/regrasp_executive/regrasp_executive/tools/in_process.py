@@ -106,7 +106,7 @@ class InProcessPorts:
                                            [self._held(h) for h in history], selector, int(seed), self._q(),
                                            object_mass=mass)
         if not out.success:
-            return [], out.message
+            return [], out.message, float(out.predicted_unseen_fraction)
         plans = []
         for p in out.plans:
             n = p.node
@@ -115,7 +115,7 @@ class InProcessPorts:
                                   list(p.joint_names), list(p.approach), list(p.handover), list(p.retreat),
                                   float(p.expected_gripper_position), float(p.predicted_update_ratio),
                                   float(p.predicted_unseen_fraction)))
-        return plans, ""
+        return plans, "", float(out.predicted_unseen_fraction)
 
     def gripper(self, arm, target):
         r = self.world.run_gripper(arm, float(target), None, 2.0)

@@ -489,7 +489,8 @@ class Planner:
         if not ranked:
             return NextGraspResult(False, f"no candidate: none of {len(kept)} grasp candidates has a "
                                           f"collision-free handover from the current grasp", [], graph,
-                                   seconds=time.perf_counter() - t0)
+                                   seconds=time.perf_counter() - t0,
+                                   predicted_unseen_fraction=float(getattr(sel, "predicted_unseen_fraction", -1.0)))
         # Handovers whose motions are collision-free all the way; among them those whose
         # opening giver may nudge the object the taker now holds (a deep grasp's fingertips
         # swing in as they open) come after the ones that do not, filling the alternatives
@@ -509,8 +510,11 @@ class Planner:
             (touching if p.release_touches else clear).append(p)
         plans = (clear + touching)[:max_plans]
         if not plans:
+            # The selector's estimate of what is still unseen holds without a plan too: the
+            # finish rule asks it when no re-grasp can happen.
             return NextGraspResult(False, "no candidate: no handover has collision-free approach and "
-                                          "retreat motions", [], graph, seconds=time.perf_counter() - t0)
+                                          "retreat motions", [], graph, seconds=time.perf_counter() - t0,
+                                   predicted_unseen_fraction=float(getattr(sel, "predicted_unseen_fraction", -1.0)))
         touches = any(p.release_touches for p in plans)
         h = plans[0].node.hold
         checks = (f" (hold margin {h.margin:+.2f}, {mass:.3f} kg {'measured' if measured else 'assumed'}: "
