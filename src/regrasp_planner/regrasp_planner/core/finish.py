@@ -71,12 +71,12 @@ def predicted(u: float, r: float, regrasps: int, predictions: Sequence[float]) -
 def without_regrasp(u: float, r: float, regrasps: int, why: str, unseen: float = -1.0) -> FinishDecision:
     """The re-grasp cannot happen (`why`): finished when the measured u < r, or when less
     than r of the surface is left unseen at all (`unseen`, the selector's estimate from the
-    last plan, made before the views since: what is left now is no more; -1: none), after
-    at least one re-grasp; else not."""
+    last planning call, with or without a plan; views taken since it only lower what is
+    left; -1: none), after at least one re-grasp; else not."""
     d = measured(u, r, regrasps)
     if d.finished:
         return FinishDecision(True, f"{d.reason} and {why}")
     if regrasps > 0 and 0.0 <= unseen < r:
         return FinishDecision(True, f"less than r = {r:g} of the surface is left unseen (predicted {unseen:.4f} "
-                                    f"before the last views) and {why}")
+                                    f"by the last planning call) and {why}")
     return FinishDecision(False, why)

@@ -115,6 +115,11 @@ class _Call:
     holds_wall: bool | None = None
 
 
+def _unseen(selector) -> float:
+    """The selector's estimate of the hull surface still to see after its last rank (-1: none)."""
+    return float(getattr(selector, "predicted_unseen_fraction", -1.0))
+
+
 class PlannerInputError(ValueError):
     """A request the planner cannot serve (message says why)."""
 
@@ -381,14 +386,13 @@ class Planner:
         return result
 
     def hold_margins(self, cands, pts: np.ndarray, hull: Hull, current: HeldGrasp,
-                     object_mass: float | None, call: "_Call | None" = None) -> tuple[list, float, bool]:
+                     object_mass: float | None, call: "_Call") -> tuple[list, float, bool]:
         """The stability model's Hold of every candidate (worst orientation of all: a tour
         turns the hand every way), the weight used (kg) and whether it was measured."""
         c = self.config
         measured = object_mass is not None
         mass = float(object_mass) if measured else c.assumed_density * hull_volume(hull)
         gm = self.grippers[current.arm]
-        call = call or _Call(self.grasp_width(current))
         if call.com is None:
             held = self.hand_in_object(current)
             call.com = com_estimate(hull, pts, covered=lambda s: inside_pieces(s, held, self.TOURED_HAND_MARGIN))
@@ -490,7 +494,7 @@ class Planner:
             return NextGraspResult(False, f"no candidate: none of {len(kept)} grasp candidates has a "
                                           f"collision-free handover from the current grasp", [], graph,
                                    seconds=time.perf_counter() - t0,
-                                   predicted_unseen_fraction=float(getattr(sel, "predicted_unseen_fraction", -1.0)))
+                                   predicted_unseen_fraction=_unseen(sel))
         # Handovers whose motions are collision-free all the way; among them those whose
         # opening giver may nudge the object the taker now holds (a deep grasp's fingertips
         # swing in as they open) come after the ones that do not, filling the alternatives
@@ -514,7 +518,7 @@ class Planner:
             # finish rule asks it when no re-grasp can happen.
             return NextGraspResult(False, "no candidate: no handover has collision-free approach and "
                                           "retreat motions", [], graph, seconds=time.perf_counter() - t0,
-                                   predicted_unseen_fraction=float(getattr(sel, "predicted_unseen_fraction", -1.0)))
+                                   predicted_unseen_fraction=_unseen(sel))
         touches = any(p.release_touches for p in plans)
         h = plans[0].node.hold
         checks = (f" (hold margin {h.margin:+.2f}, {mass:.3f} kg {'measured' if measured else 'assumed'}: "
@@ -533,7 +537,7 @@ class Planner:
 
     def _planned(self, plans, graph, ranked, current, pts, q, seed, name, checks, sel, t0) -> NextGraspResult:
         predicted = getattr(sel, "predicted_for", None)
-        unseen = float(getattr(sel, "predicted_unseen_fraction", -1.0))
+        unseen = _unseen(sel)
         for p in plans:
             p.predicted_unseen_fraction = unseen
             if predicted is not None:
